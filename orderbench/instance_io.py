@@ -1,0 +1,190 @@
+"""Instance files (SPEC 4) and solve-result files (SPEC 5): reading and writing.
+
+Every reading error is an :class:`~orderbench.errors.InstanceFileError` whose message names
+the file and the field, so the CLI can print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from orderbench.errors import InstanceFileError
+from orderbench.instance import Instance
+
+FORMAT = "orderbench.instance"
+VERSION = 1
+
+
+def instance_to_dict(instance: Instance) -> dict[str, Any]:
+    """The SPEC 4 document of an instance (keys in a fixed order)."""
+    doc: dict[str, Any] = {
+        "format": FORMAT,
+        "version": VERSION,
+        "name": instance.name,
+        "positions": instance.positions.tolist(),
+        "orientations": instance.orientations.tolist(),
+    }
+    if instance.meta:
+        doc["meta"] = instance.meta
+    if instance.reference:
+        doc["reference"] = instance.reference
+    return doc
+
+
+def dumps_instance(instance: Instance) -> str:
+    """Serialise to the file text: deterministic for the same instance on any machine."""
+    return json.dumps(instance_to_dict(instance), allow_nan=False) + "\n"
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write a file so that a crash never leaves it half-written."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_instance(instance: Instance, path: str | os.PathLike[str]) -> Path:
+    """Write an instance file; returns its path."""
+    atomic_write_text(path, dumps_instance(instance))
+    return Path(path)
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _load_json(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InstanceFileError(str(path), None, "no such file") from None
+    except IsADirectoryError:
+        raise InstanceFileError(str(path), None, "is a directory, not a file") from None
+    except UnicodeDecodeError:
+        raise InstanceFileError(str(path), None, "not UTF-8 text") from None
+    except OSError as exc:
+        raise InstanceFileError(str(path), None, f"cannot be read ({exc.strerror})") from None
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except _NonFiniteError as exc:
+        raise InstanceFileError(str(path), None, f"contains {exc.args[0]}, which is not a number") from None
+    except json.JSONDecodeError as exc:
+        raise InstanceFileError(str(path), None, f"invalid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
+class _NonFiniteError(ValueError):
+    pass
+
+
+def _reject_constant(name: str) -> float:
+    raise _NonFiniteError(name)
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    v = float(value)
+    return v if math.isfinite(v) else None
+
+
+def _parse_orientations(path: Path, raw: Any) -> list[float]:
+    if not isinstance(raw, list):
+        raise InstanceFileError(str(path), "orientations", f"must be a list of numbers, got {type(raw).__name__}")
+    out = []
+    for k, v in enumerate(raw):
+        x = _number(v)
+        if x is None:
+            raise InstanceFileError(str(path), "orientations", f"entry {k} is {v!r}, not a finite number")
+        out.append(x)
+    if not out:
+        raise InstanceFileError(str(path), "orientations", "is empty: an instance needs n >= 1 agents")
+    return out
+
+
+def _parse_positions(path: Path, raw: Any, n: int) -> list[list[float]]:
+    if not isinstance(raw, list):
+        raise InstanceFileError(str(path), "positions", f"must be a list of [x, y] pairs, got {type(raw).__name__}")
+    if len(raw) != n:
+        raise InstanceFileError(str(path), "positions", f"has {len(raw)} rows but orientations has {n} (shape must be n x 2)")
+    out = []
+    for k, row in enumerate(raw):
+        if not isinstance(row, list) or len(row) != 2:
+            raise InstanceFileError(str(path), "positions", f"row {k} is {row!r}, not an [x, y] pair")
+        xy = [_number(v) for v in row]
+        if xy[0] is None or xy[1] is None:
+            raise InstanceFileError(str(path), "positions", f"row {k} is {row!r}: not finite numbers")
+        out.append(xy)  # type: ignore[arg-type]
+    return out
+
+
+def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> Instance:
+    """Validate a parsed SPEC 4 document and build the instance."""
+    p = Path(path)
+    if not isinstance(doc, dict):
+        raise InstanceFileError(str(p), None, "the top level must be a JSON object")
+    fmt = doc.get("format", FORMAT)
+    if fmt != FORMAT:
+        raise InstanceFileError(str(p), "format", f"unknown format {fmt!r} (expected {FORMAT!r})")
+    version = doc.get("version", VERSION)
+    if version != VERSION or isinstance(version, bool):
+        raise InstanceFileError(str(p), "version", f"unsupported version {version!r} (this reader knows {VERSION})")
+    for required in ("orientations", "positions"):
+        if required not in doc:
+            raise InstanceFileError(str(p), required, "is missing")
+    orientations = _parse_orientations(p, doc["orientations"])
+    positions = _parse_positions(p, doc["positions"], len(orientations))
+    name = doc.get("name", p.stem)
+    if not isinstance(name, str) or not name:
+        raise InstanceFileError(str(p), "name", f"must be a non-empty string, got {name!r}")
+    meta = doc.get("meta", {})
+    if not isinstance(meta, dict):
+        raise InstanceFileError(str(p), "meta", "must be a JSON object")
+    reference = doc.get("reference", {})
+    if not isinstance(reference, dict):
+        raise InstanceFileError(str(p), "reference", "must be a JSON object")
+    try:
+        return Instance.from_arrays(positions, orientations, name=name, meta=meta, reference=reference)
+    except ValueError as exc:  # should be unreachable after the checks above
+        raise InstanceFileError(str(p), None, str(exc)) from None
+
+
+def read_instance(path: str | os.PathLike[str]) -> Instance:
+    """Read and validate an instance file (SPEC 4).
+
+    Raises
+    ------
+    InstanceFileError
+        Invalid JSON, missing or wrongly shaped arrays, NaN/inf, n < 1, unknown format or
+        version; the message names the file and the field.
+    """
+    p = Path(path)
+    return instance_from_dict(_load_json(p), p)
+
+
+def read_solution_meetings(path: str | os.PathLike[str]) -> Any:
+    """The ``meetings`` of a solve-result file (SPEC 5), unvalidated (the verifier judges)."""
+    p = Path(path)
+    doc = _load_json(p)
+    if isinstance(doc, list):  # a bare list of meetings is accepted too
+        return doc
+    if not isinstance(doc, dict):
+        raise InstanceFileError(str(p), None, "the top level must be a JSON object")
+    if "meetings" not in doc:
+        raise InstanceFileError(str(p), "meetings", "is missing")
+    if doc["meetings"] is None:
+        raise InstanceFileError(str(p), "meetings", f"is null (the result's status is {doc.get('status')!r})")
+    return doc["meetings"]

@@ -1,0 +1,111 @@
+"""Run one solver on one problem and turn its answer into a verified :class:`SolveRecord`.
+
+This is the single place where a solver's claim meets the verifier: the record's cost is
+always the verifier's, a solution that breaks a rule becomes status ``invalid``, and a
+claim of infeasibility on a feasible instance is ``invalid`` too.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import traceback
+from typing import Any
+
+from orderbench.instance import Instance
+from orderbench.problems import ProblemKind, make_problem
+from orderbench.registry import make_solver
+from orderbench.solution import SolverResult, SolveRecord, Status
+from orderbench.verify import verify
+
+log = logging.getLogger(__name__)
+
+#: A claimed bound may exceed the verified cost by this relative amount before the record
+#: is flagged (solvers with integer-scaled costs or MILP tolerances round a little).
+BOUND_TOLERANCE_REL = 1e-6
+
+
+def record_from_result(
+    instance: Instance,
+    problem: str | ProblemKind,
+    solver_name: str,
+    result: SolverResult,
+    *,
+    runtime_s: float,
+    seed: int,
+    time_limit_s: float | None,
+    options: dict[str, Any] | None = None,
+) -> SolveRecord:
+    """Verify a solver's result and build the SPEC 5 record."""
+    kind = str(ProblemKind(problem))
+    status = Status(result.status)
+    cost = None
+    meetings = None
+    message = result.message
+    bound = result.bound
+    if status.has_solution:
+        assert result.solution is not None
+        meetings = result.solution.to_list()
+        verdict = verify(instance, kind, result.solution)
+        if verdict.ok:
+            cost = verdict.cost
+        else:
+            status, message = Status.INVALID, f"verifier: {verdict.violation}"
+    elif status is Status.INFEASIBLE:
+        prob = make_problem(instance, kind)
+        if prob.is_feasible():
+            status, message = Status.INVALID, "solver claims infeasible, but the instance is feasible"
+    if cost is not None and bound is not None and bound > cost * (1 + BOUND_TOLERANCE_REL) + 1e-12:
+        status = Status.INVALID
+        message = f"claimed bound {bound!r} exceeds the verified cost {cost!r}"
+    if status is Status.OPTIMAL and bound is None and cost is not None:
+        bound = cost
+    return SolveRecord(
+        instance=instance.name, problem=kind, solver=solver_name, status=str(status),
+        cost=cost, bound=bound, meetings=meetings, runtime_s=float(runtime_s), seed=int(seed),
+        time_limit_s=time_limit_s, message=message, stats=dict(result.stats),
+        options=dict(options or {}),
+    )
+
+
+def solve(
+    instance: Instance,
+    problem: str | ProblemKind,
+    solver: str | Any,
+    *,
+    time_limit_s: float = 60.0,
+    seed: int = 0,
+    options: dict[str, Any] | None = None,
+) -> SolveRecord:
+    """Solve ``instance`` for ``problem`` with ``solver`` (a name or a solver object).
+
+    Exceptions raised by the solver become status ``error`` with the exception text; the
+    time is wall-clock time of the solver's ``solve`` call.
+    """
+    kind = str(ProblemKind(problem))
+    if isinstance(solver, str):
+        solver = make_solver(solver, kind, **(options or {}))
+    name = getattr(solver, "name", type(solver).__name__)
+    params = solver.get_params() if hasattr(solver, "get_params") else {}
+    prob = make_problem(instance, kind)
+    start = time.perf_counter()
+    try:
+        result = solver.solve(prob, time_limit_s=time_limit_s, seed=seed)
+    except Exception as exc:  # the record says what went wrong; the caller goes on
+        runtime = time.perf_counter() - start
+        log.debug("solver %s raised:\n%s", name, traceback.format_exc())
+        return SolveRecord(
+            instance=instance.name, problem=kind, solver=name, status=str(Status.ERROR),
+            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
+            time_limit_s=time_limit_s, message=f"{type(exc).__name__}: {exc}", options=params,
+        )
+    runtime = time.perf_counter() - start
+    if not isinstance(result, SolverResult):
+        return SolveRecord(
+            instance=instance.name, problem=kind, solver=name, status=str(Status.INVALID),
+            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
+            time_limit_s=time_limit_s, message=f"solve() returned {type(result).__name__}, "
+            "not a SolverResult", options=params,
+        )
+    return record_from_result(instance, kind, name, result, runtime_s=runtime, seed=seed,
+                              time_limit_s=time_limit_s, options=params)

@@ -1,0 +1,143 @@
+"""The solver contract that built-ins and plug-ins follow.
+
+A solver is a class whose constructor only stores its options (as attributes of the same
+names, as in scikit-learn), so that options can be listed with :meth:`get_params`, stored
+with results and the solver pickled and sent to a worker process.  It declares what it can
+do in :class:`SolverTags` and solves one problem object at a time::
+
+    class MySolver(BaseSolver):
+        name = "my-solver"
+        tags = SolverTags(problems=frozenset({"no-propagation"}), exact=False)
+
+        def __init__(self, restarts: int = 10):
+            self.restarts = restarts
+
+        def _solve(self, problem, *, time_limit_s, seed):
+            ...
+            return SolverResult(Status.FEASIBLE, Solution.from_order(order))
+"""
+
+from __future__ import annotations
+
+import inspect
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+from orderbench.problems import Problem, ProblemKind
+from orderbench.solution import Solution, SolverResult, Status
+
+
+@dataclass(frozen=True)
+class SolverTags:
+    """What a solver can do; the conformance kit chooses its checks from these.
+
+    Attributes
+    ----------
+    problems : frozenset of str
+        Problem kinds supported ("no-propagation", "propagation").
+    exact : bool
+        Proves optimality (given time); exact solvers are checked against brute force.
+    deterministic : bool
+        The same seed gives the same solution.
+    anytime : bool
+        Returns its best solution so far when the time limit is hit.
+    returns_bound : bool
+        Reports a proven lower bound.
+    optional_dependencies : tuple of str
+        Import names of packages the solver needs beyond the core dependencies.
+    max_n : int or None
+        Largest n the solver is meant for (larger instances are refused or slow).
+    """
+
+    problems: frozenset[str]
+    exact: bool
+    deterministic: bool = True
+    anytime: bool = False
+    returns_bound: bool = False
+    optional_dependencies: tuple[str, ...] = ()
+    max_n: int | None = None
+
+    def __post_init__(self) -> None:
+        probs = frozenset(str(ProblemKind(p)) for p in self.problems)
+        if not probs:
+            raise ValueError("SolverTags.problems must name at least one problem")
+        object.__setattr__(self, "problems", probs)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "problems": sorted(self.problems),
+            "exact": self.exact,
+            "deterministic": self.deterministic,
+            "anytime": self.anytime,
+            "returns_bound": self.returns_bound,
+            "optional_dependencies": list(self.optional_dependencies),
+            "max_n": self.max_n,
+        }
+
+
+@runtime_checkable
+class Solver(Protocol):
+    """Protocol of a solver: ``name``, ``tags``, ``get_params()`` and ``solve()``."""
+
+    name: ClassVar[str]
+    tags: ClassVar[SolverTags]
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor options and their current values."""
+        ...
+
+    def solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        """Solve ``problem`` within ``time_limit_s`` seconds using ``seed`` for randomness."""
+        ...
+
+
+class BaseSolver(ABC):
+    """Convenience base: parameter listing, ``repr``, and the trivial cases of ``solve``.
+
+    Subclasses implement :meth:`_solve`; :meth:`solve` first answers instances that are
+    infeasible (with the reason) or have one agent, so every solver handles them alike.
+    """
+
+    name: ClassVar[str] = ""
+    tags: ClassVar[SolverTags]
+    #: A version string stored with results; bump when the algorithm changes.
+    version: ClassVar[str] = "1"
+
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        sig = inspect.signature(cls.__init__)
+        return [
+            p.name for p in sig.parameters.values()
+            if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        ]
+
+    def get_params(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def set_params(self, **params: Any) -> BaseSolver:
+        valid = set(self._param_names())
+        for key, value in params.items():
+            if key not in valid:
+                raise ValueError(f"{type(self).__name__} has no option {key!r}; options: {sorted(valid)}")
+            setattr(self, key, value)
+        return self
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({args})"
+
+    def solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        if str(problem.kind) not in self.tags.problems:
+            raise ValueError(f"solver {self.name!r} does not solve {problem.kind} problems")
+        if time_limit_s <= 0:
+            raise ValueError(f"time_limit_s must be positive, got {time_limit_s}")
+        if not problem.is_feasible():
+            return SolverResult(Status.INFEASIBLE, message=problem.infeasibility_reason() or "")
+        if problem.n == 1:
+            return SolverResult(Status.OPTIMAL, Solution(()), bound=0.0, objective=0.0)
+        return self._solve(problem, time_limit_s=time_limit_s, seed=seed)
+
+    @abstractmethod
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        """Solve a feasible problem with n >= 2 (the cases :meth:`solve` leaves over)."""
