@@ -12,3 +12,18 @@ Layout:
 """
 
 BUILTIN_SOLVERS: dict[str, list[str]] = {}
+
+
+def _register(name: str, target: str) -> None:
+    """Append a class to a name's list (several problems may share one name)."""
+    BUILTIN_SOLVERS.setdefault(name, []).append(target)
+
+
+# Problem B (SPEC 3): solvers/propagation/.
+for _name, _target in (
+    ("exact-dp", "solvers.propagation.exact_dp:PropagationExactDP"),
+    ("greedy", "solvers.propagation.greedy:PropagationGreedy"),
+    ("greedy-lookahead", "solvers.propagation.greedy:PropagationGreedyLookahead"),
+    ("local-search", "solvers.propagation.local_search:PropagationLocalSearch"),
+):
+    _register(_name, _target)

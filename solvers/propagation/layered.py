@@ -1,0 +1,149 @@
+"""Exact best informers for a fixed informee order: a shortest path through layers.
+
+For an informee order ``j_1 .. j_{n-1}`` (SPEC 3 notes) step k can use any informer already
+informed, ``i in {0, j_1, .., j_{k-1}}`` with ``can_meet[i, j_k]``; layer k holds those
+points ``u_{i j_k}``.  The cheapest polyline from the origin through one point per layer is
+a shortest path in a layered DAG:
+
+    F[1, 0] = ||u_{0 j_1}||
+    F[k, a] = min_b  F[k-1, b] + ||u_{a j_k} - u_{b j_{k-1}}||
+
+with ``a`` ranging over the informers of layer k and ``b`` over those of layer k-1.  The
+optimum for the order is ``min_a F[n-1, a]``; it costs O(n^3) distance evaluations.
+
+The table is kept row by row (row k-1 in code is step k), so a caller that changes the order
+from position p onwards re-evaluates only rows p.. (:func:`layered_suffix`), and may stop
+early as soon as a row's minimum exceeds a cutoff (costs only grow along the path).
+Rows hold garbage for agents that are not informers of that layer; only informers are read.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from solvers.propagation.common import MeetingArrays, Sequence
+
+
+@numba.njit(cache=True)
+def layered_suffix(points, can_meet, order, base, out, start, cutoff):  # pragma: no cover - numba
+    """Fill rows ``start..`` of ``out`` for ``order``; row ``start-1`` is read from ``base``.
+
+    Returns the optimal cost of the order, or ``inf`` if some row's minimum exceeds
+    ``cutoff`` (then later rows are not written) or a layer has no usable informer.
+    """
+    m = order.shape[0]
+    inf = np.inf
+    for k in range(start, m):
+        jk = order[k]
+        rowmin = inf
+        if k == 0:
+            v = inf
+            if can_meet[0, jk]:
+                v = math.hypot(points[0, jk, 0], points[0, jk, 1])
+            out[0, 0] = v
+            rowmin = v
+        else:
+            jp = order[k - 1]
+            prev = base if k == start else out
+            for ai in range(k + 1):
+                a = 0 if ai == 0 else order[ai - 1]
+                if not can_meet[a, jk]:
+                    out[k, a] = inf
+                    continue
+                x = points[a, jk, 0]
+                y = points[a, jk, 1]
+                best = inf
+                for bi in range(k):
+                    b = 0 if bi == 0 else order[bi - 1]
+                    fb = prev[k - 1, b]
+                    if fb < best:
+                        d = fb + math.hypot(x - points[b, jp, 0], y - points[b, jp, 1])
+                        best = min(best, d)
+                out[k, a] = best
+                rowmin = min(rowmin, best)
+        if rowmin > cutoff:
+            return inf
+    best = inf
+    for ai in range(m):
+        a = 0 if ai == 0 else order[ai - 1]
+        best = min(best, out[m - 1, a])
+    return best
+
+
+@numba.njit(cache=True)
+def backtrack(points, can_meet, order, table):  # pragma: no cover - numba
+    """The informer of every step on a shortest path of a complete ``table``."""
+    m = order.shape[0]
+    informers = np.zeros(m, dtype=np.int64)
+    inf = np.inf
+    best = inf
+    arg = 0
+    for ai in range(m):
+        a = 0 if ai == 0 else order[ai - 1]
+        if table[m - 1, a] < best:
+            best = table[m - 1, a]
+            arg = a
+    informers[m - 1] = arg
+    for k in range(m - 1, 0, -1):
+        a = informers[k]
+        jk = order[k]
+        jp = order[k - 1]
+        x = points[a, jk, 0]
+        y = points[a, jk, 1]
+        best = inf
+        arg = 0
+        # The same expression, in the same order, as in layered_suffix: the argmin is exact.
+        for bi in range(k):
+            b = 0 if bi == 0 else order[bi - 1]
+            fb = table[k - 1, b]
+            if fb < best:
+                d = fb + math.hypot(x - points[b, jp, 0], y - points[b, jp, 1])
+                if d < best:
+                    best = d
+                    arg = b
+        informers[k - 1] = arg
+    return informers
+
+
+def new_table(n: int) -> NDArray[np.float64]:
+    """An empty layer table for n agents (rows = steps, columns = informers)."""
+    return np.full((max(n - 1, 1), n), np.inf)
+
+
+def best_informers(arrays: MeetingArrays, order: NDArray[np.int64]) -> Sequence | None:
+    """The cheapest informers for ``order`` and their cost; None if the order is infeasible.
+
+    An order is infeasible when some informee comes before every agent it can meet.
+    """
+    order = np.ascontiguousarray(order, dtype=np.int64)
+    table = new_table(arrays.n)
+    cost = layered_suffix(arrays.points, arrays.can_meet, order, table, table, 0, np.inf)
+    if not math.isfinite(cost):
+        return None
+    informers = backtrack(arrays.points, arrays.can_meet, order, table)
+    return Sequence(order.copy(), informers, float(cost))
+
+
+def repair_order(arrays: MeetingArrays, order: NDArray[np.int64]) -> NDArray[np.int64]:
+    """A feasible order close to ``order``: informees that nobody informed can meet yet are
+    postponed until one of their possible informers is informed.
+
+    Requires a connected can-meet graph (then the loop always makes progress).
+    """
+    pending = [int(j) for j in order]
+    informed = {0}
+    out: list[int] = []
+    while pending:
+        for idx, j in enumerate(pending):
+            if any(arrays.can_meet[i, j] for i in informed):
+                out.append(j)
+                informed.add(j)
+                del pending[idx]
+                break
+        else:
+            raise ValueError("no pending informee can be reached: the can-meet graph is disconnected")
+    return np.array(out, dtype=np.int64)
