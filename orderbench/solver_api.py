@@ -19,10 +19,11 @@ do in :class:`SolverTags` and solves one problem object at a time::
 
 from __future__ import annotations
 
+import copy
 import inspect
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol, Self, TypeVar, runtime_checkable
 
 from orderbench.problems import Problem, ProblemKind
 from orderbench.solution import Solution, SolverResult, Status
@@ -63,6 +64,10 @@ class SolverTags:
         if not probs:
             raise ValueError("SolverTags.problems must name at least one problem")
         object.__setattr__(self, "problems", probs)
+
+    def supports(self, problem: str | ProblemKind) -> bool:
+        """Whether ``problem`` (a kind or its name) is among :attr:`problems`."""
+        return str(ProblemKind(problem)) in self.problems
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -127,6 +132,10 @@ class BaseSolver(ABC):
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"{type(self).__name__}({args})"
 
+    def clone(self) -> Self:
+        """A new solver of the same class with (deep copies of) the same options."""
+        return clone(self)
+
     def solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
         if str(problem.kind) not in self.tags.problems:
             raise ValueError(f"solver {self.name!r} does not solve {problem.kind} problems")
@@ -141,3 +150,40 @@ class BaseSolver(ABC):
     @abstractmethod
     def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
         """Solve a feasible problem with n >= 2 (the cases :meth:`solve` leaves over)."""
+
+
+SolverT = TypeVar("SolverT")
+
+
+def constructor_params(cls: type) -> list[str]:
+    """Names of the options a solver class's constructor takes (``self`` and ``*args`` /
+    ``**kwargs`` excluded): the keys its :meth:`~Solver.get_params` must return."""
+    sig = inspect.signature(cls.__init__)
+    return [
+        p.name for p in sig.parameters.values()
+        if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    ]
+
+
+def clone(solver: SolverT) -> SolverT:
+    """A fresh solver of the same class, built from deep copies of ``solver.get_params()``.
+
+    This is the operation the protocol's "constructor only stores options" rule makes
+    possible: a benchmark harness clones a configured solver for every job, so no state
+    of one solve leaks into the next, and stores ``get_params()`` with the result.
+
+    Raises
+    ------
+    TypeError
+        If the solver has no ``get_params`` or its constructor rejects what
+        ``get_params`` returned (the constructor does not store its options as given).
+    """
+    get_params = getattr(solver, "get_params", None)
+    if not callable(get_params):
+        raise TypeError(f"{type(solver).__name__} has no get_params(): it cannot be cloned")
+    params = copy.deepcopy(get_params())
+    try:
+        return type(solver)(**params)
+    except TypeError as exc:
+        raise TypeError(f"{type(solver).__name__}(**get_params()) failed ({exc}): the "
+                        "constructor must take exactly the options get_params() returns") from None
