@@ -274,8 +274,12 @@ def check_deterministic(solver: Any, kind: ProblemKind, settings: KitSettings) -
     again = solve_instance(solver, first_inst, kind, time_limit_s=tl, seed=5)
     fresh = solve_instance(clone(solver), first_inst, kind, time_limit_s=tl, seed=5)
     findings = Findings()
-    hint = (" (a solver that stops on wall-clock time depends on machine speed: stop on an "
-            "iteration budget, or set tags.deterministic=False)")
+    if solver.tags.anytime:
+        hint = (" (a solver that stops on wall-clock time depends on machine speed: stop on "
+                "an iteration budget, or set tags.deterministic=False)")
+    else:
+        hint = (" (draw every random choice from numpy.random.default_rng(seed), never from "
+                "global random state, and keep no state between solves)")
     for label, run in (("solving it again after another instance", again),
                        ("a fresh clone", fresh)):
         if (run.status, run.meetings) != (first.status, first.meetings):

@@ -1,0 +1,85 @@
+"""``orderbench check-solver``: run the conformance kit on a registered or file solver."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from orderbench.problems import PROBLEM_KINDS
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "check-solver", help="run the conformance kit on a solver",
+        description="Run the conformance checks of orderbench.testing on a solver and print a "
+                    "pass/fail table with the reason of every failure.  Exit status 1 when a "
+                    "check fails.")
+    p.add_argument("solver", metavar="NAME",
+                   help="registered solver name, or path/to/module.py:ClassName")
+    p.add_argument("--problem", choices=PROBLEM_KINDS,
+                   help="check only this problem (default: every problem the solver supports)")
+    p.add_argument("--quick", action="store_true",
+                   help="smaller instances and shorter time limits (a few seconds)")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="solver option (JSON value), may repeat")
+    p.add_argument("--expect-fail", action="append", default=[], metavar="CHECK=REASON",
+                   dest="expect_fail",
+                   help="a known gap: report CHECK (name or name[problem]) as xfail, may repeat")
+    p.add_argument("--check", action="append", default=None, metavar="NAME", dest="checks",
+                   help="run only this check, may repeat")
+    p.add_argument("--json", action="store_true", help="print the reports as JSON")
+    p.set_defaults(func=cmd_check_solver)
+
+
+def _expected(items: list[str]) -> dict[str, str]:
+    from orderbench.errors import OrderbenchError
+
+    out = {}
+    for item in items:
+        check, sep, reason = item.partition("=")
+        if not sep or not check or not reason:
+            raise OrderbenchError(f"--expect-fail must be CHECK=REASON, got {item!r}")
+        out[check] = reason
+    return out
+
+
+def cmd_check_solver(args: argparse.Namespace) -> int:
+    from orderbench.cli.solving import parse_options
+    from orderbench.errors import OrderbenchError
+    from orderbench.registry import find_solver_classes
+    from orderbench.testing import check_solver
+
+    options = parse_options(args.option)
+    expected = _expected(args.expect_fail)
+    targets = find_solver_classes(args.solver)
+    if args.problem is not None:
+        targets = [(e, c) for e, c in targets if args.problem in c.tags.problems]
+        if not targets:
+            raise OrderbenchError(f"solver {args.solver!r} does not solve {args.problem} problems")
+    reports = []
+    for entry, cls in targets:
+        try:
+            solver = cls(**options)
+        except TypeError as exc:
+            raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
+        try:
+            report = check_solver(solver, problem=args.problem, quick=args.quick,
+                                  expected_failed_checks=expected, checks=args.checks)
+        except ValueError as exc:  # unknown check names in --check / --expect-fail
+            raise OrderbenchError(str(exc)) from None
+        reports.append((entry, report))
+        if not args.json:
+            print(f"{report.solver}  [{entry.origin}: {entry.target}]")
+            print(report.format_table())
+            print(report.summary())
+            for o in report.unexpected_passes:
+                print(f"note: {o.check} passed although listed as expected to fail")
+            print()
+    if args.json:
+        print(json.dumps([{"name": e.name, "origin": e.origin, "target": e.target,
+                           **r.to_dict()} for e, r in reports], indent=1))
+    failed = [r for _, r in reports if not r.ok]
+    if failed and not args.json:
+        n = sum(len(r.failures) for r in failed)
+        print(f"FAILED: {n} check(s) failed")
+    return 1 if failed else 0
