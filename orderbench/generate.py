@@ -26,8 +26,9 @@ paper
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +53,7 @@ def _uniform(rng: np.random.Generator, n: int) -> tuple[NDArray, NDArray]:
 
 def _clustered(rng: np.random.Generator, n: int, clusters: int | None = None,
                spread: float = 0.08) -> tuple[NDArray, NDArray]:
-    k = clusters if clusters is not None else max(2, int(round(math.sqrt(n) / 1.5)))
+    k = clusters if clusters is not None else max(2, round(math.sqrt(n) / 1.5))
     if k < 1:
         raise ValueError(f"clustered: clusters must be >= 1, got {k}")
     if not spread > 0:
@@ -73,7 +74,11 @@ def _near_parallel(rng: np.random.Generator, n: int, band_rad: float = 0.01) -> 
 
 
 def _circle_points(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
-    t = 2.0 * rng.random(n) - 1.0  # tan(phi / 4) covers a half turn per sign choice
+    # t = tan(phi / 2) in [-1, 1) covers the right half circle (phi in [-pi/2, pi/2)); the
+    # flip mirrors half of the points to the left half.  The angle density is not uniform
+    # (it varies by a factor 2 over a half turn), which is harmless for a test family and
+    # keeps the file bytes free of libm rounding.
+    t = 2.0 * rng.random(n) - 1.0
     flip = rng.random(n) < 0.5
     denom = 1.0 + t * t
     x = (1.0 - t * t) / denom
@@ -163,4 +168,18 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
                             "generator": f"orderbench.generate/{GENERATOR_VERSION}"}
     if options:
         meta["options"] = {k: options[k] for k in sorted(options)}
-    return Instance.from_arrays(positions, orientations, name=f"{family}-n{n}-s{seed}", meta=meta)
+    return Instance.from_arrays(positions, orientations, name=instance_name(family, n, seed, options),
+                                meta=meta)
+
+
+def instance_name(family: str, n: int, seed: int, options: dict[str, Any] | None = None) -> str:
+    """The generator's name for an instance: ``family-nN-sS``, then ``-keyvalue`` per option.
+
+    Options are part of the name so that instances made with different parameters never
+    share a file name in one directory.
+    """
+    name = f"{family}-n{n}-s{seed}"
+    for key in sorted(options or {}):
+        value = options[key]  # type: ignore[index]
+        name += f"-{key}{value!r}" if isinstance(value, float) else f"-{key}{value}"
+    return name

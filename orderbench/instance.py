@@ -98,9 +98,17 @@ class Instance:
         return self._pairs[1]
 
     def meeting_point(self, i: int, j: int) -> NDArray[np.float64]:
-        """``u_ij``; raises ``ValueError`` when the pair cannot meet."""
+        """``u_ij`` of one pair, computed afresh (bitwise equal to ``meeting_points[i, j]``).
+
+        Raises
+        ------
+        ValueError
+            When the pair cannot meet.
+        """
+        # Lower index first, as in geometry.all_meeting_points, so both give the same bits.
+        a, b = (i, j) if i <= j else (j, i)
         return geometry.meeting_point(
-            self.positions[i], self.orientations[i], self.positions[j], self.orientations[j]
+            self.positions[a], self.orientations[a], self.positions[b], self.orientations[b]
         )
 
     def meeting_place(self, i: int, j: int) -> NDArray[np.float64]:
@@ -132,18 +140,39 @@ class Instance:
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def conditioning(self) -> dict[str, Any]:
-        """Numbers that tell how hard the geometry is (used by ``orderbench info``)."""
+        """Numbers that tell how hard the geometry is (used by ``orderbench info``).
+
+        Returns
+        -------
+        dict
+            ``n``; ``smallest_orientation_gap_rad`` (modulo 2 pi, over all pairs) and
+            ``smallest_orientation_gap_pair``; ``largest_meeting_norm`` (the largest
+            ``|u_ij|`` over pairs that can meet) and ``largest_meeting_norm_pair``;
+            ``cannot_meet``, the pairs ``[i, j]`` (``i < j``) without a meeting point.
+            Values are ``None`` where there is no pair to measure.
+        """
         n = self.n
-        out: dict[str, Any] = {"n": n}
+        out: dict[str, Any] = {
+            "n": n,
+            "smallest_orientation_gap_rad": None,
+            "smallest_orientation_gap_pair": None,
+            "largest_meeting_norm": None,
+            "largest_meeting_norm_pair": None,
+            "cannot_meet": [],
+        }
         if n < 2:
-            out.update(smallest_orientation_gap_rad=None, largest_meeting_norm=None, cannot_meet=[])
             return out
         iu, ju = np.triu_indices(n, k=1)
         gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
         norms = np.hypot(self.meeting_points[iu, ju, 0], self.meeting_points[iu, ju, 1])
         meet = self.can_meet[iu, ju]
-        out["smallest_orientation_gap_rad"] = float(gaps.min())
-        out["largest_meeting_norm"] = float(norms[meet].max()) if meet.any() else None
+        k = int(np.argmin(gaps))
+        out["smallest_orientation_gap_rad"] = float(gaps[k])
+        out["smallest_orientation_gap_pair"] = [int(iu[k]), int(ju[k])]
+        if meet.any():
+            k = int(np.argmax(np.where(meet, norms, -1.0)))
+            out["largest_meeting_norm"] = float(norms[k])
+            out["largest_meeting_norm_pair"] = [int(iu[k]), int(ju[k])]
         out["cannot_meet"] = self.cannot_meet_pairs()
         return out
 

@@ -42,14 +42,26 @@ def dumps_instance(instance: Instance) -> str:
     return json.dumps(instance_to_dict(instance), allow_nan=False) + "\n"
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write a file so that a crash never leaves it half-written."""
+    """Write a file so that a crash never leaves it half-written.
+
+    The bytes are exactly ``text`` in UTF-8 (no newline translation, so a file written on
+    Windows hashes the same), and the file gets the usual ``0o666 & ~umask`` permissions
+    rather than the private ones of a temporary file.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text.encode("utf-8"))
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -69,7 +81,7 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
 
 def _load_json(path: Path) -> Any:
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InstanceFileError(str(path), None, "no such file") from None
     except IsADirectoryError:
@@ -79,26 +91,52 @@ def _load_json(path: Path) -> Any:
     except OSError as exc:
         raise InstanceFileError(str(path), None, f"cannot be read ({exc.strerror})") from None
     try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except _NonFiniteError as exc:
-        raise InstanceFileError(str(path), None, f"contains {exc.args[0]}, which is not a number") from None
+        # NaN / Infinity / -Infinity (which Python's json accepts) become markers, so the
+        # field check below can name the field and entry that holds them.
+        return json.loads(text, parse_constant=_NonFiniteToken)
     except json.JSONDecodeError as exc:
         raise InstanceFileError(str(path), None, f"invalid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except RecursionError:
+        raise InstanceFileError(str(path), None, "invalid JSON (nested too deeply)") from None
 
 
-class _NonFiniteError(ValueError):
-    pass
+class _NonFiniteToken:
+    """A ``NaN``, ``Infinity`` or ``-Infinity`` token of the file (not valid JSON)."""
 
+    __slots__ = ("token",)
 
-def _reject_constant(name: str) -> float:
-    raise _NonFiniteError(name)
+    def __init__(self, token: str) -> None:
+        self.token = token
+
+    def __repr__(self) -> str:
+        return self.token
 
 
 def _number(value: Any) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return None
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer literal beyond float range
+        return None
     return v if math.isfinite(v) else None
+
+
+def _non_finite_path(value: Any, where: str) -> str | None:
+    """Dotted path of the first non-finite number inside ``value``, or None."""
+    if isinstance(value, _NonFiniteToken) or (isinstance(value, float) and not math.isfinite(value)):
+        return where
+    if isinstance(value, dict):
+        items: Any = value.items()
+    elif isinstance(value, list):
+        items = enumerate(value)
+    else:
+        return None
+    for key, item in items:
+        found = _non_finite_path(item, f"{where}.{key}")
+        if found:
+            return found
+    return None
 
 
 def _parse_orientations(path: Path, raw: Any) -> list[float]:
@@ -156,6 +194,10 @@ def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> I
     reference = doc.get("reference", {})
     if not isinstance(reference, dict):
         raise InstanceFileError(str(p), "reference", "must be a JSON object")
+    for key, value in (("meta", meta), ("reference", reference)):
+        bad = _non_finite_path(value, key)
+        if bad:
+            raise InstanceFileError(str(p), bad, "is not a finite number (NaN and Infinity are not JSON)")
     try:
         return Instance.from_arrays(positions, orientations, name=name, meta=meta, reference=reference)
     except ValueError as exc:  # should be unreachable after the checks above
@@ -175,16 +217,31 @@ def read_instance(path: str | os.PathLike[str]) -> Instance:
     return instance_from_dict(_load_json(p), p)
 
 
-def read_solution_meetings(path: str | os.PathLike[str]) -> Any:
-    """The ``meetings`` of a solve-result file (SPEC 5), unvalidated (the verifier judges)."""
+def read_solution_document(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A solve-result file (SPEC 5) as a dict whose ``meetings`` is present and not null.
+
+    A bare JSON list of meetings is accepted too and returned as ``{"meetings": list}``.
+    The meetings themselves are not validated here: the verifier judges them.
+
+    Raises
+    ------
+    InstanceFileError
+        Unreadable file, invalid JSON, a top level that is neither object nor list, or a
+        missing / null ``meetings`` field.
+    """
     p = Path(path)
     doc = _load_json(p)
-    if isinstance(doc, list):  # a bare list of meetings is accepted too
-        return doc
+    if isinstance(doc, list):
+        return {"meetings": doc}
     if not isinstance(doc, dict):
-        raise InstanceFileError(str(p), None, "the top level must be a JSON object")
+        raise InstanceFileError(str(p), None, "the top level must be a JSON object (or a list of meetings)")
     if "meetings" not in doc:
         raise InstanceFileError(str(p), "meetings", "is missing")
     if doc["meetings"] is None:
         raise InstanceFileError(str(p), "meetings", f"is null (the result's status is {doc.get('status')!r})")
-    return doc["meetings"]
+    return doc
+
+
+def read_solution_meetings(path: str | os.PathLike[str]) -> Any:
+    """The ``meetings`` of a solve-result file (SPEC 5), unvalidated (the verifier judges)."""
+    return read_solution_document(path)["meetings"]

@@ -3,13 +3,27 @@
 It uses nothing of any solver: it recomputes each meeting point from the instance
 (:mod:`orderbench.geometry`) and the polyline length in float64 with compensated summation.
 On a violation it names the rule and the step (1-based, as in SPEC 3).
+
+Rules are checked in this order, and the first broken one is reported:
+
+1. ``malformed`` (the whole list is parsed first: a pair of two integers per step);
+2. ``wrong-length`` when there are more than n - 1 meetings (such a list cannot be valid
+   whatever it holds; a shorter list is judged step by step and ends in ``agent-missing``);
+3. step by step, k = 1, 2, ...: ``index-out-of-range``, ``self-meeting``,
+   ``informer-not-agent-0`` (no-propagation only), ``cannot-meet``,
+   ``informer-not-informed``, ``duplicate-informee``;
+4. ``agent-missing`` for the agents never informed (the list was too short).
+
+Facts about the pair itself (indices, geometry) come before facts about the order, so a
+step that names two parallel agents is reported as ``cannot-meet`` wherever it stands.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -67,21 +81,33 @@ class InvalidSolutionError(OrderbenchError):
         super().__init__(f"invalid solution: {violation}")
 
 
+def _is_index(v: Any) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
 def _as_pairs(meetings: Any) -> list[tuple[int, int]] | Violation:
+    """The meetings as integer pairs, or the ``malformed`` violation (step = offending row)."""
     if isinstance(meetings, Solution):
         return list(meetings.meetings)
+    if isinstance(meetings, np.ndarray):
+        if meetings.size == 0:
+            meetings = []
+        elif meetings.ndim != 2 or meetings.shape[1] != 2:
+            return Violation("malformed", None,
+                             f"expected an (m, 2) array of pairs, got shape {meetings.shape}")
+        else:
+            meetings = list(meetings)
     if not isinstance(meetings, (list, tuple)):
         return Violation("malformed", None, f"expected a list of pairs, got {type(meetings).__name__}")
     pairs = []
     for k, m in enumerate(meetings, start=1):
+        if isinstance(m, np.ndarray):
+            m = m.tolist() if m.ndim == 1 else m
         if not isinstance(m, (list, tuple)) or len(m) != 2:
             return Violation("malformed", k, f"expected [informer, informee], got {m!r}")
-        a, b = m
-        for v in (a, b):
-            ok_int = isinstance(v, (int, np.integer)) and not isinstance(v, bool)
-            if not ok_int:
-                return Violation("malformed", k, f"agent indices must be integers, got {m!r}")
-        pairs.append((int(a), int(b)))
+        if not (_is_index(m[0]) and _is_index(m[1])):
+            return Violation("malformed", k, f"agent indices must be integers, got {m!r}")
+        pairs.append((int(m[0]), int(m[1])))
     return pairs
 
 

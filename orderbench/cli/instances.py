@@ -3,7 +3,293 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from orderbench.errors import OrderbenchError
+from orderbench.problems import PROBLEM_KINDS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Filled by the foundation work (generate, info, verify, plot-instance)."""
+    """Add the ``generate``, ``info``, ``verify`` and ``plot-instance`` sub-commands."""
+    from orderbench.generate import FAMILIES
+
+    g = sub.add_parser(
+        "generate", help="write seeded instances of a family",
+        description="Write seeded instance files (SPEC 4). The same family, n, seed and "
+        "options give a byte-identical file on any machine. An existing file with other "
+        "content is never overwritten without --force.")
+    g.add_argument("--family", required=True, choices=tuple(FAMILIES))
+    g.add_argument("--n", type=int, default=None,
+                   help="number of agents (default: the family's default)")
+    g.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    where = g.add_mutually_exclusive_group(required=True)
+    where.add_argument("-o", "--output", metavar="FILE", help="write one instance to FILE")
+    where.add_argument("--out-dir", metavar="DIR",
+                       help="write instances to DIR/<name>.json (name from the generator)")
+    g.add_argument("--count", type=int, default=1, metavar="K",
+                   help="with --out-dir: K instances, seeds S..S+K-1 (default 1)")
+    g.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="family parameter (JSON value), may repeat: clusters, spread "
+                   "(clustered), band_rad (near-parallel), radius (ring), jitter (paper)")
+    g.add_argument("--force", action="store_true",
+                   help="overwrite existing files whose content differs")
+    g.set_defaults(func=cmd_generate)
+
+    i = sub.add_parser(
+        "info", help="describe instance files",
+        description="Size, provenance, content hash and conditioning of instance files: "
+        "the smallest orientation gap, the largest |u_ij|, the pairs that cannot meet and "
+        "which problems are feasible.")
+    i.add_argument("files", nargs="+", metavar="FILE", help="instance file(s)")
+    i.add_argument("--json", action="store_true",
+                   help="print one JSON object per file (JSON Lines)")
+    i.set_defaults(func=cmd_info)
+
+    v = sub.add_parser(
+        "verify", help="check a solution and recompute its cost",
+        description="Check a meeting sequence against every rule of SPEC 2/3 and print the "
+        "cost recomputed by the independent verifier. Exit status 0 when valid, 1 when a "
+        "rule is broken (the rule and step are named), 2 when a file cannot be read.")
+    v.add_argument("instance", metavar="INSTANCE", help="instance file (SPEC 4)")
+    v.add_argument("solution", metavar="SOLUTION",
+                   help="solve-result JSON (SPEC 5; only 'meetings' is needed) or a bare "
+                   "JSON list of [informer, informee] pairs")
+    v.add_argument("--problem", choices=PROBLEM_KINDS, default=None,
+                   help="problem to check against (default: the solution file's 'problem')")
+    v.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    v.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser(
+        "plot-instance", help="draw an instance: workspace and input space",
+        description="Draw the agents with their headings in the workspace and the meeting "
+        "points u_ij in input space, side by side; optionally a solution's input path.")
+    p.add_argument("file", metavar="FILE", help="instance file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="output image: .png, .svg or .pdf")
+    p.add_argument("--solution", metavar="SOLUTION", default=None,
+                   help="also draw this solution's input polyline and the agents' paths")
+    p.add_argument("--dpi", type=int, default=150, help="resolution of .png output (default 150)")
+    p.set_defaults(func=cmd_plot_instance)
+
+
+# --- generate -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _PlannedFile:
+    path: Path
+    text: str
+    name: str
+    n: int
+    state: str  # "new", "unchanged" or "overwrite"
+
+
+def _parse_options(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise OrderbenchError(f"--option must be KEY=VALUE, got {item!r}")
+        try:
+            out[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            raise OrderbenchError(f"--option {key}: {raw!r} is not a JSON value "
+                                  "(numbers as 0.01, strings in double quotes)") from None
+    return out
+
+
+def _plan(path: Path, text: str, name: str, n: int, force: bool) -> _PlannedFile:
+    if path.is_dir():
+        raise OrderbenchError(f"{path}: is a directory")
+    if not path.exists():
+        return _PlannedFile(path, text, name, n, "new")
+    if path.read_bytes() == text.encode("utf-8"):
+        return _PlannedFile(path, text, name, n, "unchanged")
+    if not force:
+        raise OrderbenchError(f"{path}: exists with other content; not overwritten "
+                              "(use --force to replace it)")
+    return _PlannedFile(path, text, name, n, "overwrite")
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """Generate instances; every target is checked before any file is written."""
+    from orderbench.generate import generate
+    from orderbench.instance_io import atomic_write_text, dumps_instance
+
+    if args.count < 1:
+        raise OrderbenchError(f"--count must be >= 1, got {args.count}")
+    if args.output is not None and args.count != 1:
+        raise OrderbenchError("--count needs --out-dir (-o writes a single file)")
+    if args.seed < 0:
+        raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
+    options = _parse_options(args.option)
+    planned = []
+    for seed in range(args.seed, args.seed + args.count):
+        try:
+            instance = generate(args.family, args.n, seed, **options)
+        except ValueError as exc:
+            raise OrderbenchError(str(exc)) from None
+        if args.output is not None:
+            path = Path(args.output)
+        else:
+            path = Path(args.out_dir) / f"{instance.name}.json"
+        planned.append(_plan(path, dumps_instance(instance), instance.name, instance.n, args.force))
+    for item in planned:
+        if item.state != "unchanged":
+            atomic_write_text(item.path, item.text)
+        verb = {"new": "wrote", "overwrite": "overwrote", "unchanged": "unchanged"}[item.state]
+        print(f"{verb:<9} {item.path}  ({item.name}, n = {item.n})")
+    return 0
+
+
+# --- info -----------------------------------------------------------------------------
+
+
+def instance_summary(path: str | Path) -> dict[str, Any]:
+    """Everything ``orderbench info`` reports about one file, as a JSON-ready dict."""
+    from orderbench.instance_io import file_sha256, read_instance
+    from orderbench.problems import make_problem
+
+    instance = read_instance(path)
+    feasible = {}
+    for kind in PROBLEM_KINDS:
+        problem = make_problem(instance, kind)
+        feasible[kind] = {"feasible": problem.is_feasible(), "reason": problem.infeasibility_reason()}
+    cond = instance.conditioning()
+    cond["cannot_meet"] = [list(p) for p in cond["cannot_meet"]]
+    return {
+        "file": str(path),
+        "name": instance.name,
+        "n": instance.n,
+        "family": instance.meta.get("family"),
+        "meta": instance.meta,
+        "file_sha256": file_sha256(path),
+        "content_sha256": instance.content_sha256(),
+        "conditioning": cond,
+        "problems": feasible,
+        "reference": instance.reference,
+    }
+
+
+def _pair(p: list[int] | None) -> str:
+    return "" if p is None else f" (agents {p[0]}, {p[1]})"
+
+
+def _format_summary(s: dict[str, Any]) -> str:
+    c = s["conditioning"]
+    meta = s["meta"]
+    lines = [f"{s['name']}  ({s['file']})"]
+    rows: list[tuple[str, str]] = [("agents (n)", str(s["n"]))]
+    prov = [f"seed {meta['seed']}"] if "seed" in meta else []
+    if "generator" in meta:
+        prov.append(str(meta["generator"]))
+    if "options" in meta:
+        prov.append(json.dumps(meta["options"], sort_keys=True))
+    rows.append(("family", f"{s['family'] or '-'}" + (f" ({', '.join(prov)})" if prov else "")))
+    rows.append(("file sha256", s["file_sha256"]))
+    rows.append(("content sha256", s["content_sha256"]))
+    gap = c["smallest_orientation_gap_rad"]
+    rows.append(("smallest orientation gap",
+                 "-" if gap is None else f"{gap:.6g} rad{_pair(c['smallest_orientation_gap_pair'])}"))
+    norm = c["largest_meeting_norm"]
+    rows.append(("largest |u_ij|",
+                 "-" if norm is None else f"{norm:.6g}{_pair(c['largest_meeting_norm_pair'])}"))
+    bad = c["cannot_meet"]
+    shown = ", ".join(f"{i}-{j}" for i, j in bad[:10]) + (f", ... ({len(bad)} in all)" if len(bad) > 10 else "")
+    rows.append(("pairs that cannot meet", "none" if not bad else shown))
+    for kind, f in s["problems"].items():
+        rows.append((kind, "feasible" if f["feasible"] else f"infeasible: {f['reason']}"))
+    for kind, ref in sorted(s["reference"].items()):
+        rows.append((f"reference {kind}", json.dumps(ref, sort_keys=True)))
+    width = max(len(k) for k, _ in rows)
+    lines += [f"  {k:<{width}}  {v}" for k, v in rows]
+    return "\n".join(lines)
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """Print the summary of each file (all files are read before anything is printed)."""
+    summaries = [instance_summary(f) for f in args.files]
+    for k, s in enumerate(summaries):
+        if args.json:
+            print(json.dumps(s, allow_nan=False))
+        else:
+            print(("\n" if k else "") + _format_summary(s))
+    return 0
+
+
+# --- verify ---------------------------------------------------------------------------
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    """Verify a solution file against an instance; exit 1 on a broken rule."""
+    from orderbench.instance_io import read_instance, read_solution_document
+    from orderbench.verify import InvalidSolutionError, verify
+
+    instance = read_instance(args.instance)
+    doc = read_solution_document(args.solution)
+    problem = args.problem or doc.get("problem")
+    if problem is None:
+        raise OrderbenchError(f"{args.solution}: no 'problem' field; say which with --problem")
+    if not isinstance(problem, str) or problem not in PROBLEM_KINDS:
+        raise OrderbenchError(f"{args.solution}: field 'problem': unknown problem {problem!r} "
+                              f"(choose one of {', '.join(PROBLEM_KINDS)})")
+    if args.problem and doc.get("problem") not in (None, args.problem):
+        print(f"orderbench: warning: {args.solution} is a {doc['problem']} result; "
+              f"checking it as {args.problem}", file=sys.stderr)
+    if doc.get("instance") not in (None, instance.name):
+        print(f"orderbench: warning: {args.solution} is for instance {doc['instance']!r}, "
+              f"not {instance.name!r}", file=sys.stderr)
+    verdict = verify(instance, problem, doc["meetings"])
+    if args.json:
+        out: dict[str, Any] = {"instance": instance.name, "problem": problem, "valid": verdict.ok,
+                               "cost": verdict.cost}
+        if verdict.violation is not None:
+            v = verdict.violation
+            out.update(rule=v.rule, step=v.step, message=v.message)
+        print(json.dumps(out, allow_nan=False))
+        return 0 if verdict.ok else 1
+    if verdict.violation is not None:
+        raise InvalidSolutionError(verdict.violation)
+    line = (f"valid {problem} solution of {instance.name}: {instance.n - 1} meetings, "
+            f"cost {verdict.cost!r}")
+    claimed = doc.get("cost")
+    if isinstance(claimed, (int, float)) and not isinstance(claimed, bool) and claimed != verdict.cost:
+        line += f" (the file says {claimed!r})"
+    print(line)
+    return 0
+
+
+# --- plot-instance --------------------------------------------------------------------
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def cmd_plot_instance(args: argparse.Namespace) -> int:
+    """Draw an instance (and optionally a solution) to an image file."""
+    from orderbench.instance_io import read_instance, read_solution_meetings
+    from orderbench.plots.instance import save_instance_plot
+    from orderbench.solution import Solution
+    from orderbench.verify import InvalidSolutionError, verify
+
+    out = Path(args.output)
+    if out.suffix.lower() not in PLOT_SUFFIXES:
+        raise OrderbenchError(f"{out}: unknown image type {out.suffix or '(none)'!r}; "
+                              f"use one of {', '.join(PLOT_SUFFIXES)}")
+    if args.dpi < 10:
+        raise OrderbenchError(f"--dpi must be >= 10, got {args.dpi}")
+    instance = read_instance(args.file)
+    solution = None
+    if args.solution is not None:
+        meetings = read_solution_meetings(args.solution)
+        # Only a valid sequence has a meaningful path; propagation is the weaker rule set.
+        verdict = verify(instance, "propagation", meetings)
+        if verdict.violation is not None:
+            raise InvalidSolutionError(verdict.violation)
+        solution = Solution.from_pairs(meetings)
+    path = save_instance_plot(instance, out, solution=solution, dpi=args.dpi)
+    print(f"wrote {path}")
+    return 0
