@@ -69,7 +69,8 @@ def cmd_check_solver(args: argparse.Namespace) -> int:
             raise OrderbenchError(str(exc)) from None
         reports.append((entry, report))
         if not args.json:
-            print(f"{report.solver}  [{entry.origin}: {entry.target}]")
+            where = entry.origin if entry.source == "file" else f"{entry.origin}: {entry.target}"
+            print(f"{report.solver}  [{where}]")
             print(report.format_table())
             print(report.summary())
             for o in report.unexpected_passes:

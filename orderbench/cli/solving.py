@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     q = sub.add_parser("solvers", help="list the registered solvers")
     q.add_argument("--json", action="store_true", help="print as JSON")
+    q.add_argument("--file", action="append", default=[], dest="files",
+                   metavar="PATH.py:CLASS", help="also list a solver loaded from a file")
     q.set_defaults(func=cmd_solvers)
 
 
@@ -73,11 +75,26 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:
+    import sys
+    import warnings
+
+    from orderbench.registry import load_file_solver
+
+    # A broken plug-in is a warning, never a crash; print it as one clean line each.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = available_solvers()
+    for w in caught:
+        print(f"orderbench: warning: {w.message}", file=sys.stderr)
+    found += [load_file_solver(spec) for spec in getattr(args, "files", None) or []]
     rows = []
-    for entry, cls in available_solvers():
+    for entry, cls in found:
         tags = cls.tags
-        rows.append({"name": entry.name, "class": entry.target, "origin": entry.origin,
-                     **tags.to_dict()})
+        # A file solver is called by its spec, which the origin column shows in full.
+        name = cls.name if entry.source == "file" else entry.name
+        rows.append({"name": name, "class": entry.target, "origin": entry.origin,
+                     "source": entry.source, "distribution": entry.distribution,
+                     "distribution_version": entry.distribution_version, **tags.to_dict()})
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
