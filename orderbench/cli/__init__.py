@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.instances",
     "orderbench.cli.solving",
     "orderbench.cli.check",
+    "orderbench.cli.benchmark",
 )
 
 

@@ -1,0 +1,291 @@
+"""Jobs and the run matrix: instances x (problem, solver, options) x seeds.
+
+A :class:`Job` is everything a worker process needs to run one solve, and nothing it must
+look up elsewhere: the instance travels as its SPEC 4 document (so a remote Dask worker
+needs no shared file system for instances), the solver as its registry name or file spec.
+Its :attr:`Job.key` identifies the job across runs; the results store keeps one row per
+key, which is what makes ``--resume`` and "every job stored exactly once" work.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from orderbench.errors import OrderbenchError, SolverNotFoundError
+from orderbench.instance import Instance
+from orderbench.instance_io import instance_to_dict
+from orderbench.problems import PROBLEM_KINDS, ProblemKind
+from orderbench.registry import available_solvers, find_solver_class, is_file_spec
+
+log = logging.getLogger(__name__)
+
+
+class HarnessError(OrderbenchError):
+    """A benchmark run cannot be set up or carried out (bad arguments, broken workers)."""
+
+
+def canonical_json(value: Any) -> str:
+    """JSON with sorted keys and no spaces: equal values give equal text (and keys)."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+@dataclass(frozen=True)
+class SolverChoice:
+    """One solver of the run, resolved for one problem.
+
+    Attributes
+    ----------
+    name : str
+        The name results are stored under (the registry name, or the class's ``name``
+        for a file spec).
+    spec : str
+        What a worker passes to :func:`orderbench.registry.find_solver_class`.
+    problem : str
+        The problem kind this choice solves.
+    options : dict
+        Constructor options (JSON values).
+    version : str
+        The class's ``version`` attribute (stored with each result).
+    tags : dict
+        The class's :class:`~orderbench.solver_api.SolverTags` as a dict.
+    """
+
+    name: str
+    spec: str
+    problem: str
+    options: dict[str, Any] = field(default_factory=dict)
+    version: str = "1"
+    tags: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def max_n(self) -> int | None:
+        return self.tags.get("max_n")
+
+    @property
+    def deterministic(self) -> bool:
+        return bool(self.tags.get("deterministic", True))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One solve: an instance, a problem, a solver with options, a seed and a time limit."""
+
+    instance_name: str
+    instance_sha256: str
+    instance_doc: dict[str, Any] = field(repr=False, compare=False)
+    n: int
+    problem: str
+    solver: str
+    solver_spec: str
+    options: dict[str, Any]
+    seed: int
+    time_limit_s: float
+    solver_version: str = "1"
+    instance_path: str = ""
+
+    @property
+    def key(self) -> str:
+        """Stable identity across runs (the store's unique key)."""
+        ident = {
+            "instance": self.instance_name, "sha256": self.instance_sha256,
+            "problem": self.problem, "solver": self.solver, "options": self.options,
+            "seed": self.seed, "time_limit_s": float(self.time_limit_s),
+        }
+        return hashlib.sha256(canonical_json(ident).encode("utf-8")).hexdigest()[:32]
+
+    def label(self) -> str:
+        return f"{self.solver} on {self.instance_name} ({self.problem}, seed {self.seed})"
+
+
+@dataclass(frozen=True)
+class Skip:
+    """A matrix cell that is not run, and why (reported, never silently dropped)."""
+
+    instance_name: str
+    instance_sha256: str
+    n: int
+    problem: str
+    solver: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class InstanceEntry:
+    """An instance of the run with the file it came from."""
+
+    instance: Instance
+    path: str
+
+    @property
+    def sha256(self) -> str:
+        return self.instance.content_sha256()
+
+
+@dataclass
+class Matrix:
+    """The jobs of a run and the cells skipped."""
+
+    jobs: list[Job]
+    skips: list[Skip]
+
+
+def parse_solver_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``SOLVER:KEY=VALUE`` items (VALUE is JSON, else a string) -> ``{solver: {key: value}}``.
+
+    SOLVER may itself be a file spec containing a colon (``path/x.py:Class:key=1``).
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        left, eq, raw = item.partition("=")
+        solver, colon, key = left.rpartition(":")
+        if not eq or not colon or not solver or not key:
+            raise HarnessError(f"--option must be SOLVER:KEY=VALUE, got {item!r}")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        out.setdefault(solver, {})[key] = value
+    return out
+
+
+def _missing_dependencies(cls: type) -> list[str]:
+    deps = getattr(cls.tags, "optional_dependencies", ()) or ()
+    return [d for d in deps if importlib.util.find_spec(d) is None]
+
+
+def _choice(name: str, spec: str, cls: type, problem: str, options: dict[str, Any]) -> SolverChoice:
+    tags = cls.tags.to_dict() if hasattr(cls.tags, "to_dict") else {}
+    return SolverChoice(name=name, spec=spec, problem=problem, options=dict(options),
+                        version=str(getattr(cls, "version", "1")), tags=tags)
+
+
+def resolve_solvers(
+    specs: Sequence[str] | None,
+    problems: Sequence[str],
+    options: dict[str, dict[str, Any]] | None = None,
+) -> tuple[list[SolverChoice], list[str]]:
+    """The solver choices for each problem, and notes on solvers left out.
+
+    Parameters
+    ----------
+    specs : sequence of str or None
+        Registry names or ``path/to/file.py:Class`` specs; None means every registered
+        solver that applies.
+    problems : sequence of str
+        Problem kinds of the run.
+    options : dict, optional
+        ``{solver name or spec: {option: value}}``.
+
+    Raises
+    ------
+    HarnessError
+        A named solver does not exist, or solves none of the requested problems.
+    """
+    options = options or {}
+    choices: list[SolverChoice] = []
+    notes: list[str] = []
+    if specs is None:
+        for problem in problems:
+            for entry, cls in available_solvers(problem):
+                missing = _missing_dependencies(cls)
+                if missing:
+                    notes.append(f"{entry.name} ({problem}) left out: missing {', '.join(missing)}")
+                    continue
+                choices.append(_choice(entry.name, entry.name, cls, problem,
+                                       options.get(entry.name, {})))
+        return choices, notes
+    for spec in specs:
+        found = False
+        for problem in problems:
+            try:
+                entry, cls = find_solver_class(spec, problem)
+            except SolverNotFoundError as exc:
+                if "does not solve" in str(exc):
+                    continue
+                raise HarnessError(str(exc)) from None
+            except (ImportError, AttributeError, SyntaxError) as exc:
+                raise HarnessError(f"solver {spec!r} cannot be loaded: "
+                                   f"{type(exc).__name__}: {exc}") from None
+            found = True
+            missing = _missing_dependencies(cls)
+            if missing:
+                raise HarnessError(f"solver {spec!r} needs {', '.join(missing)}, not installed")
+            name = str(cls.name) if is_file_spec(spec) else entry.name
+            opts = {**options.get(name, {}), **options.get(spec, {})}
+            choices.append(_choice(name, spec, cls, problem, opts))
+        if not found:
+            raise HarnessError(f"solver {spec!r} solves none of the problems {', '.join(problems)}")
+    return choices, notes
+
+
+def build_matrix(
+    instances: Sequence[InstanceEntry],
+    choices: Sequence[SolverChoice],
+    *,
+    seeds: int,
+    time_limit_s: float,
+) -> Matrix:
+    """Every (instance, solver choice, seed) job, and the skipped cells.
+
+    Deterministic solvers (``tags.deterministic``) run seed 0 only: further seeds would
+    repeat the same solve.  A solver whose ``tags.max_n`` is below an instance's n is
+    skipped for it, with the reason recorded.
+    """
+    if seeds < 1:
+        raise HarnessError(f"--seeds must be at least 1, got {seeds}")
+    if not time_limit_s > 0:
+        raise HarnessError(f"--time-limit must be positive, got {time_limit_s}")
+    jobs: list[Job] = []
+    skips: list[Skip] = []
+    for entry in instances:
+        inst = entry.instance
+        sha = entry.sha256
+        doc = instance_to_dict(inst)
+        for choice in choices:
+            if choice.max_n is not None and inst.n > choice.max_n:
+                skips.append(Skip(inst.name, sha, inst.n, choice.problem, choice.name,
+                                  f"n above max_n = {choice.max_n}"))
+                continue
+            for seed in range(1 if choice.deterministic else seeds):
+                jobs.append(Job(
+                    instance_name=inst.name, instance_sha256=sha, instance_doc=doc, n=inst.n,
+                    problem=choice.problem, solver=choice.name, solver_spec=choice.spec,
+                    options=dict(choice.options), seed=seed, time_limit_s=float(time_limit_s),
+                    solver_version=choice.version, instance_path=entry.path,
+                ))
+    keys = [j.key for j in jobs]
+    if len(set(keys)) != len(keys):
+        raise HarnessError("two jobs of the run are identical (an instance or solver listed "
+                           "twice?); each job must be unique")
+    return Matrix(jobs, skips)
+
+
+def shuffled(jobs: Sequence[Job], seed: int) -> list[Job]:
+    """The jobs in a random order drawn from ``seed`` (the schedule is recorded by its seed).
+
+    A shuffled order keeps slow drifts of the machine (thermal, other load) from always
+    hitting the same solver.
+    """
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(jobs))
+    return [jobs[i] for i in order]
+
+
+def check_problems(problems: Sequence[str] | None) -> list[str]:
+    """Validated problem kinds (both when None)."""
+    if not problems:
+        return list(PROBLEM_KINDS)
+    out = []
+    for p in problems:
+        try:
+            out.append(str(ProblemKind(p)))
+        except ValueError:
+            raise HarnessError(f"unknown problem {p!r}; choose from {', '.join(PROBLEM_KINDS)}") from None
+    return list(dict.fromkeys(out))

@@ -1,0 +1,267 @@
+"""One benchmark run: resolve instances and solvers, build and shuffle the matrix, run the
+jobs on an executor and store each outcome as it arrives.
+
+:func:`run_benchmark` is what ``orderbench run`` calls; tests and scripts call it directly.
+"""
+
+from __future__ import annotations
+
+import glob
+import logging
+import secrets
+import sys
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+from orderbench.harness.jobs import (
+    HarnessError,
+    InstanceEntry,
+    build_matrix,
+    check_problems,
+    resolve_solvers,
+    shuffled,
+)
+from orderbench.harness.local import JobOutcome, LocalExecutor, WorkerSettings
+from orderbench.harness.metadata import run_metadata
+from orderbench.harness.store import ResultStore
+from orderbench.instance_io import read_instance
+
+log = logging.getLogger(__name__)
+
+#: The default instance set of ``orderbench run`` with no arguments.
+DEFAULT_INSTANCES = "instances/quick"
+#: Default per-job time limit: most quick-suite jobs finish far sooner; exact solvers on
+#: the largest quick instances may use it, which keeps the default run to a few minutes.
+DEFAULT_TIME_LIMIT_S = 10.0
+DEFAULT_RESULTS_DIR = "results"
+
+
+@dataclass
+class RunConfig:
+    """Everything ``orderbench run`` takes.
+
+    Attributes
+    ----------
+    instances : list of str
+        Instance files, directories (every ``*.json`` inside) or glob patterns; empty
+        means :data:`DEFAULT_INSTANCES`.
+    problems : list of str
+        Problem kinds; empty means both.
+    solvers : list of str or None
+        Solver names or file specs; None means every registered solver that applies.
+    options : dict
+        ``{solver: {option: value}}``.
+    time_limit_s, seeds, workers :
+        Per-job limit, number of seeds (non-deterministic solvers), parallel jobs.
+    executor : str
+        ``"local"`` or ``"dask"`` (then ``scheduler`` is the address).
+    results_dir : str
+        Directory of the store and the report.
+    resume : bool
+        Skip jobs already in the store (without it, stored jobs are re-run and replaced).
+    schedule_seed : int or None
+        Seed of the shuffled order; None draws one (and records it).
+    settings : WorkerSettings
+        Threads, memory cap, grace, warm-up.
+    progress : bool
+        Show a progress bar on stderr.
+    """
+
+    instances: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    solvers: list[str] | None = None
+    options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    seeds: int = 1
+    workers: int = 2
+    executor: str = "local"
+    scheduler: str | None = None
+    results_dir: str = DEFAULT_RESULTS_DIR
+    resume: bool = False
+    schedule_seed: int | None = None
+    settings: WorkerSettings = field(default_factory=WorkerSettings)
+    progress: bool = True
+
+
+@dataclass
+class RunSummary:
+    """What a run did, for the closing line and the ``runs`` table."""
+
+    run_id: int
+    results_dir: str
+    jobs_in_matrix: int
+    jobs_run: int
+    jobs_already_stored: int
+    cells_skipped: int
+    status_counts: dict[str, int]
+    wall_s: float
+    schedule_seed: int
+    interrupted: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    def line(self) -> str:
+        """One clean summary line."""
+        counts = ", ".join(f"{v} {k}" for k, v in sorted(self.status_counts.items())) or "nothing"
+        extra = []
+        if self.jobs_already_stored:
+            extra.append(f"{self.jobs_already_stored} already stored")
+        if self.cells_skipped:
+            extra.append(f"{self.cells_skipped} cells skipped as n > max_n")
+        more = f" ({'; '.join(extra)})" if extra else ""
+        verb = "interrupted after" if self.interrupted else "ran"
+        return (f"orderbench run: {verb} {self.jobs_run} jobs in {self.wall_s:.1f} s: "
+                f"{counts}{more}; results in {self.results_dir}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def find_instance_files(patterns: Sequence[str]) -> list[Path]:
+    """Instance files from files, directories and glob patterns (sorted, unique).
+
+    Raises
+    ------
+    HarnessError
+        A pattern matches nothing (the default set is looked up next to the package too).
+    """
+    if not patterns:
+        default = Path(DEFAULT_INSTANCES)
+        if not default.is_dir():
+            beside_package = Path(__file__).resolve().parents[2] / DEFAULT_INSTANCES
+            if beside_package.is_dir():
+                default = beside_package
+        if not default.is_dir():
+            raise HarnessError(f"no default instance set at {DEFAULT_INSTANCES}/; "
+                               "give --instances PATH_OR_GLOB")
+        patterns = [str(default)]
+    files: list[Path] = []
+    for pattern in patterns:
+        p = Path(pattern)
+        if p.is_dir():
+            found = sorted(p.glob("*.json"))
+        elif p.is_file():
+            found = [p]
+        else:
+            found = sorted(Path(x) for x in glob.glob(pattern, recursive=True) if Path(x).is_file())
+        if not found:
+            raise HarnessError(f"--instances {pattern}: no instance files found")
+        files.extend(found)
+    return list(dict.fromkeys(f.resolve() for f in files))
+
+
+def load_instances(files: Sequence[Path]) -> list[InstanceEntry]:
+    """Read every file (an unreadable one stops the run with its file and field named)."""
+    entries = []
+    for f in files:
+        entries.append(InstanceEntry(read_instance(f), str(f)))
+    return entries
+
+
+def _progress_bar(total: int, enabled: bool):
+    if not enabled or total == 0:
+        return None
+    from tqdm import tqdm
+
+    # delay: runs that end within a few seconds show no bar at all.
+    return tqdm(total=total, unit="job", file=sys.stderr, delay=3.0, dynamic_ncols=True,
+                leave=False)
+
+
+def _make_executor(config: RunConfig):
+    if config.executor == "local":
+        log_dir = Path(config.results_dir) / "logs"
+        return LocalExecutor(config.workers, config.settings, log_dir=log_dir)
+    if config.executor == "dask":
+        if not config.scheduler:
+            raise HarnessError("--executor dask needs --scheduler ADDRESS")
+        from orderbench.harness.dask_executor import DaskExecutor
+
+        return DaskExecutor(config.scheduler, config.settings)
+    raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
+
+
+def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) -> RunSummary:
+    """Run the matrix of ``config``, storing every outcome as it finishes.
+
+    Raises
+    ------
+    HarnessError, InstanceFileError
+        Bad instances, solvers or settings (before any job runs).
+    """
+    t0 = time.perf_counter()
+    argv = list(command_line if command_line is not None else sys.argv)
+    problems = check_problems(config.problems)
+    entries = load_instances(find_instance_files(config.instances))
+    choices, notes = resolve_solvers(config.solvers, problems, config.options)
+    if not choices:
+        raise HarnessError("no solvers to run: none is registered for "
+                           f"{', '.join(problems)} (see `orderbench solvers`)")
+    matrix = build_matrix(entries, choices, seeds=config.seeds, time_limit_s=config.time_limit_s)
+    schedule_seed = secrets.randbelow(2**31) if config.schedule_seed is None else int(config.schedule_seed)
+
+    store = ResultStore(config.results_dir)
+    try:
+        stored = store.stored_keys() if config.resume else set()
+        todo = [j for j in matrix.jobs if j.key not in stored]
+        schedule = shuffled(todo, schedule_seed)
+        solvers_meta = {f"{c.name} ({c.problem})": {"name": c.name, "spec": c.spec,
+                        "problem": c.problem, "version": c.version, "options": c.options,
+                        "tags": c.tags} for c in choices}
+        settings = {
+            "executor": config.executor, "scheduler": config.scheduler,
+            "workers": config.workers, "threads_per_job": config.settings.threads,
+            "memory_limit_mb": config.settings.memory_limit_mb,
+            "grace_s": config.settings.grace_s, "grace_rule": "2 s + 10% of the limit",
+            "warmup": config.settings.warmup, "time_limit_s": config.time_limit_s,
+            "seeds": config.seeds, "problems": problems, "resume": config.resume,
+            "instances": [e.path for e in entries],
+        }
+        meta = run_metadata(solvers=solvers_meta, settings=settings, command_line=argv,
+                            schedule_seed=schedule_seed)
+        run_id = store.start_run(" ".join(argv), schedule_seed, meta)
+        store.add_instances(entries)
+        store.add_skips(run_id, matrix.skips)
+        for note in notes:
+            log.warning("%s", note)
+        counts: Counter[str] = Counter()
+        summary = RunSummary(run_id, str(config.results_dir), len(matrix.jobs), 0,
+                             len(matrix.jobs) - len(todo), len(matrix.skips), {}, 0.0,
+                             schedule_seed, notes=notes)
+        bar = _progress_bar(len(schedule), config.progress)
+        try:
+            if schedule:
+                with _make_executor(config) as executor:
+                    for outcome in executor.run(schedule):
+                        _store(store, run_id, outcome, counts)
+                        if bar is not None:
+                            bar.update(1)
+                            bar.set_postfix_str(_postfix(counts), refresh=False)
+        except KeyboardInterrupt:
+            summary.interrupted = True
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+            summary.jobs_run = sum(counts.values())
+            summary.status_counts = dict(counts)
+            summary.wall_s = time.perf_counter() - t0
+            store.finish_run(run_id, summary.to_dict())
+    finally:
+        store.close()
+    return summary
+
+
+def _store(store: ResultStore, run_id: int, outcome: JobOutcome, counts: Counter[str]) -> None:
+    store.add_outcome(run_id, outcome)
+    status = str(outcome.record["status"])
+    counts[status] += 1
+    if status in ("invalid", "error"):
+        log.info("%s: %s: %s", outcome.job.label(), status, outcome.record.get("message", ""))
+
+
+def _postfix(counts: Counter[str]) -> str:
+    return " ".join(f"{k}={v}" for k, v in sorted(counts.items()))
+

@@ -1,0 +1,47 @@
+"""All figures of a results store, written to files (what ``orderbench plot`` does)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from orderbench.harness.reference import reference_table, with_references
+from orderbench.plots.gap_vs_n import plot_gap_vs_n
+from orderbench.plots.profiles import plot_performance_profile
+from orderbench.plots.runtime_vs_n import plot_runtime_vs_n
+from orderbench.report.load import load_results
+from orderbench.report.profiles import performance_profile
+
+
+def write_benchmark_figures(results_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
+                            fmt: str = "png") -> list[Path]:
+    """Per problem kind: runtime and cost performance profiles, gap vs n, runtime vs n.
+
+    Files: ``profile_runtime_<problem>``, ``profile_cost_<problem>``, ``gap_vs_n_<problem>``,
+    ``runtime_vs_n_<problem>`` with the given extension.
+    """
+    data = load_results(results_dir)
+    jobs = with_references(data.jobs, reference_table(data.jobs, data.instances))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for problem, g in jobs.groupby("problem", sort=True):
+        figures = {}
+        for measure in ("runtime", "cost"):
+            fig = Figure(figsize=(6, 4), layout="constrained")
+            plot_performance_profile(performance_profile(g, measure), fig.subplots(),
+                                     measure=measure, title=f"{problem}: {measure} profile")
+            figures[f"profile_{measure}_{problem}"] = fig
+        fig = Figure(figsize=(6, 4), layout="constrained")
+        plot_gap_vs_n(g, fig.subplots(), title=f"{problem}: gap vs n")
+        figures[f"gap_vs_n_{problem}"] = fig
+        fig = Figure(figsize=(6, 4), layout="constrained")
+        plot_runtime_vs_n(g, fig.subplots(), title=f"{problem}: runtime vs n")
+        figures[f"runtime_vs_n_{problem}"] = fig
+        for name, fig in figures.items():
+            path = out / f"{name}.{fmt}"
+            fig.savefig(path, dpi=120)
+            written.append(path)
+    return written

@@ -1,0 +1,45 @@
+"""Dolan-Moré performance profiles: one step curve per solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+
+
+def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
+                             measure: str = "runtime", title: str | None = None) -> Axes:
+    """Draw ``rho_s(tau)`` for each solver of a profile table.
+
+    Parameters
+    ----------
+    profile : DataFrame
+        Rows ``solver, tau, fraction`` of one problem kind
+        (:func:`orderbench.report.profiles.performance_profile`).
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure if None.
+    measure : str
+        "runtime" or "cost" (axis label only).
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4))
+    tau_max = float(profile["tau"].max()) if len(profile) else 2.0
+    tau_max = max(tau_max * 1.5, 2.0)
+    for solver, g in profile.groupby("solver", sort=True):
+        taus = np.concatenate([[1.0], g["tau"].to_numpy(), [tau_max]])
+        fracs = g["fraction"].to_numpy()
+        steps = np.concatenate([[0.0 if g["tau"].iloc[0] > 1.0 else fracs[0]], fracs, [fracs[-1]]])
+        ax.step(taus, steps, where="post", label=str(solver))
+    ax.set_xscale("log")
+    ax.set_xlim(1.0, tau_max)
+    ax.set_ylim(0.0, 1.02)
+    what = "runtime" if measure == "runtime" else "cost"
+    ax.set_xlabel(f"τ ({what} within a factor τ of the best)")
+    ax.set_ylabel("fraction of instances")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return ax

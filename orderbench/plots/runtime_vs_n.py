@@ -1,0 +1,69 @@
+"""Runtime against n on log-log axes, with each solver's fitted growth exponent."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+
+from orderbench.harness.reference import SOLVED_STATUSES
+
+#: Runtimes below this are timer noise and would distort the fit.
+FIT_FLOOR_S = 1e-3
+
+
+@dataclass(frozen=True)
+class GrowthFit:
+    """``t ~ c * n**exponent`` fitted by least squares on log t vs log n."""
+
+    exponent: float
+    coefficient: float
+    points: int
+
+
+def fit_growth_exponent(n: np.ndarray, runtime_s: np.ndarray) -> GrowthFit | None:
+    """Least-squares slope of ``log t`` on ``log n`` (None with fewer than 2 distinct n)."""
+    n = np.asarray(n, dtype=np.float64)
+    t = np.maximum(np.asarray(runtime_s, dtype=np.float64), FIT_FLOOR_S)
+    keep = np.isfinite(n) & np.isfinite(t) & (n > 0)
+    n, t = n[keep], t[keep]
+    if len(np.unique(n)) < 2:
+        return None
+    slope, intercept = np.polyfit(np.log(n), np.log(t), 1)
+    return GrowthFit(float(slope), float(np.exp(intercept)), int(len(n)))
+
+
+def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
+                      title: str | None = None) -> Axes:
+    """Median runtime of solved jobs per n and solver, with the fitted exponent in the legend.
+
+    Parameters
+    ----------
+    jobs : DataFrame
+        Jobs of one problem kind with columns ``solver, n, status, wall_s``.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4))
+    solved = jobs[jobs["status"].isin(SOLVED_STATUSES)]
+    for solver, g in solved.groupby("solver", sort=True):
+        med = g.groupby("n")["wall_s"].median().clip(lower=FIT_FLOOR_S)
+        fit = fit_growth_exponent(g["n"].to_numpy(), g["wall_s"].to_numpy())
+        label = f"{solver} (t ∝ n^{fit.exponent:.2f})" if fit else str(solver)
+        (line,) = ax.plot(med.index, med.to_numpy(), marker="o", label=label)
+        if fit:
+            ns = np.array([med.index.min(), med.index.max()], dtype=float)
+            ax.plot(ns, fit.coefficient * ns ** fit.exponent, ls=":", color=line.get_color())
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("n (agents)")
+    ax.set_ylabel("median runtime of solved jobs (s)")
+    ax.grid(True, which="both", alpha=0.3)
+    if len(solved):
+        ax.legend(fontsize="small")
+    if title:
+        ax.set_title(title)
+    return ax

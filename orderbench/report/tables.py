@@ -1,0 +1,135 @@
+"""The report's tables: per solver and problem, and per instance size.
+
+Definitions (also in docs/harness.md):
+
+- **solved**: status ``optimal``, ``feasible`` or ``infeasible`` (the solver gave a verified
+  answer); **proven**: ``optimal`` or ``infeasible``.
+- **gap**: ``cost / best_known - 1`` over the jobs with a verified cost
+  (:mod:`orderbench.harness.reference`); mean and max in percent.
+- **sgm runtime**: shifted geometric mean of the wall time, ``exp(mean(log(t + s))) - s``
+  with shift ``s = 1 s``; an unsolved job (timeout, error, invalid) counts at its time limit.
+- **wins**: per (instance, problem), the solver with the lowest cost wins (costs within the
+  relative tolerance tie, and the tie goes to the lower median runtime); on an infeasible
+  instance the fastest solver that proves it wins.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from orderbench.harness.reference import (
+    ABS_TOL,
+    PROVEN_STATUSES,
+    REL_TOL,
+    SOLVED_STATUSES,
+)
+
+#: Shift of the shifted geometric mean, in seconds.
+SGM_SHIFT_S = 1.0
+
+SUMMARY_COLUMNS = ["problem", "solver", "jobs", "solved", "proven", "timeout", "error", "invalid",
+                   "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
+BY_SIZE_COLUMNS = ["problem", "solver", "n", "jobs", "solved", "proven", "mean_gap_pct",
+                   "max_gap_pct", "sgm_runtime_s"]
+
+
+def shifted_geometric_mean(values: np.ndarray | list[float], shift: float = SGM_SHIFT_S) -> float:
+    """``exp(mean(log(v + shift))) - shift``; NaN for no values."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return math.nan
+    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+
+
+def charged_runtime(jobs: pd.DataFrame) -> pd.Series:
+    """Wall time of solved jobs; the time limit for the others (what the sgm averages)."""
+    solved = jobs["status"].isin(SOLVED_STATUSES)
+    return jobs["wall_s"].where(solved, jobs["time_limit_s"]).astype(float)
+
+
+def win_counts(jobs: pd.DataFrame) -> pd.Series:
+    """Wins per (problem, solver) as defined in the module docstring."""
+    wins: dict[tuple[str, str], int] = {}
+    for _, case in jobs.groupby(["instance", "instance_sha256", "problem"], sort=False):
+        problem = case["problem"].iloc[0]
+        per_solver = []
+        for solver, g in case.groupby("solver", sort=True):
+            costs = g.loc[g["status"].isin(("optimal", "feasible")), "cost"].dropna()
+            infeasible = bool((g["status"] == "infeasible").any())
+            per_solver.append((solver, float(costs.min()) if len(costs) else math.inf,
+                               infeasible, float(g["wall_s"].median())))
+        contenders = [p for p in per_solver if math.isfinite(p[1])]
+        if contenders:
+            best = min(p[1] for p in contenders)
+            tied = [p for p in contenders if p[1] <= best * (1 + REL_TOL) + ABS_TOL]
+        else:
+            tied = [p for p in per_solver if p[2]]
+        if not tied:
+            continue
+        winner = min(tied, key=lambda p: (p[3], p[0]))
+        wins[(problem, winner[0])] = wins.get((problem, winner[0]), 0) + 1
+    return pd.Series(wins, dtype="int64")
+
+
+def _group_stats(g: pd.DataFrame) -> dict[str, float | int]:
+    gaps = g["gap"].dropna()
+    finite = gaps[np.isfinite(gaps)]
+    return {
+        "jobs": int(len(g)),
+        "solved": int(g["status"].isin(SOLVED_STATUSES).sum()),
+        "proven": int(g["status"].isin(PROVEN_STATUSES).sum()),
+        "mean_gap_pct": float(100 * gaps.mean()) if len(gaps) and len(finite) == len(gaps) else
+        (math.inf if len(gaps) else math.nan),
+        "max_gap_pct": float(100 * gaps.max()) if len(gaps) else math.nan,
+        "sgm_runtime_s": shifted_geometric_mean(charged_runtime(g).to_numpy()),
+    }
+
+
+def summary_table(jobs: pd.DataFrame, skips: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per (problem, solver): the numbers of :data:`SUMMARY_COLUMNS`.
+
+    ``jobs`` must carry a ``gap`` column (:func:`orderbench.harness.reference.with_references`).
+    """
+    wins = win_counts(jobs)
+    rows = []
+    for (problem, solver), g in jobs.groupby(["problem", "solver"], sort=True):
+        row = {"problem": problem, "solver": solver, **_group_stats(g)}
+        for status in ("timeout", "error", "invalid"):
+            row[status] = int((g["status"] == status).sum())
+        row["wins"] = int(wins.get((problem, solver), 0))
+        row["skipped"] = 0
+        rows.append(row)
+    table = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+    if skips is not None and len(skips):
+        counts = skips.groupby(["problem", "solver"]).size()
+        for (problem, solver), k in counts.items():
+            hit = (table["problem"] == problem) & (table["solver"] == solver)
+            if hit.any():
+                table.loc[hit, "skipped"] = int(k)
+            else:
+                extra = {c: 0 for c in SUMMARY_COLUMNS}
+                extra.update(problem=problem, solver=solver, skipped=int(k), mean_gap_pct=math.nan,
+                             max_gap_pct=math.nan, sgm_runtime_s=math.nan)
+                table = pd.concat([table, pd.DataFrame([extra])], ignore_index=True)
+    return table.sort_values(["problem", "solver"], kind="stable").reset_index(drop=True)
+
+
+def by_size_table(jobs: pd.DataFrame) -> pd.DataFrame:
+    """Per (problem, solver, n): the numbers of :data:`BY_SIZE_COLUMNS`."""
+    rows = [{"problem": p, "solver": s, "n": int(n), **_group_stats(g)}
+            for (p, s, n), g in jobs.groupby(["problem", "solver", "n"], sort=True)]
+    return pd.DataFrame(rows, columns=BY_SIZE_COLUMNS)
+
+
+def skipped_table(skips: pd.DataFrame) -> pd.DataFrame:
+    """Skipped cells grouped by (problem, solver, reason), with the instances' n range."""
+    if skips is None or not len(skips):
+        return pd.DataFrame(columns=["problem", "solver", "reason", "cells", "n_range"])
+    rows = []
+    for (p, s, reason), g in skips.groupby(["problem", "solver", "reason"], sort=True):
+        rows.append({"problem": p, "solver": s, "reason": reason, "cells": int(len(g)),
+                     "n_range": f"{int(g['n'].min())}..{int(g['n'].max())}"})
+    return pd.DataFrame(rows)

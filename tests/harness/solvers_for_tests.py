@@ -1,0 +1,127 @@
+"""Solvers for the harness tests: one correct, several deliberately bad, two for timing.
+
+Loaded by file spec (``tests/harness/solvers_for_tests.py:ClassName``), so the registry is left
+alone.  Its file name does not start with ``test_``, so pytest collects nothing from it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+from orderbench.brute_force import brute_force
+from orderbench.solution import Solution, SolverResult, Status
+from orderbench.solver_api import BaseSolver, SolverTags
+
+BOTH = frozenset({"no-propagation", "propagation"})
+
+
+class TinyExact(BaseSolver):
+    """Correct: brute force, proven optimal (n <= 7)."""
+
+    name = "tiny-exact"
+    tags = SolverTags(problems=BOTH, exact=True, returns_bound=True, max_n=7)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        opt = brute_force(problem.instance, problem.kind)
+        return SolverResult(Status.OPTIMAL, opt.solution, bound=opt.cost, objective=opt.cost)
+
+
+class InOrder(BaseSolver):
+    """Correct but naive: agent 0 informs 1, 2, ..., n-1 in index order (no-propagation)."""
+
+    name = "in-order"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def __init__(self, sleep_s: float = 0.0):
+        self.sleep_s = sleep_s
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class BusyLoop(BaseSolver):
+    """Burns CPU for ``seconds`` (the parallel-throughput benchmark), then answers in order."""
+
+    name = "busy-loop"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def __init__(self, seconds: float = 1.0):
+        self.seconds = seconds
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        end = time.perf_counter() + self.seconds
+        x = 0
+        while time.perf_counter() < end:
+            x += 1
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)),
+                            stats={"iterations": x})
+
+
+class Raises(BaseSolver):
+    name = "bad-raise"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        raise RuntimeError("deliberate failure")
+
+
+class Hangs(BaseSolver):
+    """Ignores its time limit (sleeps far past it)."""
+
+    name = "bad-hang"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        time.sleep(3600)
+        raise AssertionError("unreachable")
+
+
+class Aborts(BaseSolver):
+    name = "bad-abort"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        os.abort()
+
+
+class Hog(BaseSolver):
+    """Allocates without bound (256 MiB at a time) until the memory cap stops it.
+
+    ``numpy.empty`` maps address space without touching it, so the cap (RLIMIT_AS) is hit
+    in milliseconds instead of after seconds of page faults.
+    """
+
+    name = "bad-hog"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import numpy as np
+
+        hoard = []
+        while True:
+            hoard.append(np.empty(32 * 1024 * 1024, dtype=np.float64))
+
+
+class Garbage(BaseSolver):
+    """Returns a 'solution' that informs agent 1 over and over."""
+
+    name = "bad-garbage"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        return SolverResult(Status.FEASIBLE, Solution(((0, 1),) * (problem.n - 1)))
+
+
+class SlowWarmup(BaseSolver):
+    """Hangs only on the tiny warm-up instance (n = 5), answers real jobs at once."""
+
+    name = "bad-warmup"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        if problem.n == 5:
+            time.sleep(3600)
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
