@@ -1,9 +1,11 @@
 """Seeded instance families.
 
 The same (family, n, seed, options) gives a byte-identical instance file on any machine:
-every value is made from ``numpy.random.Generator(PCG64(seed)).random()`` draws with
+every value is made from ``numpy.random.Generator(PCG64(...)).random()`` draws with
 IEEE-exact arithmetic only (+, -, *, /, sqrt), never with libm's sin/cos/exp whose last bit
-may differ between platforms.  Points on circles use the rational parametrisation
+may differ between platforms.  The stream is seeded with ``SeedSequence([crc32(family),
+seed])``, so two families with the same seed do not share draws (with one stream per seed,
+``uniform`` and ``ring`` instances had identical orientations).  Points on circles use the rational parametrisation
 ``((1 - t^2) / (1 + t^2), 2t / (1 + t^2))`` for the same reason.
 
 Families
@@ -26,6 +28,7 @@ paper
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -36,7 +39,8 @@ from numpy.typing import NDArray
 from orderbench.instance import Instance
 
 #: Bumped whenever a family's output changes; recorded in every generated file.
-GENERATOR_VERSION = 1
+#: 2: one random stream per (family, seed) instead of per seed.
+GENERATOR_VERSION = 2
 
 TWO_PI = 2.0 * math.pi
 
@@ -155,7 +159,7 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
         raise ValueError(f"n must be >= 1, got {n}")
     if int(seed) < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
-    rng = np.random.Generator(np.random.PCG64(int(seed)))
+    rng = family_rng(family, int(seed))
     try:
         positions, orientations = fam.make(rng, n, **options)
     except TypeError as exc:
@@ -170,6 +174,12 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
         meta["options"] = {k: options[k] for k in sorted(options)}
     return Instance.from_arrays(positions, orientations, name=instance_name(family, n, seed, options),
                                 meta=meta)
+
+
+def family_rng(family: str, seed: int) -> np.random.Generator:
+    """The random stream of one (family, seed): PCG64 seeded with ``[crc32(family), seed]``."""
+    key = zlib.crc32(family.encode("utf-8"))
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([key, seed])))
 
 
 def instance_name(family: str, n: int, seed: int, options: dict[str, Any] | None = None) -> str:
