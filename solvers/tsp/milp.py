@@ -1,0 +1,400 @@
+"""Exact symmetric TSP by LP cutting planes, reduced-cost fixing and MILP branching.
+
+The formulation has one variable ``x_e in {0, 1}`` per undirected edge, degree constraints
+``x(delta(v)) = 2`` and subtour-elimination constraints ``x(delta(S)) >= 2`` added lazily
+(Dantzig, Fulkerson and Johnson).  An open path from a fixed start is the closed tour on
+the dummy-node matrix of :mod:`solvers.tsp.tours` with the edge (dummy, start) forced.
+
+The algorithm, in the order it runs:
+
+1. **Upper bound.** A short iterated local search gives a tour (the warm start and the
+   incumbent).
+2. **Cutting planes on the LP relaxation** over a sparse edge set (nearest neighbours and the
+   incumbent's edges): solve the LP (HiGHS dual simplex through ``scipy.optimize.linprog``),
+   separate violated subtour constraints (components on the support graph, Stoer-Wagner
+   phase cuts on fractional points, :mod:`solvers.tsp.separation`), add them to a pool that is
+   never emptied, and re-solve; when no cut is violated, price every edge of the complete
+   graph with the LP duals and add those with negative reduced cost (column generation).
+3. **Bound and fixing.** For any duals (``pi`` free on degree rows, ``y >= 0`` on cuts) the
+   Lagrangian value ``2 sum(pi) + 2 sum(y) + sum_e min(0, r_e)`` is a lower bound on every
+   tour, computed here from the duals over all edges, so it is valid whatever the LP's
+   tolerances; and a tour using edge e costs at least that bound plus ``r_e``.  Edges with
+   ``r_e > UB - LB`` are therefore fixed to 0: what remains is typically 2-4 edges per node.
+4. **Branching only if needed.** If the LP optimum is already one integral tour it is
+   optimal.  Otherwise the MILP on the remaining edges, with the whole cut pool, is solved by
+   PuLP (CBC, or HiGHS); subtours of integer solutions are cut off and the MILP re-solved,
+   warm-started from the incumbent, until the MILP optimum is one tour.
+
+On timeout the incumbent is returned with the best lower bound proven so far.
+
+References
+----------
+G. Dantzig, R. Fulkerson, S. Johnson, "Solution of a large-scale traveling-salesman
+problem", Operations Research 2(4), 1954.  D. Applegate, R. Bixby, V. Chvátal, W. Cook,
+*The Traveling Salesman Problem: A Computational Study*, Princeton, 2006 (ch. 12, edge
+elimination by reduced cost).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pulp
+from numpy.typing import NDArray
+from scipy.optimize import linprog
+from scipy.sparse import csr_matrix
+
+from solvers.tsp.local_search import iterated_local_search, neighbour_lists
+from solvers.tsp.separation import CUT_VIOLATION, components, normalise, separate_fractional
+from solvers.tsp.tours import (
+    TspResult,
+    check_distance_matrix,
+    check_start,
+    dummy_matrix,
+    order_length,
+    path_to_tour,
+    rotate_tour,
+    tour_length,
+    tour_to_path,
+)
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("cbc", "highs")
+#: Relative optimality gap asked of the MILP solver (its default, 1e-4 for HiGHS, is too loose
+#: to reproduce TSPLIB optima exactly).
+MIP_GAP_REL = 1e-9
+#: Slack on reduced-cost fixing, in units of the mean edge length: guards the float rounding
+#: of the reduced costs (each a sum of a few dozen duals).
+FIXING_SLACK = 1e-7
+#: Nearest neighbours per node in the initial LP edge set.
+LP_NEIGHBOURS = 8
+
+
+def highs_available() -> bool:
+    """HiGHS is usable through PuLP (the ``highspy`` package is installed)."""
+    try:
+        import highspy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass
+class _EdgeSet:
+    """The LP's edges (i < j) with an index matrix for look-ups."""
+
+    m: int
+    ei: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, np.int64))
+    ej: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, np.int64))
+
+    def __post_init__(self) -> None:
+        self.index = np.full((self.m, self.m), -1, dtype=np.int64)
+
+    def add(self, i: NDArray[np.int64], j: NDArray[np.int64]) -> int:
+        a, b = np.minimum(i, j), np.maximum(i, j)
+        keep = (a != b) & (self.index[a, b] < 0)
+        a, b = a[keep], b[keep]
+        if a.size:
+            code = np.unique(a * self.m + b)
+            a, b = code // self.m, code % self.m
+            start = self.ei.size
+            self.ei = np.concatenate([self.ei, a])
+            self.ej = np.concatenate([self.ej, b])
+            self.index[a, b] = self.index[b, a] = np.arange(start, start + a.size)
+        return int(a.size)
+
+
+@dataclass
+class _LpState:
+    """The last LP solution and its duals."""
+
+    x: NDArray[np.float64]
+    pi: NDArray[np.float64]
+    y: NDArray[np.float64]
+
+
+def _tour_edges(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    return tour, np.roll(tour, -1)
+
+
+def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: list[NDArray[np.bool_]],
+              fixed_mask: NDArray[np.bool_]) -> _LpState | None:
+    m, ne = edges.m, edges.ei.size
+    c = cost[edges.ei, edges.ej]
+    rows = np.concatenate([edges.ei, edges.ej])
+    cols = np.concatenate([np.arange(ne), np.arange(ne)])
+    a_eq = csr_matrix((np.ones(2 * ne), (rows, cols)), shape=(m, ne))
+    a_ub = None
+    b_ub = None
+    if pool:
+        memb = np.array(pool)
+        cross = memb[:, edges.ei] != memb[:, edges.ej]
+        a_ub = -csr_matrix(cross.astype(np.float64))
+        b_ub = -2.0 * np.ones(len(pool))
+    lb = np.where(fixed_mask[edges.ei, edges.ej], 1.0, 0.0)
+    bounds = np.stack([lb, np.ones(ne)], axis=1)
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=2.0 * np.ones(m), bounds=bounds,
+                  method="highs-ds")
+    if res.status != 0:
+        log.debug("LP not solved: %s", res.message)
+        return None
+    y = np.zeros(len(pool)) if not pool else np.maximum(0.0, -np.asarray(res.ineqlin.marginals))
+    return _LpState(np.asarray(res.x), np.asarray(res.eqlin.marginals), y)
+
+
+def _reduced_costs(cost: NDArray[np.float64], pool: list[NDArray[np.bool_]],
+                   pi: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``r_ij = c_ij - pi_i - pi_j - sum_{S: ij crosses S} y_S`` for every pair (dense)."""
+    r = cost - pi[:, None] - pi[None, :]
+    if pool:
+        memb = np.array(pool, dtype=np.float64)
+        a = memb.T @ y
+        q = (memb * y[:, None]).T @ memb
+        r = r - (a[:, None] + a[None, :] - 2.0 * q)
+    return r
+
+
+def _lagrangian_bound(r: NDArray[np.float64], pi: NDArray[np.float64], y: NDArray[np.float64],
+                      fixed_mask: NDArray[np.bool_]) -> float:
+    """Lower bound on every tour from duals (pi free, y >= 0) and their reduced costs."""
+    iu, ju = np.triu_indices(r.shape[0], k=1)
+    ru = r[iu, ju]
+    fixed = fixed_mask[iu, ju]
+    return float(2.0 * pi.sum() + 2.0 * y.sum() + ru[fixed].sum()
+                 + np.minimum(ru[~fixed], 0.0).sum())
+
+
+def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
+    adj: list[list[int]] = [[] for _ in range(m)]
+    for a, b in zip(ei.tolist(), ej.tolist()):
+        adj[a].append(b)
+        adj[b].append(a)
+    order = [0]
+    prev, cur = -1, 0
+    for _ in range(m - 1):
+        nxt = adj[cur][0] if adj[cur][0] != prev else adj[cur][1]
+        order.append(nxt)
+        prev, cur = cur, nxt
+    return np.array(order, dtype=np.int64)
+
+
+class _HiGHSWarm(pulp.HiGHS):  # type: ignore[misc, valid-type]
+    """PuLP's HiGHS interface with a MIP start (PuLP 3.3's interface has none)."""
+
+    def callSolver(self, lp: pulp.LpProblem) -> None:
+        import highspy
+
+        values = [v.varValue if v.varValue is not None else 0.0 for v in lp.variables()]
+        if any(values):
+            sol = highspy.HighsSolution()
+            sol.col_value = values
+            sol.value_valid = True
+            lp.solverModel.setSolution(sol)
+        lp.solverModel.run()
+
+
+def _milp_solver(backend: str, time_limit_s: float) -> pulp.LpSolver:
+    limit = max(0.05, float(time_limit_s))
+    if backend == "highs":
+        return _HiGHSWarm(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL, threads=1)
+    return pulp.PULP_CBC_CMD(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL, warmStart=True,
+                             threads=1)
+
+
+@dataclass
+class _MilpOutcome:
+    tour: NDArray[np.int64] | None
+    bound: float | None
+    solved: bool
+
+
+def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
+                fixed_mask: NDArray[np.bool_], pool: list[NDArray[np.bool_]],
+                incumbent: NDArray[np.int64], backend: str, time_limit_s: float) -> _MilpOutcome:
+    """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``."""
+    m = cost.shape[0]
+    prob = pulp.LpProblem("tsp", pulp.LpMinimize)
+    in_tour = np.zeros((m, m), dtype=bool)
+    ta, tb = _tour_edges(incumbent)
+    in_tour[ta, tb] = in_tour[tb, ta] = True
+    xs = []
+    for k, (a, b) in enumerate(zip(ei.tolist(), ej.tolist())):
+        # cat=LpBinary would reset the bounds to [0, 1] and drop the forced edges.
+        v = pulp.LpVariable(f"x{k}", lowBound=1 if fixed_mask[a, b] else 0, upBound=1,
+                            cat=pulp.LpInteger)
+        v.setInitialValue(1 if in_tour[a, b] else 0)
+        xs.append(v)
+    prob += pulp.LpAffineExpression([(x, float(cost[a, b])) for x, a, b in zip(xs, ei, ej)])
+    incident: list[list[pulp.LpVariable]] = [[] for _ in range(m)]
+    for x, a, b in zip(xs, ei.tolist(), ej.tolist()):
+        incident[a].append(x)
+        incident[b].append(x)
+    for v in range(m):
+        prob += pulp.LpAffineExpression([(x, 1.0) for x in incident[v]]) == 2, f"deg{v}"
+    for k, cut in enumerate(pool):
+        cross = np.nonzero(cut[ei] != cut[ej])[0]
+        prob += pulp.LpAffineExpression([(xs[e], 1.0) for e in cross]) >= 2, f"cut{k}"
+    prob.solve(_milp_solver(backend, time_limit_s))
+    status = pulp.LpStatus[prob.status]
+    values = np.array([x.varValue if x.varValue is not None else 0.0 for x in xs])
+    chosen = values > 0.5
+    optimal = status == "Optimal" and prob.sol_status == pulp.LpSolutionOptimal
+    if not chosen.any() or prob.sol_status not in (pulp.LpSolutionOptimal,
+                                                   pulp.LpSolutionIntegerFeasible):
+        return _MilpOutcome(None, None, False)
+    obj = float(sum(cost[a, b] for a, b in zip(ei[chosen], ej[chosen])))
+    comps = components(m, ei[chosen], ej[chosen])
+    if len(comps) > 1:
+        pool.extend(normalise(c) for c in comps if not c[0])
+        return _MilpOutcome(None, obj * (1 - MIP_GAP_REL) if optimal else None, False)
+    tour = _order_from_edges(m, ei[chosen], ej[chosen])
+    return _MilpOutcome(tour, obj * (1 - MIP_GAP_REL) if optimal else None, optimal)
+
+
+def solve_tsp_milp(
+    dist: NDArray[np.float64],
+    start: int | None = 0,
+    *,
+    time_limit_s: float,
+    rng: np.random.Generator,
+    backend: str = "cbc",
+    heuristic_time_s: float | None = None,
+) -> TspResult:
+    """Optimal open path from ``start`` (closed tour for ``start=None``), proven.
+
+    Parameters
+    ----------
+    dist : ndarray, shape (n, n)
+        Symmetric float64 distances (never rounded: the LP works on ``dist`` divided by its
+        mean incumbent edge, for conditioning only).
+    start : int or None
+        First node of an open path, or None for a closed tour.
+    time_limit_s : float
+        Wall-clock budget for the whole solve.
+    rng : numpy.random.Generator
+        Seeds the heuristic that gives the first incumbent.
+    backend : {"cbc", "highs"}
+        MILP solver behind PuLP for the branching stage.
+    heuristic_time_s : float, optional
+        Time for the first incumbent (default: 0.2 s + 4 ms per node, at most 15 % of the limit).
+
+    Returns
+    -------
+    TspResult
+        ``optimal=True`` with ``lower_bound`` (the optimum up to the MILP's 1e-9 relative
+        gap) when proven; otherwise the incumbent with the best proven lower bound.
+    """
+    t_start = time.perf_counter()
+    deadline = t_start + time_limit_s
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "highs" and not highs_available():
+        raise ValueError("backend 'highs' needs the highspy package")
+    d = check_distance_matrix(dist)
+    n = d.shape[0]
+    check_start(n, start)
+    if start is None:
+        cost = d
+        fixed = np.zeros((n, n), dtype=bool)
+    else:
+        cost = dummy_matrix(d, start, 0.0)
+        fixed = np.zeros((n + 1, n + 1), dtype=bool)
+        fixed[n, start] = fixed[start, n] = True
+    m = cost.shape[0]
+    stats: dict[str, float | int] = {"lp_rounds": 0, "cuts": 0, "milp_solves": 0}
+
+    def finish(tour: NDArray[np.int64], bound: float | None, optimal: bool) -> TspResult:
+        order = rotate_tour(tour, 0) if start is None else tour_to_path(tour, start, n)
+        length = order_length(d, order, start)
+        if bound is not None:
+            bound = min(bound, length)
+        stats["runtime_s"] = round(time.perf_counter() - t_start, 4)
+        return TspResult(order, length, bound, optimal, dict(stats))
+
+    if m <= 3:  # a single tour exists
+        tour = np.arange(m, dtype=np.int64)
+        return finish(tour, tour_length(cost, tour), True)
+
+    h_time = heuristic_time_s if heuristic_time_s is not None else min(
+        0.2 + 0.004 * n, 0.15 * time_limit_s)
+    heur = iterated_local_search(d, start, time_limit_s=max(h_time, 1e-3), rng=rng)
+    incumbent = (np.array(heur.order, dtype=np.int64) if start is None
+                 else path_to_tour(heur.order, n))
+    ub = tour_length(cost, incumbent)
+    stats["heuristic_s"] = round(time.perf_counter() - t_start, 4)
+    if ub <= 0.0:
+        return finish(incumbent, 0.0, True)
+    scale = ub / m
+    c = cost / scale
+    ub_c = ub / scale
+
+    edges = _EdgeSet(m)
+    nb = neighbour_lists(c, LP_NEIGHBOURS)
+    edges.add(np.repeat(np.arange(m), nb.shape[1]), nb.ravel())
+    edges.add(*_tour_edges(incumbent))
+    fi, fj = np.nonzero(np.triu(fixed))
+    edges.add(fi, fj)
+    pool: list[NDArray[np.bool_]] = []
+    best_lb = -np.inf
+    best_r: NDArray[np.float64] | None = None
+    lp: _LpState | None = None
+    while time.perf_counter() < deadline:
+        lp = _solve_lp(c, edges, pool, fixed)
+        stats["lp_rounds"] += 1
+        if lp is None:
+            break
+        cuts = separate_fractional(m, edges.ei, edges.ej, lp.x)
+        if cuts:
+            pool.extend(cuts)
+            stats["cuts"] += len(cuts)
+            continue
+        r = _reduced_costs(c, pool, lp.pi, lp.y)
+        lb = _lagrangian_bound(r, lp.pi, lp.y, fixed)
+        if lb > best_lb:
+            best_lb, best_r = lb, r
+        iu, ju = np.nonzero(np.triu(r < -1e-9, k=1) & (edges.index < 0))
+        if iu.size == 0:
+            break
+        worst = np.argsort(r[iu, ju])[: max(2 * m, 50)]
+        edges.add(iu[worst], ju[worst])
+    stats["lp_edges"] = int(edges.ei.size)
+    stats["lp_s"] = round(time.perf_counter() - t_start, 4)
+    bound = best_lb * scale if best_r is not None else None
+    if best_r is None or lp is None:
+        return finish(incumbent, bound, False)
+    if best_lb >= ub_c * (1 - MIP_GAP_REL):
+        return finish(incumbent, bound, True)
+    x = lp.x
+    if np.all(np.minimum(x, 1 - x) < 1e-9):  # integral LP optimum with no violated cut
+        chosen = x > 0.5
+        if len(components(m, edges.ei[chosen], edges.ej[chosen])) == 1:
+            tour = _order_from_edges(m, edges.ei[chosen], edges.ej[chosen])
+            return finish(tour, bound, True)
+    keep = np.triu(best_r <= (ub_c - best_lb) + FIXING_SLACK, k=1) | np.triu(fixed)
+    ta, tb = _tour_edges(incumbent)
+    keep[np.minimum(ta, tb), np.maximum(ta, tb)] = True
+    ki, kj = np.nonzero(keep)
+    stats["milp_edges"] = int(ki.size)
+    while True:
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0.05:
+            break
+        out = _solve_milp(c, ki, kj, fixed, pool, incumbent, backend, remaining)
+        stats["milp_solves"] += 1
+        if out.tour is not None:
+            length = tour_length(cost, out.tour)
+            if length < ub:
+                ub, incumbent = length, out.tour
+        if out.bound is not None:
+            # Every tour shorter than the incumbent uses only kept edges, so the MILP's
+            # optimum bounds the problem (capped by the incumbent itself).
+            bound = max(bound if bound is not None else -np.inf, min(out.bound * scale, ub))
+        if out.solved:
+            return finish(incumbent, bound, True)
+        if out.tour is None and out.bound is None:
+            break  # time limit inside the MILP without an improving tour
+    return finish(incumbent, bound, False)
