@@ -1,0 +1,63 @@
+"""Small solvers that keep or break one part of the contract, for the kit's own tests."""
+
+from __future__ import annotations
+
+from orderbench.brute_force import brute_force
+from orderbench.problems import Problem
+from orderbench.solution import Solution, SolverResult, Status
+from orderbench.solver_api import BaseSolver, SolverTags
+
+
+class Exhaustive(BaseSolver):
+    """Exact by enumeration (wraps orderbench.brute_force), with its optimum as bound."""
+
+    name = "test-exhaustive"
+    tags = SolverTags(problems=frozenset({"no-propagation", "propagation"}), exact=True,
+                      returns_bound=True, max_n=6)
+
+    def __init__(self, note: str = "") -> None:
+        self.note = note
+
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        opt = brute_force(problem.instance, problem.kind)
+        assert opt.solution is not None and opt.cost is not None
+        return SolverResult(Status.OPTIMAL, opt.solution, bound=opt.cost, objective=opt.cost)
+
+
+class WrongExact(Exhaustive):
+    """Claims optimality, but from n = 5 on swaps the last two meetings of agent 0."""
+
+    name = "test-wrong-exact"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=True, max_n=6)
+
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        result = super()._solve(problem, time_limit_s=time_limit_s, seed=seed)
+        order = result.solution.informees
+        if len(order) >= 4:
+            order[-1], order[-2] = order[-2], order[-1]
+        return SolverResult(Status.OPTIMAL, Solution.from_order(order))
+
+
+class BoastfulHeuristic(WrongExact):
+    """The same wrong answers, tagged as a heuristic (that still claims optimality)."""
+
+    name = "test-boastful"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=False, max_n=6)
+
+
+class ReturnsDict(BaseSolver):
+    """``solve`` returns a plain dict instead of a SolverResult."""
+
+    name = "test-returns-dict"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=False)
+
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        return {"status": "feasible", "meetings": [[0, j] for j in range(1, problem.n)]}  # type: ignore[return-value]
+
+
+class NeedsMissingPackage(Exhaustive):
+    """Declares an optional dependency that is not installed."""
+
+    name = "test-needs-missing"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=True, max_n=6,
+                      optional_dependencies=("orderbench_no_such_package",))
