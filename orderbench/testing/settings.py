@@ -30,7 +30,7 @@ class KitSettings:
     claims_specs_heuristic : int
         How many of those a heuristic solves for the optimality-claims check.
     anytime_time_limit_s : float
-        Time limit of ordinary checks for anytime solvers (which may use all of it).
+        Time limit of ordinary checks for anytime heuristics (which may use all of it).
     time_limit_s : float
         Time limit of ordinary checks for the others (they return when done).
     limit_check_time_limit_s : float
@@ -89,8 +89,13 @@ class KitSettings:
                    limit_check_n_exact={"no-propagation": 100, "propagation": 16})
 
     def solve_time_limit_s(self, tags: SolverTags) -> float:
-        """The time limit ordinary checks give a solver with these tags."""
-        return self.anytime_time_limit_s if tags.anytime else self.time_limit_s
+        """The time limit ordinary checks give a solver with these tags.
+
+        Anytime heuristics may use all of their limit, so they get the short one; exact
+        solvers (anytime or not) stop once they have proved optimality and need the room
+        to do so on every machine, and other heuristics return when done.
+        """
+        return self.anytime_time_limit_s if tags.anytime and not tags.exact else self.time_limit_s
 
     def limit_check_size(self, kind: ProblemKind, tags: SolverTags) -> int:
         """Instance size of the time-limit check for this solver (never above ``max_n``)."""
