@@ -17,7 +17,8 @@ import atexit
 import logging
 import threading
 import uuid
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Self
 
 from orderbench.harness.jobs import HarnessError, Job
 from orderbench.harness.local import JobOutcome, LocalExecutor, WorkerSettings, failure_record
@@ -97,7 +98,7 @@ class DaskExecutor:
             raise HarnessError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         self.address = address
 
-    def __enter__(self) -> DaskExecutor:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -132,7 +133,7 @@ class DaskExecutor:
             for fut in as_completed(futures):
                 try:
                     yield fut.result()
-                except Exception as exc:  # the Dask task itself failed (worker lost, ...)
+                except Exception as exc:  # noqa: BLE001 - the Dask task failed (worker lost...)
                     job = job_of[fut.key]
                     msg = f"the Dask task failed: {type(exc).__name__}: {exc}"
                     yield JobOutcome(job, failure_record(job, Status.ERROR, msg, 0.0), 0.0,

@@ -26,9 +26,10 @@ import tempfile
 import threading
 import time
 from collections import deque
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Self
 
 from orderbench.harness.jobs import HarnessError, Job
 from orderbench.harness.worker import WorkReply, WorkRequest
@@ -120,7 +121,8 @@ class _WorkerProcess:
                  log_dir: Path) -> None:
         self.index = index
         self.log_path = log_dir / f"worker-{index}.log"
-        self.stderr = open(self.log_path, "ab")
+        # Open for the worker's whole life (closed in kill/stop), hence no with-block.
+        self.stderr = open(self.log_path, "ab")  # noqa: SIM115
         cmd = [sys.executable, "-m", "orderbench.harness.worker"]
         if settings.memory_limit_mb:
             cmd += ["--memory-bytes", str(int(settings.memory_limit_mb) * 1024 * 1024)]
@@ -147,7 +149,7 @@ class _WorkerProcess:
             except (EOFError, OSError, pickle.UnpicklingError, ValueError):
                 inbox.put((self, ("eof",)))
                 return
-            except Exception as exc:  # a reply that cannot be unpickled here
+            except Exception as exc:  # noqa: BLE001 - a reply that cannot be unpickled here
                 inbox.put((self, ("bad-reply", f"{type(exc).__name__}: {exc}")))
                 continue
             inbox.put((self, msg))
@@ -238,7 +240,7 @@ class LocalExecutor:
         self._no_warmup: set[tuple[str, str]] = set()
         self._failed_starts = 0
 
-    def __enter__(self) -> LocalExecutor:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

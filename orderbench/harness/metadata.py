@@ -10,8 +10,9 @@ import os
 import platform
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 #: Packages whose versions can change solver results or timings.
 TRACKED_PACKAGES = ("numpy", "scipy", "ortools", "pulp", "highspy", "networkx", "numba",

@@ -12,9 +12,10 @@ import secrets
 import sys
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from orderbench.harness.jobs import (
     HarnessError,
@@ -165,22 +166,20 @@ def _progress_bar(total: int, enabled: bool):
         return None
     from tqdm import tqdm
 
-    # delay: runs that end within a few seconds show no bar at all.
+    # delay: runs that end within a few seconds show no bar at all; disable=None: no bar
+    # when stderr is not a terminal (CI logs would fill with carriage returns).
     return tqdm(total=total, unit="job", file=sys.stderr, delay=3.0, dynamic_ncols=True,
-                leave=False)
+                leave=False, disable=None, mininterval=0.5)
 
 
 def _make_executor(config: RunConfig):
     if config.executor == "local":
         log_dir = Path(config.results_dir) / "logs"
         return LocalExecutor(config.workers, config.settings, log_dir=log_dir)
-    if config.executor == "dask":
-        if not config.scheduler:
-            raise HarnessError("--executor dask needs --scheduler ADDRESS")
-        from orderbench.harness.dask_executor import DaskExecutor
+    from orderbench.harness.dask_executor import DaskExecutor
 
-        return DaskExecutor(config.scheduler, config.settings)
-    raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
+    assert config.scheduler is not None
+    return DaskExecutor(config.scheduler, config.settings)
 
 
 def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) -> RunSummary:
@@ -193,6 +192,12 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     """
     t0 = time.perf_counter()
     argv = list(command_line if command_line is not None else sys.argv)
+    if config.executor not in ("local", "dask"):
+        raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
+    if config.executor == "dask" and not config.scheduler:
+        raise HarnessError("--executor dask needs --scheduler ADDRESS")
+    if config.executor == "local" and config.workers < 1:
+        raise HarnessError(f"--workers must be at least 1, got {config.workers}")
     problems = check_problems(config.problems)
     entries = load_instances(find_instance_files(config.instances))
     choices, notes = resolve_solvers(config.solvers, problems, config.options)

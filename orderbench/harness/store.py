@@ -20,8 +20,9 @@ import json
 import os
 import sqlite3
 import time
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Self
 
 from orderbench.harness.jobs import HarnessError, InstanceEntry, Job, Skip, canonical_json
 from orderbench.harness.local import JobOutcome
@@ -137,7 +138,7 @@ class ResultStore:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self) -> ResultStore:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

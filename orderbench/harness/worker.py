@@ -71,7 +71,7 @@ def _set_parent_death_signal() -> None:
 def _cap_memory(limit_bytes: int | None) -> None:
     if not limit_bytes:
         return
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     if hard != resource.RLIM_INFINITY:
         limit_bytes = min(limit_bytes, hard)
     resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, hard))
@@ -136,7 +136,7 @@ class _Worker:
                 warmup_error = self.warm_up(request, cls)
                 warmed = True
             solver = cls(**job.options)
-        except Exception as exc:  # a broken solver class or option: recorded, worker lives on
+        except Exception as exc:  # noqa: BLE001 - a broken solver class or option is recorded
             self.send(("phase", request.job_id, "solve"))
             rec = SolveRecord(instance=job.instance_name, problem=job.problem, solver=job.solver,
                               status=str(Status.ERROR), cost=None, bound=None, meetings=None,
@@ -186,6 +186,6 @@ def main(argv: list[str] | None = None) -> int:
 if __name__ == "__main__":
     # Run the copy of this module imported under its real name, so that the reply
     # classes pickle as orderbench.harness.worker.*, not __main__.*.
-    from orderbench.harness.worker import main as _main
+    from orderbench.harness.worker import main as _main  # noqa: PLW0406
 
     sys.exit(_main())

@@ -32,7 +32,7 @@ def fit_growth_exponent(n: np.ndarray, runtime_s: np.ndarray) -> GrowthFit | Non
     if len(np.unique(n)) < 2:
         return None
     slope, intercept = np.polyfit(np.log(n), np.log(t), 1)
-    return GrowthFit(float(slope), float(np.exp(intercept)), int(len(n)))
+    return GrowthFit(float(slope), float(np.exp(intercept)), len(n))
 
 
 def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,

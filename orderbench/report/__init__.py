@@ -9,6 +9,13 @@
 - :mod:`~orderbench.report.export`: CSV and Parquet exports.
 """
 
-from orderbench.report.report import FORMATS, Report, build_report, render, report_from_store, write_report
+from orderbench.report.report import (
+    FORMATS,
+    Report,
+    build_report,
+    render,
+    report_from_store,
+    write_report,
+)
 
 __all__ = ["FORMATS", "Report", "build_report", "render", "report_from_store", "write_report"]

@@ -82,17 +82,18 @@ def _run_lines(report: Report) -> list[str]:
     meta = last["metadata"] or {}
     git = meta.get("git", {}) or {}
     commit = (git.get("commit") or "unknown")[:12] + (" (dirty)" if git.get("dirty") else "")
-    started = dt.datetime.fromtimestamp(float(last["started_at"]), dt.timezone.utc)
+    started = dt.datetime.fromtimestamp(float(last["started_at"]), dt.UTC)
     settings = meta.get("settings", {})
     return [
-        f"{len(report.jobs)} stored jobs from {len(report.runs)} run(s); latest run "
-        f"{int(last['run_id'])} started {started:%Y-%m-%d %H:%M} UTC.",
-        f"Machine: {meta.get('cpu_model', '?')}, {meta.get('cpu_count', '?')} CPUs; Python "
-        f"{meta.get('python', '?')}; orderbench {meta.get('orderbench_version', '?')} at git {commit}.",
-        f"Latest run settings: time limit {settings.get('time_limit_s', '?')} s, "
-        f"{settings.get('workers', '?')} workers ({settings.get('executor', '?')}), "
-        f"{settings.get('threads_per_job', '?')} thread(s) per job, schedule seed "
-        f"{last['schedule_seed']}.",
+        (f"{len(report.jobs)} stored jobs from {len(report.runs)} run(s); latest run "
+         f"{int(last['run_id'])} started {started:%Y-%m-%d %H:%M} UTC."),
+        (f"Machine: {meta.get('cpu_model', '?')}, {meta.get('cpu_count', '?')} CPUs; Python "
+         f"{meta.get('python', '?')}; orderbench {meta.get('orderbench_version', '?')} at git "
+         f"{commit}."),
+        (f"Latest run settings: time limit {settings.get('time_limit_s', '?')} s, "
+         f"{settings.get('workers', '?')} workers ({settings.get('executor', '?')}), "
+         f"{settings.get('threads_per_job', '?')} thread(s) per job, schedule seed "
+         f"{last['schedule_seed']}."),
     ]
 
 
@@ -101,14 +102,15 @@ def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
     out: list[tuple[str, pd.DataFrame, str]] = []
     if report.has_bugs:
         out.append(("BUG: verified cost below a proven bound", report.bound_violations,
-                    "These costs were recomputed by the verifier and lie below a lower bound that "
-                    "a solver or an instance file claimed as proven. One of the two is wrong."))
-    out.append(("Summary per solver and problem", report.summary,
-                f"solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
-                f"cost / best known - 1 over jobs with a verified cost; sgm = shifted geometric "
-                f"mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their time "
-                f"limit); wins: lowest cost per instance, ties to the faster solver; skipped = "
-                f"cells not run (see below)."))
+                    ("These costs were recomputed by the verifier and lie below a lower bound "
+                     "that a solver or an instance file claimed as proven. One of the two is "
+                     "wrong.")))
+    legend = ("solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
+              "cost / best known - 1 over jobs with a verified cost; sgm = shifted geometric "
+              f"mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their time "
+              "limit); wins: lowest cost per instance, ties to the faster solver; skipped = "
+              "cells not run (see below).")
+    out.append(("Summary per solver and problem", report.summary, legend))
     if len(report.skipped):
         out.append(("Skipped", report.skipped,
                     "Exact solvers are not run on instances above their max_n."))

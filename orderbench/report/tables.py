@@ -78,7 +78,7 @@ def _group_stats(g: pd.DataFrame) -> dict[str, float | int]:
     gaps = g["gap"].dropna()
     finite = gaps[np.isfinite(gaps)]
     return {
-        "jobs": int(len(g)),
+        "jobs": len(g),
         "solved": int(g["status"].isin(SOLVED_STATUSES).sum()),
         "proven": int(g["status"].isin(PROVEN_STATUSES).sum()),
         "mean_gap_pct": float(100 * gaps.mean()) if len(gaps) and len(finite) == len(gaps) else
@@ -130,6 +130,6 @@ def skipped_table(skips: pd.DataFrame) -> pd.DataFrame:
         return pd.DataFrame(columns=["problem", "solver", "reason", "cells", "n_range"])
     rows = []
     for (p, s, reason), g in skips.groupby(["problem", "solver", "reason"], sort=True):
-        rows.append({"problem": p, "solver": s, "reason": reason, "cells": int(len(g)),
+        rows.append({"problem": p, "solver": s, "reason": reason, "cells": len(g),
                      "n_range": f"{int(g['n'].min())}..{int(g['n'].max())}"})
     return pd.DataFrame(rows)

@@ -125,3 +125,20 @@ class SlowWarmup(BaseSolver):
         if problem.n == 5:
             time.sleep(3600)
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class EnvReporter(BaseSolver):
+    """Answers in order and reports the thread variables and memory cap it runs under."""
+
+    name = "env-reporter"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import resource
+
+        from orderbench.harness.local import THREAD_ENV_VARS
+
+        stats = {var: os.environ.get(var) for var in THREAD_ENV_VARS}
+        stats["rlimit_as"] = resource.getrlimit(resource.RLIMIT_AS)[0]
+        stats["pid"] = os.getpid()
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)), stats=stats)

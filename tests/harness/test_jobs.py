@@ -1,0 +1,85 @@
+"""The run matrix, solver resolution, option parsing and the shuffled schedule."""
+
+from __future__ import annotations
+
+import pytest
+from harness_helpers import spec, write_instances
+
+from orderbench.harness.jobs import (
+    HarnessError,
+    build_matrix,
+    check_problems,
+    parse_solver_options,
+    resolve_solvers,
+    shuffled,
+)
+from orderbench.harness.run import find_instance_files, load_instances
+
+
+@pytest.fixture
+def entries(tmp_path):
+    write_instances(tmp_path, [4, 6, 9])
+    return load_instances(find_instance_files([str(tmp_path)]))
+
+
+def test_matrix_skips_above_max_n_and_records_why(entries):
+    """An exact solver with max_n = 7 is skipped on n = 9, and the skip says so."""
+    choices, _ = resolve_solvers([spec("TinyExact")], ["no-propagation"])
+    m = build_matrix(entries, choices, seeds=3, time_limit_s=1.0)
+    assert sorted(j.n for j in m.jobs) == [4, 6]
+    assert [(s.n, s.solver, s.reason) for s in m.skips] == [(9, "tiny-exact", "n above max_n = 7")]
+
+
+def test_deterministic_solvers_run_one_seed_others_all(entries):
+    """Deterministic solvers get seed 0 only; the others get every seed."""
+    det, _ = resolve_solvers([spec("InOrder")], ["propagation"])
+    nondet = [c.__class__(**{**c.__dict__, "tags": {**c.tags, "deterministic": False}}) for c in det]
+    assert {j.seed for j in build_matrix(entries, det, seeds=3, time_limit_s=1).jobs} == {0}
+    assert {j.seed for j in build_matrix(entries, nondet, seeds=3, time_limit_s=1).jobs} == {0, 1, 2}
+
+
+def test_job_keys_are_stable_and_depend_on_what_matters(entries):
+    """Keys repeat across builds and change with the time limit or options."""
+    choices, _ = resolve_solvers([spec("InOrder")], ["no-propagation"])
+    a = build_matrix(entries, choices, seeds=1, time_limit_s=1.0).jobs
+    b = build_matrix(entries, choices, seeds=1, time_limit_s=1.0).jobs
+    c = build_matrix(entries, choices, seeds=1, time_limit_s=2.0).jobs
+    opt, _ = resolve_solvers([spec("InOrder")], ["no-propagation"], {"in-order": {"sleep_s": 0.1}})
+    d = build_matrix(entries, opt, seeds=1, time_limit_s=1.0).jobs
+    assert [j.key for j in a] == [j.key for j in b]
+    assert not {j.key for j in a} & {j.key for j in c}
+    assert not {j.key for j in a} & {j.key for j in d}
+    assert d[0].options == {"sleep_s": 0.1}
+
+
+def test_shuffled_schedule_is_a_seeded_permutation(entries):
+    """The same seed gives the same order; the order is a permutation of the jobs."""
+    choices, _ = resolve_solvers([spec("InOrder"), spec("TinyExact")], ["no-propagation", "propagation"])
+    jobs = build_matrix(entries, choices, seeds=1, time_limit_s=1.0).jobs
+    one, two, other = shuffled(jobs, 7), shuffled(jobs, 7), shuffled(jobs, 8)
+    assert [j.key for j in one] == [j.key for j in two]
+    assert sorted(j.key for j in one) == sorted(j.key for j in jobs)
+    assert [j.key for j in one] != [j.key for j in other]
+
+
+def test_option_parsing_takes_json_values_and_file_specs():
+    """SOLVER:KEY=VALUE parses JSON, falls back to text, and allows colons in file specs."""
+    opts = parse_solver_options(["greedy:restarts=5", "a/b.py:Cls:mode=fast", "x:flag=true"])
+    assert opts == {"greedy": {"restarts": 5}, "a/b.py:Cls": {"mode": "fast"}, "x": {"flag": True}}
+    with pytest.raises(HarnessError, match="SOLVER:KEY=VALUE"):
+        parse_solver_options(["novalue"])
+
+
+def test_unknown_solver_and_problem_are_one_line_errors():
+    """A misspelt solver or problem is a HarnessError naming it."""
+    with pytest.raises(HarnessError, match="no-such-solver"):
+        resolve_solvers(["no-such-solver"], ["propagation"])
+    with pytest.raises(HarnessError, match="unknown problem"):
+        check_problems(["tsp"])
+
+
+def test_duplicate_jobs_are_refused(entries):
+    """Listing the same instance twice would store one job twice: refused."""
+    choices, _ = resolve_solvers([spec("InOrder")], ["no-propagation"])
+    with pytest.raises(HarnessError, match="identical"):
+        build_matrix(entries + entries[:1], choices, seeds=1, time_limit_s=1.0)
