@@ -27,3 +27,14 @@ for _name, _target in (
     ("local-search", "solvers.propagation.local_search:PropagationLocalSearch"),
 ):
     _register(_name, _target)
+
+# Problem A (SPEC 2): solvers/no_propagation/, on the TSP core in solvers/tsp/.
+for _name, _target in (
+    ("milp", "solvers.no_propagation.milp:MilpSolver"),
+    ("ortools", "solvers.no_propagation.routing:OrToolsSolver"),
+    ("greedy", "solvers.no_propagation.greedy:NearestNeighbourSolver"),
+    ("cheapest-insertion", "solvers.no_propagation.greedy:CheapestInsertionSolver"),
+    ("local-search", "solvers.no_propagation.local_search:LocalSearchSolver"),
+    ("held-karp", "solvers.no_propagation.held_karp:HeldKarpSolver"),
+):
+    _register(_name, _target)
