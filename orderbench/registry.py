@@ -206,10 +206,15 @@ def find_solver_class(name: str, problem: str | ProblemKind) -> tuple[SolverEntr
     if not candidates:
         known = sorted({e.name for e in all_entries()})
         raise SolverNotFoundError(f"no solver named {name!r}; known solvers: {', '.join(known)}")
+    loaded = 0
     for entry in candidates:
         cls = load_entry(entry)
+        loaded += cls is not None
         if cls is not None and kind in cls.tags.problems:
             return entry, cls
+    if not loaded:
+        raise SolverNotFoundError(f"solver {name!r} is registered but failed to load (see the "
+                                  "warning above)")
     raise SolverNotFoundError(f"solver {name!r} does not solve {kind} problems")
 
 

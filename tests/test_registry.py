@@ -130,6 +130,8 @@ def test_broken_plugin_by_name_is_a_clean_error(fake_plugins):
     """Asking for the broken plug-in by name gives SolverNotFoundError, not ImportError."""
     with pytest.warns(RuntimeWarning), pytest.raises(SolverNotFoundError, match="failed to load"):
         find_solver_classes("fake-broken")
+    with pytest.warns(RuntimeWarning), pytest.raises(SolverNotFoundError, match="failed to load"):
+        find_solver_class("fake-broken", "propagation")
 
 
 def test_file_spec_loads_and_reports_origin(solver_file):

@@ -153,3 +153,16 @@ def test_full_settings_are_a_superset_of_quick():
     assert full.family_n >= quick.family_n
     assert all(s.n <= 6 for s in full.brute_force_specs)
     assert full.limit_check_time_limit_s >= quick.limit_check_time_limit_s
+
+
+def test_the_guide_example_passes(tmp_path):
+    """The solver shown in docs/plugins.md is conformant as printed."""
+    import re
+
+    guide = (Path(__file__).resolve().parents[2] / "docs" / "plugins.md").read_text()
+    code = next(c for c in re.findall(r"```python\n(.*?)```", guide, re.S) if "class " in c)
+    path = tmp_path / "guide_solver.py"
+    path.write_text(code)
+    cls = load_file_solver(f"{path}:RandomOrder")[1]
+    report = check_solver(cls(), quick=True)
+    assert report.ok, report.format_table()
