@@ -166,6 +166,10 @@ def gather(instance: Instance, method: GatheringMethod = "socp", *, tolerance: f
             lower = lower_scaled * r0
         u = u_scaled * r0
     after = enclosing_circle_at(instance, u)
+    if after.radius > r0:
+        # The solver stopped within its tolerance of an optimum at (or next to) u = 0;
+        # u = 0 itself is feasible and better, so never report a disc larger than r0.
+        u, after = np.zeros(2), at_zero
     runtime = time.perf_counter() - start
     logger.info("gather %s: r = %.12g, r0 = %.12g (%d iterations, %.3f s)", method,
                 after.radius, r0, iterations, runtime)
@@ -236,6 +240,9 @@ def _search_box(x: NDArray, theta: NDArray) -> tuple[NDArray, float] | None:
     return geometry.meeting_point(x[0], theta[0], x[j], theta[j]), 2.0 / float(scale[j])
 
 
+#: Below this fraction of r0 the cutting-plane gap is measured absolutely.
+ABSOLUTE_GAP_FLOOR = 1e-3
+
 #: HiGHS accepts constraint violations up to 1e-7 by default, which would let the lower
 #: bound stall far above the gap we want to certify.
 _LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
@@ -267,7 +274,9 @@ def _solve_cutting_plane(x: NDArray, theta: NDArray, tolerance: float,
         if lp.status != 0:
             raise RuntimeError(f"cutting-plane LP failed: {lp.message}")
         lower = max(lower, float(lp.fun))
-        if best_g - lower <= tolerance * max(best_g, 1e-300):
+        # Relative gap, with an absolute floor (scaled units: a fraction of r0) for
+        # instances whose optimum is r = 0, where no relative gap can be certified.
+        if best_g - lower <= tolerance * max(best_g, ABSOLUTE_GAP_FLOOR):
             return best_u, max(lower, 0.0), iteration
         u = np.array(lp.x[:2])
     raise RuntimeError(f"cutting-plane gathering: gap {best_g - lower:.3g} above tolerance "
