@@ -160,7 +160,7 @@ def test_the_guide_example_passes(tmp_path):
     import re
 
     guide = (Path(__file__).resolve().parents[2] / "docs" / "plugins.md").read_text()
-    code = next(c for c in re.findall(r"```python\n(.*?)```", guide, re.S) if "class " in c)
+    code = next(c for c in re.findall(r"```python\n(.*?)```", guide, re.DOTALL) if "class " in c)
     path = tmp_path / "guide_solver.py"
     path.write_text(code)
     cls = load_file_solver(f"{path}:RandomOrder")[1]
