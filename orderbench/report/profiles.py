@@ -52,7 +52,8 @@ def performance_ratios(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
     best = v.min(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         r = v.div(best, axis=0)
-    return r.where(np.isfinite(best.to_numpy())[:, None], np.inf).fillna(np.inf)
+    r.loc[~np.isfinite(best)] = np.inf  # nobody solved the case: it counts against all
+    return r.fillna(np.inf)
 
 
 def performance_profile(jobs: pd.DataFrame, measure: str = "runtime") -> pd.DataFrame:

@@ -142,3 +142,17 @@ class EnvReporter(BaseSolver):
         stats["rlimit_as"] = resource.getrlimit(resource.RLIMIT_AS)[0]
         stats["pid"] = os.getpid()
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)), stats=stats)
+
+
+class FalseOptimum(BaseSolver):
+    """Claims its in-order solution optimal (bound = its cost): a bug the report must flag."""
+
+    name = "false-optimum"
+    tags = SolverTags(problems=BOTH, exact=True, returns_bound=True)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        from orderbench.verify import verified_cost
+
+        solution = Solution.from_order(range(1, problem.n))
+        cost = verified_cost(problem.instance, problem.kind, solution.to_list())
+        return SolverResult(Status.OPTIMAL, solution, bound=cost)

@@ -1,0 +1,77 @@
+"""Figures: growth-exponent fit, performance profile drawing, the solution figure command."""
+
+from __future__ import annotations
+
+import json
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+from orderbench.brute_force import brute_force
+from orderbench.cli import main
+from orderbench.generate import generate
+from orderbench.instance_io import write_instance
+from orderbench.plots.runtime_vs_n import fit_growth_exponent
+from orderbench.plots.solution import solution_figure
+
+
+def test_growth_exponent_of_a_power_law_is_recovered():
+    """t = 0.01 n^3 gives exponent 3 and coefficient 0.01."""
+    n = np.array([4, 6, 8, 12, 16])
+    fit = fit_growth_exponent(n, 0.01 * n ** 3.0)
+    assert fit.exponent == pytest.approx(3.0) and fit.coefficient == pytest.approx(0.01)
+    assert fit_growth_exponent(np.array([5, 5]), np.array([1.0, 2.0])) is None
+
+
+def test_solution_figure_has_both_panels_and_every_meeting():
+    """Left panel: origin + n-1 meeting points; right: one path per agent and n-1 stars."""
+    inst = generate("paper", 4)
+    opt = brute_force(inst, "propagation")
+    fig = solution_figure(inst, "propagation", opt.solution.to_list())
+    left, right = fig.axes
+    labels = [t.get_text() for t in left.texts]
+    assert labels == [f"{k}: {i}→{j}" for k, (i, j) in enumerate(opt.solution.meetings, 1)]
+    stars = [line for line in right.lines if line.get_marker() == "*"]
+    assert len(stars) == inst.n - 1
+    assert f"{opt.cost:.6g}" in fig._suptitle.get_text()
+
+
+@pytest.fixture
+def paper_files(tmp_path):
+    inst = generate("paper", 4)
+    write_instance(inst, tmp_path / "paper.json")
+    opt = brute_force(inst, "no-propagation")
+    (tmp_path / "result.json").write_text(json.dumps(
+        {"instance": inst.name, "problem": "no-propagation", "meetings": opt.solution.to_list()}))
+    return tmp_path
+
+
+def test_plot_solution_command_writes_the_image(paper_files, capsys):
+    """`orderbench plot-solution INSTANCE RESULT.json` writes RESULT.png by default."""
+    status = main(["plot-solution", str(paper_files / "paper.json"), str(paper_files / "result.json")])
+    assert status == 0
+    out = paper_files / "result.png"
+    assert out.is_file() and out.stat().st_size > 10000
+    assert capsys.readouterr().out.strip() == str(out)
+
+
+def test_plot_solution_refuses_an_invalid_solution(paper_files, capsys):
+    """An invalid solution is one error line naming the broken rule, exit status 1."""
+    (paper_files / "bad.json").write_text(json.dumps(
+        {"problem": "no-propagation", "meetings": [[0, 1], [0, 1], [0, 2]]}))
+    status = main(["plot-solution", str(paper_files / "paper.json"), str(paper_files / "bad.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 1 and len(err) == 1 and "duplicate-informee" in err[0]
+
+
+def test_plot_solution_needs_a_problem_for_a_bare_list(paper_files, capsys):
+    """A bare list of meetings has no problem: the error names the field."""
+    (paper_files / "bare.json").write_text("[[0, 1], [0, 2], [0, 3]]")
+    status = main(["plot-solution", str(paper_files / "paper.json"), str(paper_files / "bare.json")])
+    assert status == 2 and "'problem'" in capsys.readouterr().err
+    status = main(["plot-solution", str(paper_files / "paper.json"), str(paper_files / "bare.json"),
+                   "--problem", "propagation", "--out", str(paper_files / "b.png")])
+    assert status == 0 and (paper_files / "b.png").is_file()

@@ -1,0 +1,152 @@
+"""Report figures on a small hand-made table match hand computation."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pandas as pd
+import pytest
+
+from orderbench.harness.reference import bound_violations, reference_table, with_references
+from orderbench.report.load import frame_from_records
+from orderbench.report.profiles import performance_profile, performance_ratios, profile_at
+from orderbench.report.tables import (
+    by_size_table,
+    shifted_geometric_mean,
+    summary_table,
+    win_counts,
+)
+
+P = "no-propagation"
+
+
+def job(instance, solver, status, cost, wall_s, *, n=5, bound=None, limit=10.0, seed=0,
+        problem=P):
+    return {"instance": instance, "instance_sha256": f"sha-{instance}", "n": n, "problem": problem,
+            "solver": solver, "status": status, "cost": cost, "bound": bound, "wall_s": wall_s,
+            "time_limit_s": limit, "seed": seed}
+
+
+@pytest.fixture
+def hand_jobs() -> pd.DataFrame:
+    """Two solvers on three instances; instance c has a file reference value of 10."""
+    return frame_from_records([
+        job("a", "A", "optimal", 4.0, 0.5, bound=4.0),
+        job("a", "B", "feasible", 5.0, 2.0),
+        job("b", "A", "optimal", 2.0, 2.0, bound=2.0, n=6),
+        job("b", "B", "feasible", 2.0, 2.0, n=6),
+        job("c", "A", "timeout", None, 10.0, n=6),
+        job("c", "B", "feasible", 11.0, 4.0, n=6),
+    ])
+
+
+@pytest.fixture
+def hand_instances() -> pd.DataFrame:
+    ref = {P: {"value": 10.0, "bound": 9.5, "source": "hand"}}
+    return pd.DataFrame([{"sha256": "sha-c", "name": "c", "n": 6, "path": "c.json",
+                          "reference": json.dumps(ref)}])
+
+
+def test_shifted_geometric_mean_by_hand():
+    """sgm of [0.5, 2, 10] with shift 1 is (1.5 * 3 * 11)^(1/3) - 1."""
+    assert shifted_geometric_mean([0.5, 2.0, 10.0]) == pytest.approx(49.5 ** (1 / 3) - 1, rel=1e-12)
+    assert math.isnan(shifted_geometric_mean([]))
+
+
+def test_references_take_the_best_of_files_and_runs(hand_jobs, hand_instances):
+    """best_known = min of costs and file values; best_bound = max of bounds."""
+    refs = reference_table(hand_jobs, hand_instances).set_index("instance")
+    assert refs.loc["a", "best_known"] == 4.0 and refs.loc["a", "best_bound"] == 4.0
+    assert bool(refs.loc["a", "proven_optimal"])
+    assert refs.loc["c", "best_known"] == 10.0 and refs.loc["c", "best_bound"] == 9.5
+    assert refs.loc["c", "best_known_source"] == "instance file (hand)"
+    assert not bool(refs.loc["c", "proven_optimal"])
+
+
+def test_gaps_by_hand(hand_jobs, hand_instances):
+    """gap = cost / best_known - 1: B has 0.25 on a, 0 on b, 0.1 on c (file value 10)."""
+    jobs = with_references(hand_jobs, reference_table(hand_jobs, hand_instances))
+    gaps = {(r.instance, r.solver): r.gap for r in jobs.itertuples()}
+    assert gaps[("a", "B")] == pytest.approx(0.25)
+    assert gaps[("b", "B")] == 0.0
+    assert gaps[("c", "B")] == pytest.approx(0.1)
+    assert math.isnan(gaps[("c", "A")])
+
+
+def test_summary_table_by_hand(hand_jobs, hand_instances):
+    """Counts, gaps, sgm (timeout charged at its limit) and wins of each solver."""
+    jobs = with_references(hand_jobs, reference_table(hand_jobs, hand_instances))
+    s = summary_table(jobs).set_index("solver")
+    assert s.loc["A", ["jobs", "solved", "proven", "timeout"]].tolist() == [3, 2, 2, 1]
+    assert s.loc["B", ["jobs", "solved", "proven", "timeout"]].tolist() == [3, 3, 0, 0]
+    assert s.loc["A", "sgm_runtime_s"] == pytest.approx((1.5 * 3 * 11) ** (1 / 3) - 1)
+    assert s.loc["B", "sgm_runtime_s"] == pytest.approx((3 * 3 * 5) ** (1 / 3) - 1)
+    assert s.loc["A", "mean_gap_pct"] == 0.0
+    assert s.loc["B", "mean_gap_pct"] == pytest.approx(100 * (0.25 + 0 + 0.1) / 3)
+    assert s.loc["B", "max_gap_pct"] == pytest.approx(25.0)
+    # a: A cheaper; b: tie in cost and runtime -> name order (A); c: only B has a cost.
+    assert s.loc["A", "wins"] == 2 and s.loc["B", "wins"] == 1
+
+
+def test_wins_tie_goes_to_the_faster_solver():
+    """Equal costs: the lower runtime wins."""
+    jobs = frame_from_records([job("x", "slow", "optimal", 3.0, 5.0),
+                               job("x", "fast", "feasible", 3.0 * (1 + 1e-9), 0.1)])
+    assert win_counts(jobs).to_dict() == {(P, "fast"): 1}
+
+
+def test_by_size_table_splits_per_n(hand_jobs, hand_instances):
+    """One row per (problem, solver, n) with that size's jobs only."""
+    jobs = with_references(hand_jobs, reference_table(hand_jobs, hand_instances))
+    t = by_size_table(jobs)
+    b6 = t[(t.solver == "B") & (t.n == 6)].iloc[0]
+    assert (b6.jobs, b6.solved) == (2, 2)
+    assert b6.mean_gap_pct == pytest.approx(5.0)
+
+
+def test_runtime_performance_profile_points_by_hand(hand_jobs):
+    """Ratios A = [1, 1, inf], B = [4, 1, 1] -> rho_A(1) = 2/3, rho_B(1) = 2/3, rho_B(4) = 1."""
+    r = performance_ratios(hand_jobs, "runtime")
+    assert r["A"].tolist() == [1.0, 1.0, math.inf]
+    assert r["B"].tolist() == [4.0, 1.0, 1.0]
+    prof = performance_profile(hand_jobs, "runtime")
+    a = prof[prof.solver == "A"][["tau", "fraction"]].values.tolist()
+    b = prof[prof.solver == "B"][["tau", "fraction"]].values.tolist()
+    assert a == [[1.0, pytest.approx(2 / 3)]]
+    assert b == [[1.0, pytest.approx(2 / 3)], [4.0, 1.0]]
+    assert profile_at(prof, "A", 100.0) == pytest.approx(2 / 3)
+    assert profile_at(prof, "B", 3.9) == pytest.approx(2 / 3)
+
+
+def test_cost_performance_profile_points_by_hand(hand_jobs):
+    """Cost ratios: A = [1, 1, inf], B = [1.25, 1, 1]."""
+    prof = performance_profile(hand_jobs, "cost")
+    b = prof[prof.solver == "B"][["tau", "fraction"]].values.tolist()
+    assert b[0] == [1.0, pytest.approx(2 / 3)]
+    assert b[1][0] == pytest.approx(1.25) and b[1][1] == 1.0
+    assert profile_at(prof, "A", 10.0) == pytest.approx(2 / 3)
+
+
+def test_a_case_nobody_solves_counts_against_everyone():
+    """No finite value on a case: every solver's ratio there is inf."""
+    jobs = frame_from_records([job("x", "A", "timeout", None, 10.0),
+                               job("x", "B", "error", None, 0.1),
+                               job("y", "A", "optimal", 1.0, 1.0),
+                               job("y", "B", "optimal", 1.0, 1.0)])
+    prof = performance_profile(jobs, "runtime")
+    assert profile_at(prof, "A", 1e9) == profile_at(prof, "B", 1e9) == 0.5
+
+
+def test_verified_cost_below_a_proven_bound_is_flagged():
+    """A cost under another solver's (false) optimality bound is a bug and is listed."""
+    jobs = frame_from_records([job("x", "liar", "optimal", 5.0, 1.0, bound=5.0),
+                               job("x", "honest", "feasible", 4.0, 1.0)])
+    flags = bound_violations(jobs, reference_table(jobs))
+    assert flags[["solver", "cost", "best_bound", "best_bound_source"]].values.tolist() == [
+        ["honest", 4.0, 5.0, "liar (seed 0)"]]
+
+
+def test_costs_at_the_bound_are_not_flagged(hand_jobs, hand_instances):
+    """Costs equal to (or within tolerance of) the bound are fine."""
+    assert bound_violations(hand_jobs, reference_table(hand_jobs, hand_instances)).empty
