@@ -16,6 +16,7 @@ import importlib.util
 import inspect
 import json
 import pickle
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +36,7 @@ from orderbench.testing._support import (
     solve_instance,
     solve_problem,
     values_equal,
+    where,
 )
 from orderbench.testing.instances import (
     InstanceSpec,
@@ -396,9 +398,11 @@ def check_honours_time_limit(solver: Any, kind: ProblemKind, settings: KitSettin
                    time_limit_s=settings.solve_time_limit_s(tags))
     n = settings.limit_check_size(kind, tags)
     limit = settings.limit_check_time_limit_s
-    run = solve_instance(solver, family_instance("uniform", n, 21), kind, time_limit_s=limit)
-    findings = Findings()
     allowed = settings.allowed_s(limit)
+    instance = family_instance("uniform", n, 21)
+    run = _solve_with_deadline(solver, instance, kind, limit,
+                               wait_s=2 * allowed + settings.limit_abandon_s)
+    findings = Findings()
     if run.elapsed_s > allowed:
         findings.add(f"{run.where}: took {run.elapsed_s:.2f} s with time_limit_s={limit:g} "
                      f"(allowed {allowed:.2f} s)")
@@ -408,6 +412,33 @@ def check_honours_time_limit(solver: Any, kind: ProblemKind, settings: KitSettin
         findings.add(f"{run.where}: an anytime solver should return its best solution at the "
                      "time limit, got status timeout")
     findings.raise_if_any()
+
+
+def _solve_with_deadline(solver: Any, instance: Any, kind: ProblemKind, limit: float,
+                         wait_s: float) -> Run:
+    """:func:`solve_instance` in a daemon thread, abandoned after ``wait_s`` seconds.
+
+    A solver that ignores its limit altogether must fail this check, not hang the kit.
+    Python cannot stop the thread: it runs on in the background until the solver returns
+    or the process exits, which is acceptable for a solver that has already failed.
+    """
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["run"] = solve_instance(solver, instance, kind, time_limit_s=limit)
+        except CheckFailed as exc:
+            box["failed"] = exc
+
+    thread = threading.Thread(target=target, name="orderbench-time-limit-check", daemon=True)
+    thread.start()
+    thread.join(wait_s)
+    if thread.is_alive():
+        raise CheckFailed(f"{where(instance, kind)}: no answer {wait_s:.1f} s after a "
+                          f"time_limit_s={limit:g} solve started (abandoned)")
+    if "failed" in box:
+        raise box["failed"]
+    return box["run"]
 
 
 # ---------------------------------------------------------------- the list

@@ -42,6 +42,9 @@ class KitSettings:
     limit_factor, limit_slack_s : float
         A solve honours limit L when it returns within ``L * limit_factor + limit_slack_s``;
         generous because the kit runs on loaded CI machines.
+    limit_abandon_s : float
+        The time-limit check stops waiting for an answer after twice the allowed time plus
+        this, and fails (a solver that ignores its limit must not hang the kit).
     cost_rtol : float
         Relative tolerance of cost and bound comparisons (MILP solvers round a little).
     """
@@ -59,6 +62,7 @@ class KitSettings:
     limit_check_n_exact: dict[str, int]
     limit_factor: float = 1.5
     limit_slack_s: float = 0.5
+    limit_abandon_s: float = 5.0
     cost_rtol: float = 1e-6
 
     @classmethod

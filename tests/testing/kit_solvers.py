@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 from orderbench.brute_force import brute_force
 from orderbench.problems import Problem
 from orderbench.solution import Solution, SolverResult, Status
@@ -61,3 +63,18 @@ class NeedsMissingPackage(Exhaustive):
     name = "test-needs-missing"
     tags = SolverTags(problems=frozenset({"no-propagation"}), exact=True, max_n=6,
                       optional_dependencies=("orderbench_no_such_package",))
+
+
+class Sleeper(BaseSolver):
+    """Ignores its time limit: sleeps ``sleep_s`` on instances with more than 5 agents."""
+
+    name = "test-sleeper"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=False, anytime=True)
+
+    def __init__(self, sleep_s: float = 3.0) -> None:
+        self.sleep_s = sleep_s
+
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        if problem.n > 5:
+            time.sleep(self.sleep_s)
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
+import time
 from pathlib import Path
 
 import pytest
-from kit_solvers import BoastfulHeuristic, Exhaustive, NeedsMissingPackage, ReturnsDict, WrongExact
+from kit_solvers import (
+    BoastfulHeuristic,
+    Exhaustive,
+    NeedsMissingPackage,
+    ReturnsDict,
+    Sleeper,
+    WrongExact,
+)
 
 from orderbench.registry import load_file_solver
 from orderbench.testing import (
@@ -166,3 +175,14 @@ def test_the_guide_example_passes(tmp_path):
     cls = load_file_solver(f"{path}:RandomOrder")[1]
     report = check_solver(cls(), quick=True)
     assert report.ok, report.format_table()
+
+
+def test_a_solver_that_never_returns_is_abandoned():
+    """The time-limit check gives up on a solver far past its limit instead of hanging."""
+    settings = dataclasses.replace(KitSettings.quick(), limit_check_time_limit_s=0.1,
+                                   limit_slack_s=0.1, limit_abandon_s=0.3)
+    start = time.perf_counter()
+    report = check_solver(Sleeper(sleep_s=3.0), settings=settings, checks=["honours_time_limit"])
+    assert time.perf_counter() - start < 2.5
+    outcome = report.outcome("honours_time_limit[no-propagation]")
+    assert outcome.status is CheckStatus.FAILED and "(abandoned)" in outcome.reason
