@@ -83,7 +83,19 @@ class SolverTags:
 
 @runtime_checkable
 class Solver(Protocol):
-    """Protocol of a solver: ``name``, ``tags``, ``get_params()`` and ``solve()``."""
+    """Protocol of a solver: ``name``, ``tags``, ``get_params()`` and ``solve()``.
+
+    The contract beyond the signatures (checked by :mod:`orderbench.testing`):
+
+    - the constructor only stores its options, unchanged, as attributes of the same
+      names; ``get_params()`` returns exactly those, so ``clone()`` rebuilds an equal
+      solver and the solver pickles;
+    - ``solve`` leaves the problem, its instance and the solver's options unchanged
+      (the arrays are read-only and shared), draws all randomness from ``seed``, keeps no
+      state between calls, returns within ``time_limit_s`` (plus a little), and answers
+      with a :class:`~orderbench.solution.SolverResult`: ``infeasible`` for instances
+      without solutions, ``optimal`` only when proven, ``bound`` only when proven.
+    """
 
     name: ClassVar[str]
     tags: ClassVar[SolverTags]
