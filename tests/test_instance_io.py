@@ -1,0 +1,164 @@
+"""Instance files (SPEC 4): writing, reading back, and every kind of bad file."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from orderbench.errors import InstanceFileError
+from orderbench.generate import generate
+from orderbench.instance import Instance
+from orderbench.instance_io import (
+    FORMAT,
+    VERSION,
+    dumps_instance,
+    file_sha256,
+    instance_from_dict,
+    read_instance,
+    read_solution_document,
+    read_solution_meetings,
+    write_instance,
+)
+
+GOOD = '"positions": [[0, 0], [1, 0]], "orientations": [0.0, 1.0]'
+
+#: (file text, field named in the error or None for the whole file, words in the message)
+BAD_FILES = [
+    ("{", None, "invalid JSON"),
+    ("", None, "invalid JSON"),
+    ("[1, 2]", None, "top level"),
+    ('"instance"', None, "top level"),
+    ('{"positions": [[0, 0]]}', "orientations", "is missing"),
+    ('{"orientations": [0.0]}', "positions", "is missing"),
+    ('{"positions": [[0, 0]], "orientations": 0.5}', "orientations", "must be a list"),
+    ('{"positions": [[0, 0]], "orientations": [true]}', "orientations", "entry 0"),
+    ('{"positions": {"x": 0}, "orientations": [0.0]}', "positions", "must be a list"),
+    ('{"positions": [[0, 0, 1]], "orientations": [0.0]}', "positions", "row 0"),
+    ('{"positions": [[0, 0], [1, 1]], "orientations": [0.0]}', "positions", "has 2 rows"),
+    ('{"positions": [[0, "a"]], "orientations": [0.0]}', "positions", "row 0"),
+    ('{"positions": [[0, 0]], "orientations": [NaN]}', "orientations", "NaN"),
+    ('{"positions": [[0, Infinity]], "orientations": [0.0]}', "positions", "Infinity"),
+    ('{"positions": [[0, 0]], "orientations": [-Infinity]}', "orientations", "-Infinity"),
+    ('{"positions": [[0, 0]], "orientations": [1e999]}', "orientations", "not a finite number"),
+    ('{"positions": [[0, 0]], "orientations": [1' + "0" * 400 + "]}", "orientations",
+     "not a finite number"),
+    ('{"positions": [], "orientations": []}', "orientations", "n >= 1"),
+    ('{"format": "tsplib", ' + GOOD + "}", "format", "unknown format"),
+    ('{"version": 2, ' + GOOD + "}", "version", "unsupported version"),
+    ('{"version": "1", ' + GOOD + "}", "version", "unsupported version"),
+    ('{"version": true, ' + GOOD + "}", "version", "unsupported version"),
+    ('{"name": 5, ' + GOOD + "}", "name", "non-empty string"),
+    ('{"meta": [], ' + GOOD + "}", "meta", "JSON object"),
+    ('{"meta": {"x": NaN}, ' + GOOD + "}", "meta.x", "not a finite number"),
+    ('{"reference": {"propagation": {"value": Infinity}}, ' + GOOD + "}",
+     "reference.propagation.value", "not a finite number"),
+]
+
+
+def test_round_trip_keeps_every_bit(tmp_path):
+    """Writing and reading back gives bitwise-equal arrays and the same name/meta/reference."""
+    inst = generate("near-parallel", 9, 4)
+    inst = Instance(inst.positions, inst.orientations, name=inst.name, meta=inst.meta,
+                    reference={"propagation": {"value": 1.5, "bound": 1.25, "source": "test"}})
+    path = write_instance(inst, tmp_path / "sub" / "x.json")
+    back = read_instance(path)
+    np.testing.assert_array_equal(back.positions, inst.positions)
+    np.testing.assert_array_equal(back.orientations, inst.orientations)
+    assert (back.name, back.meta, back.reference) == (inst.name, inst.meta, inst.reference)
+    assert back.content_sha256() == inst.content_sha256()
+
+
+def test_file_bytes_are_the_canonical_text(tmp_path):
+    """The file is exactly dumps_instance's UTF-8 text with '\\n' line ends, keys in order."""
+    inst = generate("uniform", 4, 1)
+    path = write_instance(inst, tmp_path / "u.json")
+    raw = path.read_bytes()
+    assert raw == dumps_instance(inst).encode("utf-8")
+    assert raw.endswith(b"}\n") and b"\r" not in raw
+    assert list(json.loads(raw)) == ["format", "version", "name", "positions", "orientations", "meta"]
+    assert json.loads(raw)["format"] == FORMAT and json.loads(raw)["version"] == VERSION
+    assert file_sha256(path) == hashlib.sha256(raw).hexdigest()
+
+
+def test_written_file_has_normal_permissions_and_no_temp_left(tmp_path):
+    """The atomic write leaves one file, readable as umask allows (not 0600 like a temp)."""
+    path = write_instance(generate("ring", 4, 0), tmp_path / "r.json")
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
+
+
+def test_optional_fields_default_and_unknown_fields_are_ignored(tmp_path):
+    """Only the arrays are required; the name defaults to the file stem; extras are ignored."""
+    path = tmp_path / "bare.json"
+    path.write_text('{"positions": [[0, 0], [1, 0]], "orientations": [0, 1], "colour": "red"}')
+    inst = read_instance(path)
+    assert inst.name == "bare" and inst.n == 2 and inst.meta == {} and inst.reference == {}
+
+
+def test_utf8_bom_is_accepted(tmp_path):
+    """A UTF-8 byte-order mark (as some editors write) does not make the file invalid."""
+    path = tmp_path / "bom.json"
+    path.write_bytes(b"\xef\xbb\xbf{" + GOOD.encode() + b"}")
+    assert read_instance(path).n == 2
+
+
+@pytest.mark.parametrize("text, field, words", BAD_FILES)
+def test_bad_file_raises_naming_file_and_field(tmp_path, text, field, words):
+    """Each kind of bad file raises InstanceFileError with the path, field and the problem."""
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    with pytest.raises(InstanceFileError) as err:
+        read_instance(path)
+    assert err.value.field == field
+    assert err.value.path == str(path)
+    message = str(err.value)
+    assert message.startswith(str(path))
+    assert words in message
+    if field:
+        assert f"field '{field}'" in message
+    assert "\n" not in message
+
+
+def test_unreadable_paths(tmp_path):
+    """A missing file, a directory and non-UTF-8 bytes are reported, not raised raw."""
+    with pytest.raises(InstanceFileError, match="no such file"):
+        read_instance(tmp_path / "missing.json")
+    with pytest.raises(InstanceFileError, match="directory"):
+        read_instance(tmp_path)
+    binary = tmp_path / "bin.json"
+    binary.write_bytes(b"\xff\xfe\x00\x01")
+    with pytest.raises(InstanceFileError, match="not UTF-8"):
+        read_instance(binary)
+
+
+def test_instance_from_dict_in_memory():
+    """A parsed document can be validated without a file; errors name '<memory>'."""
+    inst = instance_from_dict({"positions": [[0, 0]], "orientations": [math.pi]})
+    assert inst.n == 1
+    with pytest.raises(InstanceFileError, match="<memory>: field 'orientations'"):
+        instance_from_dict({"positions": [[0, 0]]})
+
+
+def test_solution_documents(tmp_path):
+    """A SPEC 5 result or a bare list gives the meetings; missing/null meetings are errors."""
+    res = tmp_path / "res.json"
+    res.write_text('{"problem": "propagation", "meetings": [[0, 1]], "cost": 1.0}')
+    assert read_solution_meetings(res) == [[0, 1]]
+    assert read_solution_document(res)["problem"] == "propagation"
+    bare = tmp_path / "bare.json"
+    bare.write_text("[[0, 2], [0, 1]]")
+    assert read_solution_document(bare) == {"meetings": [[0, 2], [0, 1]]}
+    for text, words in [('{"status": "timeout", "meetings": null}', "is null"),
+                        ('{"cost": 1}', "field 'meetings': is missing"),
+                        ("7", "top level"), ("{oops", "invalid JSON")]:
+        res.write_text(text)
+        with pytest.raises(InstanceFileError, match=words):
+            read_solution_meetings(res)
