@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -169,6 +170,9 @@ def save_instance_plot(instance: Instance, path: str | os.PathLike[str], *,
     assert fig is not None
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    # No timestamps in SVG/PDF output, so the same instance gives the same file.
-    fig.savefig(target, dpi=dpi, metadata={"Date": None} if target.suffix.lower() != ".png" else None)
+    # No timestamps and fixed element ids in SVG/PDF output, so the same instance gives the
+    # same file (diffable figures in a repository).
+    vector = target.suffix.lower() in (".svg", ".pdf")
+    with matplotlib.rc_context({"svg.hashsalt": "orderbench"}):
+        fig.savefig(target, dpi=dpi, metadata={"Date": None} if vector else None)
     return target
