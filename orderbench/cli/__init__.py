@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.solving",
     "orderbench.cli.check",
     "orderbench.cli.benchmark",
+    "orderbench.cli.tsplib",
 )
 
 

@@ -60,6 +60,8 @@ def check_distance_matrix(dist: NDArray[np.float64]) -> NDArray[np.float64]:
         For a non-square, non-finite or negative matrix.
     """
     d = np.ascontiguousarray(dist, dtype=np.float64)
+    if not d.flags.writeable:  # numba's compiled signatures take writable arrays
+        d = d.copy()
     if d.ndim != 2 or d.shape[0] != d.shape[1]:
         raise ValueError(f"distance matrix must be square, got shape {d.shape}")
     if not np.all(np.isfinite(d)):
