@@ -17,6 +17,7 @@ import inspect
 import json
 import pickle
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -301,16 +302,29 @@ def _meetings_text(run: Run) -> str:
 # ---------------------------------------------------------------- claims
 
 
+#: Runs on the brute-force instances, shared by the claim checks of one solver
+#: configuration (they look at different parts of the same results), oldest dropped first.
+_CLAIM_RUNS: OrderedDict[tuple[Any, ...], Run] = OrderedDict()
+_CLAIM_RUNS_MAX = 512
+
+
 def _brute_force_runs(solver: Any, kind: ProblemKind, settings: KitSettings,
                       specs: tuple[InstanceSpec, ...]) -> list[tuple[Run, float]]:
     out = []
+    tl = settings.solve_time_limit_s(solver.tags)
+    config = (type(solver).__module__, type(solver).__qualname__, repr(solver.get_params()))
     for spec in specs:
         spec = spec.capped(solver.tags.max_n)
         opt = optimum(spec.family, spec.n, spec.seed, str(kind))
         if not opt.feasible or opt.cost is None:
             continue  # generated families are feasible; keep the kit robust all the same
-        run = solve_instance(solver, spec.make(), kind,
-                             time_limit_s=settings.solve_time_limit_s(solver.tags))
+        key = (*config, spec, str(kind), tl)
+        run = _CLAIM_RUNS.get(key)
+        if run is None:
+            run = solve_instance(solver, spec.make(), kind, time_limit_s=tl)
+            _CLAIM_RUNS[key] = run
+            while len(_CLAIM_RUNS) > _CLAIM_RUNS_MAX:
+                _CLAIM_RUNS.popitem(last=False)
         out.append((run, opt.cost))
     return out
 
