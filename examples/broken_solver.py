@@ -6,7 +6,8 @@ Do not copy this file; copy ``examples/orderbench-example-solver/`` instead.
 
 The bugs, one per check:
 
-- the constructor changes its option (``constructor_stores_params``);
+- the constructor changes its option and sets another attribute
+  (``constructor_stores_params``);
 - ``solve`` is overridden instead of ``_solve``, so the cases :class:`BaseSolver` handles
   are lost: n = 2 crashes (``small_n``) and an infeasible instance gets a "solution"
   (``infeasible_instance``);
@@ -39,6 +40,7 @@ class BrokenSolver(BaseSolver):
 
     def __init__(self, passes: int = 1) -> None:
         self.passes = passes + 1  # BUG: a constructor must store its options unchanged
+        self._cache: dict[int, float] = {}  # BUG: ... and set nothing else
 
     def solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
         # BUG: overriding solve() skips BaseSolver's handling of infeasible instances.

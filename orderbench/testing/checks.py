@@ -123,8 +123,9 @@ def check_protocol(solver: Any, kind: ProblemKind | None, settings: KitSettings)
 
 def check_constructor_stores_params(solver: Any, kind: ProblemKind | None,
                                     settings: KitSettings) -> None:
-    """The constructor only stores its options, unchanged, under their own names, so that
-    ``get_params()`` lists them and ``clone`` rebuilds an equal solver."""
+    """The constructor only stores its options, unchanged, under their own names (and sets
+    no other attribute), so that ``get_params()`` lists them and ``clone`` rebuilds an
+    equal solver."""
     cls = type(solver)
     sig = inspect.signature(cls.__init__)
     if any(p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in sig.parameters.values()):
@@ -153,6 +154,10 @@ def check_constructor_stores_params(solver: Any, kind: ProblemKind | None,
     except TypeError as exc:
         findings.add(str(exc))
     else:
+        extra = sorted(set(getattr(copy_, "__dict__", {})) - set(names))
+        if extra:
+            findings.add(f"the constructor sets attributes that are not options: "
+                         f"{', '.join(extra)} (compute them in solve)")
         diff = params_difference(params, copy_.get_params())
         if type(copy_) is not cls:
             findings.add(f"clone() returned a {type(copy_).__name__}")

@@ -66,6 +66,7 @@ def test_checks_run_per_supported_problem(exhaustive_report):
 
 @pytest.mark.parametrize(("check", "needle"), [
     ("constructor_stores_params", "stores passes=2, but the default is 1"),
+    ("constructor_stores_params", "sets attributes that are not options: _cache"),
     ("small_n[no-propagation]", "solve() raised IndexError"),
     ("infeasible_instance[no-propagation]", "expected status infeasible, got invalid"),
     ("does_not_mutate_input[no-propagation]", "instance.meta changed"),
