@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.check",
     "orderbench.cli.benchmark",
     "orderbench.cli.tsplib",
+    "orderbench.cli.systems",
 )
 
 
