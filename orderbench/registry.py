@@ -60,9 +60,12 @@ class SolverEntry:
         """Import and return the solver class (raises ImportError/AttributeError)."""
         if self.origin.startswith("file "):
             return _load_from_file(self.target)
+        # Entry-point syntax: "module:Class", "module:Outer.Inner", optional " [extras]".
         module_name, _, attr = self.target.partition(":")
-        module = importlib.import_module(module_name)
-        return getattr(module, attr)
+        obj = importlib.import_module(module_name.strip())
+        for part in attr.split("[")[0].strip().split("."):
+            obj = getattr(obj, part)
+        return obj
 
 
 def _load_from_file(spec: str) -> type:

@@ -58,13 +58,15 @@ def fake_plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """
     site = tmp_path / "site"
     (site / "fake_good_plugin").mkdir(parents=True)
-    (site / "fake_good_plugin" / "__init__.py").write_text(GOOD_SOLVER_FILE)
+    (site / "fake_good_plugin" / "__init__.py").write_text(
+        GOOD_SOLVER_FILE + "\n\nclass Holder:\n    Inner = InOrder\n")
     info = site / "fake_plugins-1.2.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: fake-plugins\nVersion: 1.2\n")
     (info / "entry_points.txt").write_text(
         "[orderbench.solvers]\n"
         "fake-good = fake_good_plugin:InOrder\n"
+        "fake-nested = fake_good_plugin:Holder.Inner [extra]\n"
         "fake-broken = orderbench_module_that_does_not_exist:Solver\n"
         "fake-not-a-solver = json:JSONDecoder\n")
     monkeypatch.syspath_prepend(str(site))
@@ -89,6 +91,13 @@ def test_entry_points_are_listed_with_distribution(fake_plugins):
     assert good.origin == "entry point (fake-plugins 1.2)"
     entry, cls = find_solver_class("fake-good", "no-propagation")
     assert entry == good and cls.name == "in-order"
+
+
+def test_entry_point_values_may_name_nested_attributes(fake_plugins):
+    """'module:Outer.Inner [extras]' (entry-point syntax) resolves the nested class."""
+    entry = next(e for e in plugin_entries() if e.name == "fake-nested")
+    cls = load_entry(entry)
+    assert cls is not None and cls.__name__ == "InOrder"
 
 
 def test_broken_plugin_warns_with_its_name_and_error(fake_plugins):

@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import inspect
 import json
+import math
 import pickle
 import threading
 from collections import OrderedDict
@@ -374,7 +375,10 @@ def check_bound_not_above_cost(solver: Any, kind: ProblemKind, settings: KitSett
             continue
         seen_bound = True
         cost = run.record.cost
-        if cost is None and run.result.solution is not None:
+        if not math.isfinite(bound):
+            findings.add(f"{run.where}: bound {bound!r} is not a finite number (use None for "
+                         "no bound)")
+        elif cost is None and run.result.solution is not None:
             findings.add(f"{run.where}: {run.describe()}")
         elif cost is not None and bound > cost * (1 + tol) + 1e-12:
             findings.add(f"{run.where}: bound {bound:.12g} exceeds the verified cost {cost:.12g}")

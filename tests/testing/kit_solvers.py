@@ -78,3 +78,13 @@ class Sleeper(BaseSolver):
         if problem.n > 5:
             time.sleep(self.sleep_s)
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class NanBound(Exhaustive):
+    """Optimal answers with a NaN "bound"."""
+
+    name = "test-nan-bound"
+
+    def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        result = super()._solve(problem, time_limit_s=time_limit_s, seed=seed)
+        return SolverResult(Status.FEASIBLE, result.solution, bound=float("nan"))

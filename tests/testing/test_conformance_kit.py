@@ -12,6 +12,7 @@ import pytest
 from kit_solvers import (
     BoastfulHeuristic,
     Exhaustive,
+    NanBound,
     NeedsMissingPackage,
     ReturnsDict,
     Sleeper,
@@ -187,3 +188,11 @@ def test_a_solver_that_never_returns_is_abandoned():
     assert time.perf_counter() - start < 2.5
     outcome = report.outcome("honours_time_limit[no-propagation]")
     assert outcome.status is CheckStatus.FAILED and "(abandoned)" in outcome.reason
+
+
+def test_nan_bound_is_not_a_bound():
+    """A NaN bound (which compares False with everything) fails the bound check."""
+    report = check_solver(NanBound(), quick=True, checks=["bound_not_above_cost"],
+                          problem="no-propagation")
+    outcome = report.outcome("bound_not_above_cost[no-propagation]")
+    assert outcome.status is CheckStatus.FAILED and "not a finite number" in outcome.reason
