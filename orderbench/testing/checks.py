@@ -78,10 +78,10 @@ class Check:
     applies: Callable[[SolverTags], str | None] = lambda tags: None
 
 
-def _require_solution(run: Run, findings: Findings, what: str = "") -> bool:
+def _require_solution(run: Run, findings: Findings) -> bool:
     if has_verified_solution(run):
         return True
-    findings.add(f"{run.where}{what}: expected a verified solution, got {run.describe()}")
+    findings.add(f"{run.where}: expected a verified solution, got {run.describe()}")
     return False
 
 

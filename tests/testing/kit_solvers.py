@@ -88,3 +88,22 @@ class NanBound(Exhaustive):
     def _solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
         result = super()._solve(problem, time_limit_s=time_limit_s, seed=seed)
         return SolverResult(Status.FEASIBLE, result.solution, bound=float("nan"))
+
+
+class PlainProtocolSolver:
+    """Follows the Solver protocol without BaseSolver: agents in index order (problem A)."""
+
+    name = "test-plain"
+    tags = SolverTags(problems=frozenset({"no-propagation"}), exact=False)
+
+    def __init__(self, reverse: bool = False) -> None:
+        self.reverse = reverse
+
+    def get_params(self) -> dict[str, object]:
+        return {"reverse": self.reverse}
+
+    def solve(self, problem: Problem, *, time_limit_s: float, seed: int) -> SolverResult:
+        if not problem.is_feasible():
+            return SolverResult(Status.INFEASIBLE, message=problem.infeasibility_reason() or "")
+        order = range(problem.n - 1, 0, -1) if self.reverse else range(1, problem.n)
+        return SolverResult(Status.FEASIBLE, Solution.from_order(order))

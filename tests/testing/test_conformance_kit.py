@@ -14,6 +14,7 @@ from kit_solvers import (
     Exhaustive,
     NanBound,
     NeedsMissingPackage,
+    PlainProtocolSolver,
     ReturnsDict,
     Sleeper,
     WrongExact,
@@ -196,3 +197,9 @@ def test_nan_bound_is_not_a_bound():
                           problem="no-propagation")
     outcome = report.outcome("bound_not_above_cost[no-propagation]")
     assert outcome.status is CheckStatus.FAILED and "not a finite number" in outcome.reason
+
+
+def test_a_protocol_only_solver_without_base_class_passes():
+    """The kit needs only the Solver protocol, not BaseSolver."""
+    report = check_solver(PlainProtocolSolver(reverse=True), quick=True)
+    assert report.ok, report.format_table()
