@@ -13,9 +13,9 @@ relative accuracy however badly conditioned the pair is:
    is exact for close angles (Sterbenz), but a pair such as ``pi - 1e-9`` and
    ``-pi + 1e-9`` is near-parallel *modulo 2 pi*: its difference is about ``2 pi`` and a
    float64 reduction would keep only ~6 correct digits of the tiny remainder.
-2. ``exp(ia) - exp(ib) = 2i sin(d/2) exp(i (b + d/2))``, so the only small factor is
-   ``sin(d/2)`` of an accurate ``d``; the division by a complex number becomes a rotation
-   and one real division.
+2. ``exp(ia) - exp(ib) = exp(ib) (exp(id) - 1)`` and ``1 / (exp(id) - 1) =
+   -(1 + i cot(d/2)) / 2``: the only large factor is ``cot(d/2)`` of an accurate ``d``,
+   and there is no complex division (one tangent per pair, so it is fast too).
 
 The all-pairs function evaluates each pair once, lower index first, and mirrors it, so
 its matrix is bitwise symmetric; :meth:`orderbench.Instance.meeting_point` uses the same

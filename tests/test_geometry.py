@@ -233,6 +233,18 @@ def test_meeting_point_matches_high_precision_for_near_parallel_pairs(pair):
     assert rel_error(geometry.meeting_point(xj, tj, xi, ti), ref) <= 1e-12
 
 
+@pytest.mark.parametrize("turns_i, turns_j", [(0, 1000), (-5000, 3), (12, -12)])
+def test_meeting_point_accurate_for_angles_of_many_turns(turns_i, turns_j):
+    """Orientations thousands of turns apart (the exact two-product path) stay accurate."""
+    xi, xj = (0.1, 0.2), (0.7, 0.4)
+    ti = 0.4 + 2 * math.pi * turns_i
+    tj = 0.4 + 3.7e-10 + 2 * math.pi * turns_j
+    ref = reference_meeting_point(xi, ti, xj, tj)
+    assert rel_error(geometry.meeting_point(xi, ti, xj, tj), ref) <= 1e-12
+    points, _ = geometry.all_meeting_points([xi, xj], [ti, tj])
+    assert rel_error(points[0, 1], ref) <= 1e-12
+
+
 def _complex_formula(xi, ti, xj, tj, denominator) -> np.ndarray:
     u = (complex(*xj) - complex(*xi)) / denominator(ti, tj)
     return np.array([u.real, u.imag])
