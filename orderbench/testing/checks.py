@@ -186,8 +186,7 @@ def check_solver_pickles(solver: Any, kind: ProblemKind | None, settings: KitSet
 def check_verified_on_families(solver: Any, kind: ProblemKind, settings: KitSettings) -> None:
     """Returns a solution that passes the verifier on every generator family."""
     findings = Findings()
-    for spec in family_specs(settings.family_n, settings.family_seeds):
-        spec = spec.capped(solver.tags.max_n)
+    for spec in family_specs(settings.family_size(solver.tags), settings.family_seeds):
         run = solve_instance(solver, spec.make(), kind,
                              time_limit_s=settings.solve_time_limit_s(solver.tags))
         _require_solution(run, findings)
@@ -251,7 +250,7 @@ def check_does_not_mutate_input(solver: Any, kind: ProblemKind, settings: KitSet
     """Leaves the problem, its instance (content hash, metadata, read-only arrays) and its
     own options as they were."""
     # A fresh instance, not the kit's cached one: a mutating solver must not spoil others.
-    instance = generate("uniform", min(settings.family_n, solver.tags.max_n or 10**9), 3)
+    instance = generate("uniform", settings.family_size(solver.tags), 3)
     problem = make_problem(instance, kind)
     before = _snapshot(problem)
     params_before = copy.deepcopy(solver.get_params())
@@ -275,7 +274,7 @@ def check_deterministic(solver: Any, kind: ProblemKind, settings: KitSettings) -
     """The same seed gives the same result: again after solving another instance, and with
     a fresh clone."""
     tl = settings.solve_time_limit_s(solver.tags)
-    n = min(settings.family_n, solver.tags.max_n or 10**9)
+    n = settings.family_size(solver.tags)
     first_inst = family_instance("uniform", n, 11)
     other_inst = family_instance("clustered", n, 12)
     first = solve_instance(solver, first_inst, kind, time_limit_s=tl, seed=5)

@@ -21,7 +21,10 @@ class KitSettings:
     ----------
     quick_mode : bool
     family_n : int
-        Agents per instance in the every-family check (the paper family is always 4).
+        Agents per instance in the every-family, determinism and mutation checks (the
+        paper family is always 4).
+    family_n_exact : int
+        The same for exact solvers, which run until they have proved optimality.
     family_seeds : tuple of int
     small_ns : tuple of int
         Sizes of the tiny-instance check.
@@ -51,6 +54,7 @@ class KitSettings:
 
     quick_mode: bool
     family_n: int
+    family_n_exact: int
     family_seeds: tuple[int, ...]
     small_ns: tuple[int, ...]
     brute_force_specs: tuple[InstanceSpec, ...]
@@ -72,7 +76,7 @@ class KitSettings:
         specs = (InstanceSpec("uniform", 3, 1), InstanceSpec("uniform", 5, 2),
                  InstanceSpec("clustered", 6, 3), InstanceSpec("near-parallel", 6, 4),
                  InstanceSpec("ring", 5, 5), InstanceSpec("paper", 4, 0))
-        return cls(quick_mode=True, family_n=6, family_seeds=(0,), small_ns=(1, 2, 3),
+        return cls(quick_mode=True, family_n=6, family_n_exact=6, family_seeds=(0,), small_ns=(1, 2, 3),
                    brute_force_specs=specs, claims_specs_heuristic=3,
                    anytime_time_limit_s=0.25, time_limit_s=10.0, limit_check_time_limit_s=1.0,
                    limit_check_n={"no-propagation": 60, "propagation": 25},
@@ -86,7 +90,7 @@ class KitSettings:
                                                       "ring")
                       for n in (3, 4, 5, 6) for s in (0, 1))
         specs += (InstanceSpec("paper", 4, 0), InstanceSpec("paper", 4, 1))
-        return cls(quick_mode=False, family_n=9, family_seeds=(0, 1), small_ns=(1, 2, 3),
+        return cls(quick_mode=False, family_n=9, family_n_exact=7, family_seeds=(0, 1), small_ns=(1, 2, 3),
                    brute_force_specs=specs, claims_specs_heuristic=8,
                    anytime_time_limit_s=1.0, time_limit_s=60.0, limit_check_time_limit_s=2.0,
                    limit_check_n={"no-propagation": 200, "propagation": 60},
@@ -100,6 +104,11 @@ class KitSettings:
         to do so on every machine, and other heuristics return when done.
         """
         return self.anytime_time_limit_s if tags.anytime and not tags.exact else self.time_limit_s
+
+    def family_size(self, tags: SolverTags) -> int:
+        """Agents per instance of the ordinary checks for this solver (never above ``max_n``)."""
+        n = self.family_n_exact if tags.exact else self.family_n
+        return n if tags.max_n is None else max(1, min(n, tags.max_n))
 
     def limit_check_size(self, kind: ProblemKind, tags: SolverTags) -> int:
         """Instance size of the time-limit check for this solver (never above ``max_n``)."""
