@@ -10,7 +10,7 @@ import hashlib
 import json
 import math
 import os
-import tempfile
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -42,29 +42,24 @@ def dumps_instance(instance: Instance) -> str:
     return json.dumps(instance_to_dict(instance), allow_nan=False) + "\n"
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write a file so that a crash never leaves it half-written.
 
     The bytes are exactly ``text`` in UTF-8 (no newline translation, so a file written on
     Windows hashes the same), and the file gets the usual ``0o666 & ~umask`` permissions
-    rather than the private ones of a temporary file.
+    (the temporary file is opened with mode 0o666, which the umask filters, rather than
+    with ``mkstemp``'s private 0o600).
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
     try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
         with os.fdopen(fd, "wb") as fh:
             fh.write(text.encode("utf-8"))
-        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
