@@ -160,8 +160,11 @@ class _WorkerProcess:
         self.phase = "queued"
         self.phase_started = time.monotonic()
         self.deadline = None
-        pickle.dump(request, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-        self.proc.stdin.flush()
+        try:
+            pickle.dump(request, self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            pass  # the worker is gone; its reader thread reports EOF and the job is re-queued
 
     def kill(self) -> None:
         self.dead = True
@@ -239,6 +242,7 @@ class LocalExecutor:
         self._next_job_id = 0
         self._no_warmup: set[tuple[str, str]] = set()
         self._failed_starts = 0
+        self._requeued: set[str] = set()
 
     def __enter__(self) -> Self:
         return self
@@ -405,17 +409,23 @@ class LocalExecutor:
             self._failed_starts += 1
             if self._failed_starts >= 3:
                 raise HarnessError(f"worker processes die before they start ({how}): {tail}")
-        if req is not None and was_ready and w.phase == "warmup":
+        if req is not None and w.phase == "queued" and req.job.key not in self._requeued:
+            # The worker died before it began this job (it was idle or starting): the job
+            # is not to blame, so it gets one more try on a fresh worker.
+            self._requeued.add(req.job.key)
+            pending.appendleft(req.job)
+        elif req is not None and was_ready and w.phase == "warmup":
             log.info("the worker died warming up %s (%s) (%s); its jobs run without warm-up",
-                        req.job.solver, req.job.problem, how)
+                     req.job.solver, req.job.problem, how)
             self._no_warmup.add((req.job.solver_spec, req.job.problem))
             pending.appendleft(req.job)
         elif req is not None and was_ready:
             elapsed = time.monotonic() - w.phase_started if w.phase == "solve" else 0.0
-            msg = f"worker process died while solving ({how})" + (f"; stderr: {tail}" if tail else "")
+            where = "while solving" if w.phase == "solve" else "before the job began"
+            msg = f"worker process died {where} ({how})" + (f"; stderr: {tail}" if tail else "")
             yield JobOutcome(req.job, failure_record(req.job, Status.ERROR, msg, elapsed),
                              elapsed, None, w.name)
-        elif req is not None:
+        elif req is not None and not was_ready:
             pending.appendleft(req.job)  # never started: give it to the replacement
         if pending or busy or req is not None:
             idle.append(self._spawn())
