@@ -148,8 +148,9 @@ class Instance:
             ``n``; ``smallest_orientation_gap_rad`` (modulo 2 pi, over all pairs) and
             ``smallest_orientation_gap_pair``; ``largest_meeting_norm`` (the largest
             ``|u_ij|`` over pairs that can meet) and ``largest_meeting_norm_pair``;
-            ``cannot_meet``, the pairs ``[i, j]`` (``i < j``) without a meeting point.
-            Values are ``None`` where there is no pair to measure.
+            ``cannot_meet``, the pairs ``(i, j)`` (``i < j``) without a meeting point;
+            ``colocated``, the pairs that start at the same place (degenerate: they meet
+            at ``u = 0``).  Values are ``None`` where there is no pair to measure.
         """
         n = self.n
         out: dict[str, Any] = {
@@ -159,6 +160,7 @@ class Instance:
             "largest_meeting_norm": None,
             "largest_meeting_norm_pair": None,
             "cannot_meet": [],
+            "colocated": [],
         }
         if n < 2:
             return out
@@ -174,6 +176,8 @@ class Instance:
             out["largest_meeting_norm"] = float(norms[k])
             out["largest_meeting_norm_pair"] = [int(iu[k]), int(ju[k])]
         out["cannot_meet"] = self.cannot_meet_pairs()
+        same = np.all(self.positions[iu] == self.positions[ju], axis=1)
+        out["colocated"] = [(int(i), int(j)) for i, j in zip(iu[same], ju[same])]
         return out
 
     def __repr__(self) -> str:

@@ -57,6 +57,7 @@ def test_cannot_meet_pairs_lists_parallel_pairs_once():
     inst = Instance([[0, 0], [1, 0], [2, 0], [0, 0]], [0.5, 0.5 + 2 * math.pi, 1.0, 0.5])
     # 0-3 are co-located and parallel: together for every input, so they can meet.
     assert inst.cannot_meet_pairs() == [(0, 1), (1, 3)]
+    assert inst.conditioning()["colocated"] == [(0, 3)]
 
 
 def test_content_hash_ignores_name_meta_and_reference():

@@ -161,6 +161,7 @@ def instance_summary(path: str | Path) -> dict[str, Any]:
         feasible[kind] = {"feasible": problem.is_feasible(), "reason": problem.infeasibility_reason()}
     cond = instance.conditioning()
     cond["cannot_meet"] = [list(p) for p in cond["cannot_meet"]]
+    cond["colocated"] = [list(p) for p in cond["colocated"]]
     return {
         "file": str(path),
         "name": instance.name,
@@ -177,6 +178,13 @@ def instance_summary(path: str | Path) -> dict[str, Any]:
 
 def _pair(p: list[int] | None) -> str:
     return "" if p is None else f" (agents {p[0]}, {p[1]})"
+
+
+def _pair_list(pairs: list[list[int]], shown: int = 10) -> str:
+    if not pairs:
+        return "none"
+    text = ", ".join(f"{i}-{j}" for i, j in pairs[:shown])
+    return text + (f", ... ({len(pairs)} in all)" if len(pairs) > shown else "")
 
 
 def _format_summary(s: dict[str, Any]) -> str:
@@ -198,9 +206,9 @@ def _format_summary(s: dict[str, Any]) -> str:
     norm = c["largest_meeting_norm"]
     rows.append(("largest |u_ij|",
                  "-" if norm is None else f"{norm:.6g}{_pair(c['largest_meeting_norm_pair'])}"))
-    bad = c["cannot_meet"]
-    shown = ", ".join(f"{i}-{j}" for i, j in bad[:10]) + (f", ... ({len(bad)} in all)" if len(bad) > 10 else "")
-    rows.append(("pairs that cannot meet", "none" if not bad else shown))
+    rows.append(("pairs that cannot meet", _pair_list(c["cannot_meet"])))
+    if c["colocated"]:
+        rows.append(("co-located pairs", _pair_list(c["colocated"]) + " (degenerate: meet at u = 0)"))
     for kind, f in s["problems"].items():
         rows.append((kind, "feasible" if f["feasible"] else f"infeasible: {f['reason']}"))
     for kind, ref in sorted(s["reference"].items()):

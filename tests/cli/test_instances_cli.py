@@ -174,11 +174,12 @@ def test_info_json_lines_one_object_per_file(tmp_path, paper_file, capsys):
 
 def test_info_lists_pairs_that_cannot_meet_and_infeasibility(tmp_path, capsys):
     """Parallel pairs are listed, and the infeasible problem says why."""
-    path = write_json(tmp_path / "par.json", {"positions": [[0, 0], [1, 0], [0, 1]],
-                                              "orientations": [0.5, 0.5, 2.0]})
+    path = write_json(tmp_path / "par.json", {"positions": [[0, 0], [1, 0], [0, 1], [0, 1]],
+                                              "orientations": [0.5, 0.5, 2.0, 1.0]})
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "pairs that cannot meet    0-1" in out
+    assert "co-located pairs          2-3 (degenerate" in out
     assert "no-propagation            infeasible: agents [1]" in out
     assert "propagation               feasible" in out
 
