@@ -180,8 +180,12 @@ def gather(instance: Instance, method: GatheringMethod = "socp", *, tolerance: f
                            method=method, iterations=iterations, runtime_s=runtime)
 
 
-def _solve_socp(x: NDArray, theta: NDArray, tolerance: float,
-                max_iterations: int) -> tuple[NDArray, int]:
+def build_socp(x: NDArray, theta: NDArray):
+    """The cvxpy model of the gathering SOCP: ``(problem, w)`` with ``w = (u, z)``.
+
+    All n cones form one vectorised SOC constraint, so building the model is O(n) numpy
+    work (the benchmark times this separately from the solve).
+    """
     import cvxpy as cp
 
     n = len(theta)
@@ -194,6 +198,14 @@ def _solve_socp(x: NDArray, theta: NDArray, tolerance: float,
     r = cp.Variable()
     rows = cp.vstack([Ax @ w + x[:, 0], Ay @ w + x[:, 1]])  # shape (2, n)
     problem = cp.Problem(cp.Minimize(r), [cp.SOC(r * np.ones(n), rows, axis=0)])
+    return problem, w
+
+
+def _solve_socp(x: NDArray, theta: NDArray, tolerance: float,
+                max_iterations: int) -> tuple[NDArray, int]:
+    import cvxpy as cp
+
+    problem, w = build_socp(x, theta)
     problem.solve(solver=cp.CLARABEL, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
                   tol_feas=tolerance, max_iter=max_iterations)
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or w.value is None:
