@@ -153,34 +153,31 @@ def main(argv: list[str] | None = None) -> int:
     over_ok = over["overhead_ms"] <= 50.0
     thr_ok = thr["speedup"] >= 1.7
     load = os.getloadavg()
-    lines = [
-        "# Harness benchmark",
-        "",
-        f"Command: `.venv/bin/python benchmarks/bench_harness.py --jobs {args.jobs} --repeats "
-        f"{args.repeats} --busy-jobs {args.busy_jobs} --busy-seconds {args.busy_seconds:g}`  ",
-        f"Machine: {cpu_model()}, {os.cpu_count()} CPUs, Python {platform.python_version()}; "
-        f"load average at the end {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (shared machine: "
-        "other work ran at the same time).",
-        "",
-        "| measure | value | target | met |",
-        "|---|---:|---:|---|",
-        f"| harness overhead per job, 1 worker (median of {args.repeats}) | "
-        f"{over['overhead_ms']:.2f} ms | <= 50 ms | {'yes' if over_ok else 'NO'} |",
-        f"| harness overhead per job, worst repeat | {over['overhead_ms_max']:.2f} ms | | |",
-        f"| solver's own time per job (instant solver, n = 6) | {over['solve_ms']:.3f} ms | | |",
-        f"| fixed cost of a run (worker start, metadata, first job) | {over['fixed_s']:.2f} s | | |",
-        f"| {args.busy_jobs} x {args.busy_seconds:g} s busy jobs, 1 worker | {thr['wall_1']:.2f} s "
-        f"({thr['jobs_per_s_1']:.3f} jobs/s) | | |",
-        f"| {args.busy_jobs} x {args.busy_seconds:g} s busy jobs, 2 workers | {thr['wall_2']:.2f} s "
-        f"({thr['jobs_per_s_2']:.3f} jobs/s) | | |",
-        f"| throughput 2 workers / 1 worker | {thr['speedup']:.2f}x | >= 1.7x | "
-        f"{'yes' if thr_ok else 'NO'} |",
-        "",
-        "Overhead = steady-state time from one stored result to the next, minus the solver's "
-        "own runtime, in a whole `run_benchmark` of N jobs at 1 worker (pickled job to the "
-        "persistent worker, problem set-up, verification, reply, one SQLite commit per job). "
-        "Throughput counts whole runs, fixed costs (worker start, metadata) included.",
+    command = (f"`.venv/bin/python benchmarks/bench_harness.py --jobs {args.jobs} --repeats "
+               f"{args.repeats} --busy-jobs {args.busy_jobs} --busy-seconds {args.busy_seconds:g}`")
+    machine = (f"{cpu_model()}, {os.cpu_count()} CPUs, Python {platform.python_version()}; load "
+               f"average at the end {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (shared machine: "
+               "other work ran at the same time)")
+    busy = f"{args.busy_jobs} x {args.busy_seconds:g} s busy jobs"
+    rows = [
+        (f"harness overhead per job, 1 worker (median of {args.repeats})",
+         f"{over['overhead_ms']:.2f} ms", "<= 50 ms", "yes" if over_ok else "NO"),
+        ("harness overhead per job, worst repeat", f"{over['overhead_ms_max']:.2f} ms", "", ""),
+        ("solver's own time per job (instant solver, n = 6)", f"{over['solve_ms']:.3f} ms", "", ""),
+        ("fixed cost of a run (worker start, metadata, first job)", f"{over['fixed_s']:.2f} s",
+         "", ""),
+        (f"{busy}, 1 worker", f"{thr['wall_1']:.2f} s ({thr['jobs_per_s_1']:.3f} jobs/s)", "", ""),
+        (f"{busy}, 2 workers", f"{thr['wall_2']:.2f} s ({thr['jobs_per_s_2']:.3f} jobs/s)", "", ""),
+        ("throughput 2 workers / 1 worker", f"{thr['speedup']:.2f}x", ">= 1.7x",
+         "yes" if thr_ok else "NO"),
     ]
+    note = ("Overhead = steady-state time from one stored result to the next, minus the solver's "
+            "own runtime, in a whole `run_benchmark` of N jobs at 1 worker (pickled job to the "
+            "persistent worker, problem set-up, verification, reply, one SQLite commit per job). "
+            "Throughput counts whole runs, fixed costs (worker start, metadata) included.")
+    lines = ["# Harness benchmark", "", f"Command: {command}  ", f"Machine: {machine}.", "",
+             "| measure | value | target | met |", "|---|---:|---:|---|",
+             *(f"| {m} | {v} | {t} | {ok} |" for m, v, t, ok in rows), "", note]
     text = "\n".join(lines) + "\n"
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

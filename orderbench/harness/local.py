@@ -258,6 +258,11 @@ class LocalExecutor:
             self._tmp.cleanup()
             self._tmp = None
 
+    def prestart(self) -> None:
+        """Start every worker now, so their start-up overlaps with the caller's set-up."""
+        while len(self._pool) < self.workers:
+            self._spawn()
+
     def _spawn(self) -> _WorkerProcess:
         w = _WorkerProcess(self._next_index, self.settings, self._inbox, self.log_dir)
         self._next_index += 1

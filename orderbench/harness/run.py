@@ -6,6 +6,7 @@ jobs on an executor and store each outcome as it arrives.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import logging
 import secrets
@@ -20,12 +21,14 @@ from typing import Any
 from orderbench.harness.jobs import (
     HarnessError,
     InstanceEntry,
+    Matrix,
+    SolverChoice,
     build_matrix,
     check_problems,
     resolve_solvers,
     shuffled,
 )
-from orderbench.harness.local import JobOutcome, LocalExecutor, WorkerSettings
+from orderbench.harness.local import THREAD_ENV_VARS, JobOutcome, LocalExecutor, WorkerSettings
 from orderbench.harness.metadata import run_metadata
 from orderbench.harness.store import ResultStore
 from orderbench.instance_io import read_instance
@@ -172,14 +175,64 @@ def _progress_bar(total: int, enabled: bool):
                 leave=False, disable=None, mininterval=0.5)
 
 
+def _check_executor(config: RunConfig) -> None:
+    if config.executor not in ("local", "dask"):
+        raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
+    if config.executor == "dask" and not config.scheduler:
+        raise HarnessError("--executor dask needs --scheduler ADDRESS")
+    if config.executor == "local" and config.workers < 1:
+        raise HarnessError(f"--workers must be at least 1, got {config.workers}")
+
+
 def _make_executor(config: RunConfig):
     if config.executor == "local":
-        log_dir = Path(config.results_dir) / "logs"
-        return LocalExecutor(config.workers, config.settings, log_dir=log_dir)
+        executor = LocalExecutor(config.workers, config.settings,
+                                 log_dir=Path(config.results_dir) / "logs")
+        # Workers import numpy & co. (~0.5 s); start them now, while the parent reads
+        # instances, loads solver classes and writes the metadata.
+        executor.prestart()
+        return executor
     from orderbench.harness.dask_executor import DaskExecutor
 
     assert config.scheduler is not None
     return DaskExecutor(config.scheduler, config.settings)
+
+
+@dataclass
+class _Plan:
+    entries: list[InstanceEntry]
+    choices: list[SolverChoice]
+    notes: list[str]
+    matrix: Matrix
+    problems: list[str]
+
+
+def _plan(config: RunConfig) -> _Plan:
+    problems = check_problems(config.problems)
+    entries = load_instances(find_instance_files(config.instances))
+    choices, notes = resolve_solvers(config.solvers, problems, config.options)
+    if not choices:
+        raise HarnessError("no solvers to run: none is registered for "
+                           f"{', '.join(problems)} (see `orderbench solvers`)")
+    matrix = build_matrix(entries, choices, seeds=config.seeds, time_limit_s=config.time_limit_s)
+    return _Plan(entries, choices, notes, matrix, problems)
+
+
+def _metadata(config: RunConfig, plan: _Plan, argv: list[str], schedule_seed: int) -> dict[str, Any]:
+    solvers = {f"{c.name} ({c.problem})": {"name": c.name, "spec": c.spec, "problem": c.problem,
+                                           "version": c.version, "options": c.options,
+                                           "tags": c.tags} for c in plan.choices}
+    settings = {
+        "executor": config.executor, "scheduler": config.scheduler, "workers": config.workers,
+        "threads_per_job": config.settings.threads,
+        "thread_env_vars": list(THREAD_ENV_VARS),
+        "memory_limit_mb": config.settings.memory_limit_mb, "grace_s": config.settings.grace_s,
+        "grace_rule": "2 s + 10% of the limit", "warmup": config.settings.warmup,
+        "time_limit_s": config.time_limit_s, "seeds": config.seeds, "problems": plan.problems,
+        "resume": config.resume, "instances": [e.path for e in plan.entries],
+    }
+    return run_metadata(solvers=solvers, settings=settings, command_line=argv,
+                        schedule_seed=schedule_seed)
 
 
 def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) -> RunSummary:
@@ -192,58 +245,33 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     """
     t0 = time.perf_counter()
     argv = list(command_line if command_line is not None else sys.argv)
-    if config.executor not in ("local", "dask"):
-        raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
-    if config.executor == "dask" and not config.scheduler:
-        raise HarnessError("--executor dask needs --scheduler ADDRESS")
-    if config.executor == "local" and config.workers < 1:
-        raise HarnessError(f"--workers must be at least 1, got {config.workers}")
-    problems = check_problems(config.problems)
-    entries = load_instances(find_instance_files(config.instances))
-    choices, notes = resolve_solvers(config.solvers, problems, config.options)
-    if not choices:
-        raise HarnessError("no solvers to run: none is registered for "
-                           f"{', '.join(problems)} (see `orderbench solvers`)")
-    matrix = build_matrix(entries, choices, seeds=config.seeds, time_limit_s=config.time_limit_s)
-    schedule_seed = secrets.randbelow(2**31) if config.schedule_seed is None else int(config.schedule_seed)
-
-    store = ResultStore(config.results_dir)
-    try:
+    _check_executor(config)
+    with contextlib.ExitStack() as stack:
+        executor = stack.enter_context(_make_executor(config))
+        plan = _plan(config)
+        schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
+                         else int(config.schedule_seed))
+        store = stack.enter_context(ResultStore(config.results_dir))
         stored = store.stored_keys() if config.resume else set()
-        todo = [j for j in matrix.jobs if j.key not in stored]
+        todo = [j for j in plan.matrix.jobs if j.key not in stored]
         schedule = shuffled(todo, schedule_seed)
-        solvers_meta = {f"{c.name} ({c.problem})": {"name": c.name, "spec": c.spec,
-                        "problem": c.problem, "version": c.version, "options": c.options,
-                        "tags": c.tags} for c in choices}
-        settings = {
-            "executor": config.executor, "scheduler": config.scheduler,
-            "workers": config.workers, "threads_per_job": config.settings.threads,
-            "memory_limit_mb": config.settings.memory_limit_mb,
-            "grace_s": config.settings.grace_s, "grace_rule": "2 s + 10% of the limit",
-            "warmup": config.settings.warmup, "time_limit_s": config.time_limit_s,
-            "seeds": config.seeds, "problems": problems, "resume": config.resume,
-            "instances": [e.path for e in entries],
-        }
-        meta = run_metadata(solvers=solvers_meta, settings=settings, command_line=argv,
-                            schedule_seed=schedule_seed)
-        run_id = store.start_run(" ".join(argv), schedule_seed, meta)
-        store.add_instances(entries)
-        store.add_skips(run_id, matrix.skips)
-        for note in notes:
+        run_id = store.start_run(" ".join(argv), schedule_seed,
+                                 _metadata(config, plan, argv, schedule_seed))
+        store.add_instances(plan.entries)
+        store.add_skips(run_id, plan.matrix.skips)
+        for note in plan.notes:
             log.warning("%s", note)
+        summary = RunSummary(run_id, str(config.results_dir), len(plan.matrix.jobs), 0,
+                             len(plan.matrix.jobs) - len(todo), len(plan.matrix.skips), {}, 0.0,
+                             schedule_seed, notes=plan.notes)
         counts: Counter[str] = Counter()
-        summary = RunSummary(run_id, str(config.results_dir), len(matrix.jobs), 0,
-                             len(matrix.jobs) - len(todo), len(matrix.skips), {}, 0.0,
-                             schedule_seed, notes=notes)
         bar = _progress_bar(len(schedule), config.progress)
         try:
-            if schedule:
-                with _make_executor(config) as executor:
-                    for outcome in executor.run(schedule):
-                        _store(store, run_id, outcome, counts)
-                        if bar is not None:
-                            bar.update(1)
-                            bar.set_postfix_str(_postfix(counts), refresh=False)
+            for outcome in executor.run(schedule):
+                _store(store, run_id, outcome, counts)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(_postfix(counts), refresh=False)
         except KeyboardInterrupt:
             summary.interrupted = True
             raise
@@ -254,8 +282,6 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
             summary.status_counts = dict(counts)
             summary.wall_s = time.perf_counter() - t0
             store.finish_run(run_id, summary.to_dict())
-    finally:
-        store.close()
     return summary
 
 
