@@ -103,48 +103,50 @@ def points_blocked(points: NDArray, centres: NDArray, radii: NDArray) -> NDArray
     return np.any(d < radii[None, :] * (1.0 - RELATIVE_CONTACT_TOLERANCE), axis=1)
 
 
-def segments_free(p: NDArray, q: NDArray, centres: NDArray, radii: NDArray,
-                  chunk: int = 4096) -> NDArray[np.bool_]:
-    """For segments ``p[k] -> q[k]``: True when the segment enters no open disc."""
-    out = np.empty(len(p), dtype=bool)
-    for lo in range(0, len(p), chunk):
-        a, b = p[lo:lo + chunk], q[lo:lo + chunk]
-        d = b - a
-        dd = np.einsum("ka,ka->k", d, d)
-        w = centres[None, :, :] - a[:, None, :]  # (k, m, 2)
+def segments_free(p: NDArray, q: NDArray, centres: NDArray, radii: NDArray) -> NDArray[np.bool_]:
+    """For segments ``p[k] -> q[k]``: True when the segment enters no open disc.
+
+    Discs are tested one at a time, largest first, against the segments still free, so
+    the many candidate segments that some big disc blocks are dropped early.
+    """
+    free = np.ones(len(p), dtype=bool)
+    alive = np.arange(len(p))
+    d_all = q - p
+    dd_all = np.einsum("ka,ka->k", d_all, d_all)
+    for m in np.argsort(-radii, kind="stable"):
+        if len(alive) == 0:
+            break
+        a, d, dd = p[alive], d_all[alive], dd_all[alive]
+        w = centres[m] - a
         with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.einsum("kma,ka->km", w, d) / dd[:, None]
-        t = np.where(dd[:, None] > 0, np.clip(t, 0.0, 1.0), 0.0)
-        closest = a[:, None, :] + t[..., None] * d[:, None, :]
-        dist = np.hypot(closest[..., 0] - centres[None, :, 0], closest[..., 1] - centres[None, :, 1])
-        out[lo:lo + chunk] = np.all(dist >= radii[None, :] * (1.0 - RELATIVE_CONTACT_TOLERANCE),
-                                    axis=1)
-    return out
+            t = np.einsum("ka,ka->k", w, d) / dd
+        t = np.where(dd > 0, np.clip(t, 0.0, 1.0), 0.0)
+        gap = np.hypot(a[:, 0] + t * d[:, 0] - centres[m, 0], a[:, 1] + t * d[:, 1] - centres[m, 1])
+        blocked = gap < radii[m] * (1.0 - RELATIVE_CONTACT_TOLERANCE)
+        free[alive[blocked]] = False
+        alive = alive[~blocked]
+    return free
 
 
 def _point_tangents(point: NDArray, centres: NDArray, radii: NDArray):
-    """Tangent points from ``point`` to every disc it is outside of (or on)."""
+    """Tangent points from ``point`` to every disc it is outside of (or on): arrays
+    (disc index, angle on the disc)."""
     v = point[None, :] - centres
     d = np.hypot(v[:, 0], v[:, 1])
-    ok = d >= radii * (1.0 - RELATIVE_CONTACT_TOLERANCE)
-    base = np.arctan2(v[:, 1], v[:, 0])
-    half = np.arccos(np.clip(radii / np.where(d > 0, d, 1.0), -1.0, 1.0))
-    discs, angles = [], []
-    for k in np.flatnonzero(ok):
-        for sign in (1.0, -1.0):
-            discs.append(int(k))
-            angles.append(float(base[k] + sign * half[k]))
-    return discs, angles
+    ok = np.flatnonzero(d >= radii * (1.0 - RELATIVE_CONTACT_TOLERANCE))
+    base = np.arctan2(v[ok, 1], v[ok, 0])
+    half = np.arccos(np.clip(radii[ok] / np.where(d[ok] > 0, d[ok], 1.0), -1.0, 1.0))
+    return np.concatenate([ok, ok]), np.concatenate([base + half, base - half])
 
 
 def _bitangents(centres: NDArray, radii: NDArray):
-    """All outer and inner bitangents: lists (disc a, angle on a, disc b, angle on b)."""
+    """All outer and inner bitangents: arrays (disc a, angle on a, disc b, angle on b)."""
     m = len(radii)
     ia, ib = np.triu_indices(m, k=1)
     v = centres[ib] - centres[ia]
     D = np.hypot(v[:, 0], v[:, 1])
     ux, uy = v[:, 0] / np.where(D > 0, D, 1.0), v[:, 1] / np.where(D > 0, D, 1.0)
-    rows = []
+    parts: list[tuple[NDArray, NDArray, NDArray, NDArray]] = []
     for s in (1.0, -1.0):  # outer (s = +1), inner (s = -1)
         c = (radii[ia] - s * radii[ib]) / np.where(D > 0, D, np.inf)
         valid = (D > 0) & (np.abs(c) <= 1.0)
@@ -155,9 +157,8 @@ def _bitangents(centres: NDArray, radii: NDArray):
             ang_a = np.arctan2(ny_, nx_)
             # The point on b is c_b + s r_b n: same direction for outer, opposite for inner.
             ang_b = ang_a if s > 0 else ang_a + math.pi
-            for k in np.flatnonzero(valid):
-                rows.append((int(ia[k]), float(ang_a[k]), int(ib[k]), float(ang_b[k])))
-    return rows
+            parts.append((ia[valid], ang_a[valid], ib[valid], ang_b[valid]))
+    return tuple(np.concatenate([p[k] for p in parts]) for k in range(4))
 
 
 def _blocked_arcs(k: int, centres: NDArray, radii: NDArray) -> list[tuple[float, float]] | None:
@@ -225,22 +226,35 @@ def shortest_path_among_discs(start: ArrayLike, goal: ArrayLike, centres: ArrayL
     def circle_point(k: int, angle: float) -> NDArray:
         return C[k] + R[k] * np.array([math.cos(angle), math.sin(angle)])
 
-    # Candidate segments: (node u, point u, node v, point v).
-    cand: list[tuple[object, NDArray, object, NDArray]] = []
+    def circle_points(k: NDArray, angle: NDArray) -> NDArray:
+        return C[k] + R[k][:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+
+    # Candidate segments, vectorised: start/goal tangents first, then bitangents.  Only
+    # the free ones become graph edges (nodes: "start", "goal" or (disc, angle)).
+    ka, aa, kb, ab = _bitangents(C, R)
+    ends: list[tuple[object, NDArray, NDArray]] = []
     for name, P in (("start", S), ("goal", T)):
-        discs, angles = _point_tangents(P, C, R)
-        for k, a in zip(discs, angles):
-            cand.append((name, P, (k, a), circle_point(k, a)))
-    for ka, aa, kb, ab in _bitangents(C, R):
-        cand.append(((ka, aa), circle_point(ka, aa), (kb, ab), circle_point(kb, ab)))
-    p = np.array([c[1] for c in cand])
-    q = np.array([c[3] for c in cand])
+        k, a = _point_tangents(P, C, R)
+        ends.append((name, k, a))
+    p = np.concatenate([np.repeat(S[None], len(ends[0][1]), 0),
+                        np.repeat(T[None], len(ends[1][1]), 0), circle_points(ka, aa)])
+    q = np.concatenate([circle_points(ends[0][1], ends[0][2]),
+                        circle_points(ends[1][1], ends[1][2]), circle_points(kb, ab)])
     free = segments_free(p, q, C, R)
+    lengths = np.hypot(*(q - p).T)
+    n_start, n_goal = len(ends[0][1]), len(ends[1][1])
     on_circle: dict[int, set[float]] = {}
-    for (nu, pu, nv, pv), ok in zip(cand, free):
-        if not ok:
-            continue
-        graph.add_edge(nu, nv, length=float(np.hypot(*(pv - pu))), kind="segment")
+    for idx in np.flatnonzero(free):
+        if idx < n_start + n_goal:
+            name, k_arr, a_arr = ends[0] if idx < n_start else ends[1]
+            j = idx if idx < n_start else idx - n_start
+            nu: object = name
+            nv = (int(k_arr[j]), float(a_arr[j]))
+        else:
+            j = idx - n_start - n_goal
+            nu = (int(ka[j]), float(aa[j]))
+            nv = (int(kb[j]), float(ab[j]))
+        graph.add_edge(nu, nv, length=float(lengths[idx]), kind="segment")
         for node in (nu, nv):
             if isinstance(node, tuple):
                 on_circle.setdefault(node[0], set()).add(node[1])
