@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.ticker import NullFormatter
 
 from orderbench.harness.reference import SOLVED_STATUSES
 
@@ -52,13 +53,18 @@ def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
     for solver, g in solved.groupby("solver", sort=True):
         med = g.groupby("n")["wall_s"].median().clip(lower=FIT_FLOOR_S)
         fit = fit_growth_exponent(g["n"].to_numpy(), g["wall_s"].to_numpy())
-        label = f"{solver} (t ∝ n^{fit.exponent:.2f})" if fit else str(solver)
+        # "+ 0.0" turns a rounded -0.00 into 0.00 for flat (floored) curves.
+        label = f"{solver} (t ∝ n^{round(fit.exponent, 2) + 0.0:.2f})" if fit else str(solver)
         (line,) = ax.plot(med.index, med.to_numpy(), marker="o", label=label)
         if fit:
             ns = np.array([med.index.min(), med.index.max()], dtype=float)
             ax.plot(ns, fit.coefficient * ns ** fit.exponent, ls=":", color=line.get_color())
     ax.set_xscale("log")
     ax.set_yscale("log")
+    sizes = sorted(int(v) for v in solved["n"].unique())
+    if sizes:  # label the sizes that were run, as plain numbers
+        ax.set_xticks(sizes, [str(v) for v in sizes])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("n (agents)")
     ax.set_ylabel("median runtime of solved jobs (s)")
     ax.grid(True, which="both", alpha=0.3)
