@@ -107,7 +107,11 @@ def _plan(path: Path, text: str, name: str, n: int, force: bool) -> _PlannedFile
         raise OrderbenchError(f"{path}: is a directory")
     if not path.exists():
         return _PlannedFile(path, text, name, n, "new")
-    if path.read_bytes() == text.encode("utf-8"):
+    try:
+        same = path.read_bytes() == text.encode("utf-8")
+    except OSError as exc:
+        raise OrderbenchError(f"{path}: exists and cannot be read ({exc.strerror})") from None
+    if same:
         return _PlannedFile(path, text, name, n, "unchanged")
     if not force:
         raise OrderbenchError(f"{path}: exists with other content; not overwritten "
@@ -140,7 +144,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
         planned.append(_plan(path, dumps_instance(instance), instance.name, instance.n, args.force))
     for item in planned:
         if item.state != "unchanged":
-            atomic_write_text(item.path, item.text)
+            try:
+                atomic_write_text(item.path, item.text)
+            except OSError as exc:
+                raise OrderbenchError(f"{item.path}: cannot be written ({exc.strerror})") from None
         verb = {"new": "wrote", "overwrite": "overwrote", "unchanged": "unchanged"}[item.state]
         print(f"{verb:<9} {item.path}  ({item.name}, n = {item.n})")
     return 0

@@ -111,6 +111,14 @@ def test_generate_checks_every_target_before_writing(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["uniform-n5-s1.json"]
 
 
+def test_generate_into_an_unwritable_place_is_one_line(tmp_path, capsys):
+    """A target below a regular file cannot be written: one line, exit 2."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["generate", "--family", "uniform", "-o", str(blocker / "u.json")]) == 2
+    assert "cannot be written" in one_error_line(capsys)
+
+
 def test_generate_family_options(tmp_path, capsys):
     """--option KEY=VALUE passes family parameters and marks them in the name."""
     assert main(["generate", "--family", "near-parallel", "--n", "5", "--option", "band_rad=0.001",
