@@ -170,7 +170,7 @@ def _try_oropt(dist, neigh, t, pos, a, eps, touched):
                             continue
                         fwd = dist[u, s1] + dist[s2, v]
                         rev = dist[u, s2] + dist[s1, v]
-                        add = (rev if rev < fwd else fwd) - dist[u, v]
+                        add = min(fwd, rev) - dist[u, v]
                         delta = add - g_rem
                         if delta < -eps:
                             _move2(t, pos, p, s1, u, v)

@@ -37,8 +37,13 @@ elimination by reduced cost).
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+import sys
 import time
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,7 +53,12 @@ from scipy.optimize import linprog
 from scipy.sparse import csr_matrix
 
 from solvers.tsp.local_search import iterated_local_search, neighbour_lists
-from solvers.tsp.separation import CUT_VIOLATION, components, normalise, separate_fractional
+from solvers.tsp.separation import (
+    components,
+    min_cut_seconds,
+    normalise,
+    separate_fractional,
+)
 from solvers.tsp.tours import (
     TspResult,
     check_distance_matrix,
@@ -70,6 +80,10 @@ MIP_GAP_REL = 1e-9
 #: Slack on reduced-cost fixing, in units of the mean edge length: guards the float rounding
 #: of the reduced costs (each a sum of a few dozen duals).
 FIXING_SLACK = 1e-7
+#: Above this many nodes cheap heavy-edge cuts are tried before Stoer-Wagner.  Measured at
+#: n = 200: Stoer-Wagner's many phase cuts every round make the later MILP re-solves fewer
+#: (7 s vs 16 s on one instance), while at n = 1000 one Stoer-Wagner run takes 2.6 s.
+HEURISTIC_SEPARATION_ABOVE = 400
 #: Nearest neighbours per node in the initial LP edge set.
 LP_NEIGHBOURS = 8
 
@@ -122,7 +136,7 @@ def _tour_edges(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.
 
 
 def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: list[NDArray[np.bool_]],
-              fixed_mask: NDArray[np.bool_]) -> _LpState | None:
+              fixed_mask: NDArray[np.bool_], time_limit_s: float) -> _LpState | None:
     m, ne = edges.m, edges.ei.size
     c = cost[edges.ei, edges.ej]
     rows = np.concatenate([edges.ei, edges.ej])
@@ -138,7 +152,7 @@ def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: list[NDArray[np.
     lb = np.where(fixed_mask[edges.ei, edges.ej], 1.0, 0.0)
     bounds = np.stack([lb, np.ones(ne)], axis=1)
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=2.0 * np.ones(m), bounds=bounds,
-                  method="highs-ds")
+                  method="highs-ds", options={"time_limit": max(time_limit_s, 1e-3)})
     if res.status != 0:
         log.debug("LP not solved: %s", res.message)
         return None
@@ -182,8 +196,28 @@ def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> N
     return np.array(order, dtype=np.int64)
 
 
+@contextlib.contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Discard what C code writes to file descriptor 1 (HiGHS prints a banner once per
+    process when its first model is created, whatever its options; it must not end up in
+    ``--json`` output)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class _HiGHSWarm(pulp.HiGHS):  # type: ignore[misc, valid-type]
     """PuLP's HiGHS interface with a MIP start (PuLP 3.3's interface has none)."""
+
+    def createAndConfigureSolver(self, lp: pulp.LpProblem) -> None:
+        with _stdout_silenced():
+            super().createAndConfigureSolver(lp)
 
     def callSolver(self, lp: pulp.LpProblem) -> None:
         import highspy
@@ -201,8 +235,12 @@ def _milp_solver(backend: str, time_limit_s: float) -> pulp.LpSolver:
     limit = max(0.05, float(time_limit_s))
     if backend == "highs":
         return _HiGHSWarm(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL, threads=1)
-    return pulp.PULP_CBC_CMD(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL, warmStart=True,
-                             threads=1)
+    with warnings.catch_warnings():
+        # PuLP 3.3 announces that the bundled CBC moves to an extra in PuLP 4.0; it is
+        # still the CBC that ships with PuLP here.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return pulp.PULP_CBC_CMD(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL,
+                                 warmStart=True, threads=1)
 
 
 @dataclass
@@ -224,8 +262,8 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     xs = []
     for k, (a, b) in enumerate(zip(ei.tolist(), ej.tolist())):
         # cat=LpBinary would reset the bounds to [0, 1] and drop the forced edges.
-        v = pulp.LpVariable(f"x{k}", lowBound=1 if fixed_mask[a, b] else 0, upBound=1,
-                            cat=pulp.LpInteger)
+        v = prob.add_variable(f"x{k}", lowBound=1 if fixed_mask[a, b] else 0, upBound=1,
+                              cat=pulp.LpInteger)
         v.setInitialValue(1 if in_tour[a, b] else 0)
         xs.append(v)
     prob += pulp.LpAffineExpression([(x, float(cost[a, b])) for x, a, b in zip(xs, ei, ej)])
@@ -342,12 +380,21 @@ def solve_tsp_milp(
     best_lb = -np.inf
     best_r: NDArray[np.float64] | None = None
     lp: _LpState | None = None
+    lp_pool: list[NDArray[np.bool_]] = []
     while time.perf_counter() < deadline:
-        lp = _solve_lp(c, edges, pool, fixed)
+        state = _solve_lp(c, edges, pool, fixed, deadline - time.perf_counter())
         stats["lp_rounds"] += 1
-        if lp is None:
+        if state is None:
             break
-        cuts = separate_fractional(m, edges.ei, edges.ej, lp.x)
+        lp, lp_pool = state, list(pool)
+        if time.perf_counter() >= deadline:
+            break
+        exact = m <= HEURISTIC_SEPARATION_ABOVE or (
+            deadline - time.perf_counter() > 2 * min_cut_seconds(m))
+        cuts = separate_fractional(m, edges.ei, edges.ej, lp.x, exact=exact,
+                                   heuristics_first=m > HEURISTIC_SEPARATION_ABOVE)
+        if not cuts and not exact:
+            break  # no time left for the exact min-cut that would prove the LP bound
         if cuts:
             pool.extend(cuts)
             stats["cuts"] += len(cuts)
@@ -361,10 +408,15 @@ def solve_tsp_milp(
             break
         worst = np.argsort(r[iu, ju])[: max(2 * m, 50)]
         edges.add(iu[worst], ju[worst])
+    if best_r is None and lp is not None:
+        # Out of time before the cuts converged: the last duals still give a valid bound.
+        best_r = _reduced_costs(c, lp_pool, lp.pi, lp.y)
+        best_lb = _lagrangian_bound(best_r, lp.pi, lp.y, fixed)
+        stats["lp_converged"] = 0
     stats["lp_edges"] = int(edges.ei.size)
     stats["lp_s"] = round(time.perf_counter() - t_start, 4)
     bound = best_lb * scale if best_r is not None else None
-    if best_r is None or lp is None:
+    if best_r is None or lp is None or stats.get("lp_converged") == 0:
         return finish(incumbent, bound, False)
     if best_lb >= ub_c * (1 - MIP_GAP_REL):
         return finish(incumbent, bound, True)

@@ -77,6 +77,15 @@ def solve_tsp_routing(
     if n <= 2:
         fallback = nearest_neighbour(d, start)
         return TspResult(fallback.order, fallback.length, None, False, {})
+    if start not in (None, 0):
+        # Relabel so the start is node 0: with another start node OR-Tools' Christofides
+        # first solution was measured to end its search early on a poor route.
+        relabel = np.array([start, *[v for v in range(n) if v != start]], dtype=np.int64)
+        sub = solve_tsp_routing(d[np.ix_(relabel, relabel)], 0, time_limit_s=time_limit_s
+                                - (time.perf_counter() - t0), metaheuristic=metaheuristic,
+                                first_solution=first_solution)
+        order = tuple(int(relabel[v]) for v in sub.order)
+        return TspResult(order, order_length(d, order, start), None, False, sub.stats)
     costs, scale = integer_costs(d)
     if start is None:
         manager = pywrapcp.RoutingIndexManager(n, 1, 0)

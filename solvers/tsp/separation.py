@@ -93,31 +93,64 @@ def normalise(cut: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return ~cut if cut[0] else cut
 
 
+def min_cut_seconds(m: int) -> float:
+    """Rough time of one Stoer-Wagner run on m nodes (measured: 2.6 s at m = 1000)."""
+    return 3.0 * (m / 1000.0) ** 3
+
+
 def separate_fractional(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
-                        x: NDArray[np.float64]) -> list[NDArray[np.bool_]]:
+                        x: NDArray[np.float64], *, heuristics_first: bool = False,
+                        exact: bool = True) -> list[NDArray[np.bool_]]:
     """Subtour constraints violated by the LP point ``x`` on edges (ei, ej).
 
-    Returns distinct node sets S (masks, not containing node 0) with ``x(delta(S)) < 2``.
+    Parameters
+    ----------
+    heuristics_first : bool
+        Try components of the heavy edges (x >= 1 and x >= 0.5) before Stoer-Wagner and
+        return their violated sets if there are any.  Faster per round on large graphs;
+        on small ones the many phase cuts of Stoer-Wagner make a stronger pool.
+    exact : bool
+        Run Stoer-Wagner when nothing cheaper is violated; with False an empty answer does
+        not prove that no subtour constraint is violated.
+
+    Returns
+    -------
+    list of ndarray of bool
+        Distinct node sets S (not containing node 0) with ``x(delta(S)) < 2``.
     """
     keep = x > 1e-9
     ei, ej, x = ei[keep], ej[keep], x[keep]
     comps = components(m, ei, ej)
     if len(comps) > 1:
         return [normalise(c) for c in comps if not c[0]] or [normalise(comps[0])]
+    # Cheap candidates: components of the heavy edges.  Stoer-Wagner is O(n^3) (2.6 s at
+    # n = 1000), so on large graphs it runs only when these find nothing.
+    if heuristics_first or not exact:
+        heuristic: list[NDArray[np.bool_]] = []
+        for threshold in (1.0 - 1e-6, 0.5):
+            heavy = x >= threshold
+            for c in components(m, ei[heavy], ej[heavy]):
+                if 1 < c.sum() < m - 1:
+                    heuristic.append(c)
+        found = _violated_distinct(heuristic, ei, ej, x)
+        if found or not exact:
+            return found
     w = np.zeros((m, m))
     np.add.at(w, (ei, ej), x)
     np.add.at(w, (ej, ei), x)
-    cuts = _phase_cuts(w, 2.0 - CUT_VIOLATION)
+    return _violated_distinct(list(_phase_cuts(w, 2.0 - CUT_VIOLATION)), ei, ej, x)
+
+
+def _violated_distinct(candidates: list[NDArray[np.bool_]], ei: NDArray[np.int64],
+                       ej: NDArray[np.int64], x: NDArray[np.float64]) -> list[NDArray[np.bool_]]:
+    """The candidate sets whose cut value on (ei, ej, x) is below 2, without repeats."""
     seen: set[bytes] = set()
     out = []
-    for row in cuts:
+    for row in candidates:
         c = normalise(row)
         if not c.any() or c.all():
             continue
-        # Re-check the value on the original graph (merging can only report true cuts,
-        # but this keeps the invariant explicit and cheap).
-        cross = c[ei] != c[ej]
-        if x[cross].sum() >= 2.0 - CUT_VIOLATION:
+        if x[c[ei] != c[ej]].sum() >= 2.0 - CUT_VIOLATION:
             continue
         key = np.packbits(c).tobytes()
         if key not in seen:

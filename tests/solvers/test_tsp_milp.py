@@ -1,0 +1,91 @@
+"""The cutting-plane MILP: exact on small instances, separation, backends, timeouts."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from solvers.tsp.held_karp import held_karp
+from solvers.tsp.milp import highs_available, solve_tsp_milp
+from solvers.tsp.separation import _phase_cuts, separate_fractional
+from solvers.tsp.tours import is_permutation
+from tests.solvers._tsp_helpers import euclidean
+
+BACKENDS = ["cbc"] + (["highs"] if highs_available() else [])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("n", [4, 5, 7, 10, 13])
+@pytest.mark.parametrize("start", [0, 3, None])
+def test_milp_matches_held_karp(backend, n, start):
+    """Proven optimal and equal to Held-Karp on random instances, paths and tours."""
+    for seed in range(3):
+        d = euclidean(n, 100 * n + seed)
+        res = solve_tsp_milp(d, start, time_limit_s=30, rng=np.random.default_rng(seed),
+                             backend=backend, heuristic_time_s=0.01)
+        ref = held_karp(d, start)
+        assert res.optimal and is_permutation(res.order, n)
+        assert res.order[0] == (0 if start is None else start)
+        assert res.length == pytest.approx(ref.length, rel=1e-9)
+        assert res.lower_bound <= res.length and res.lower_bound >= ref.length * (1 - 1e-6)
+
+
+def test_milp_proves_a_60_node_path_with_a_weak_incumbent():
+    """With almost no heuristic time the cuts and branching still prove the optimum."""
+    d = euclidean(60, 11)
+    weak = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(0),
+                          heuristic_time_s=0.001)
+    good = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(1))
+    assert weak.optimal and good.optimal
+    assert weak.length == pytest.approx(good.length, rel=1e-9)
+    assert weak.stats["cuts"] > 0
+
+
+def test_milp_timeout_returns_the_incumbent_with_a_valid_bound():
+    """Too little time for a proof: a feasible tour, not optimal, bound below its length."""
+    d = euclidean(150, 2)
+    t0 = time.perf_counter()
+    res = solve_tsp_milp(d, 0, time_limit_s=0.4, rng=np.random.default_rng(0))
+    elapsed = time.perf_counter() - t0
+    assert is_permutation(res.order, 150)
+    assert elapsed <= 0.4 * 1.1 + 0.5
+    if not res.optimal:
+        assert res.lower_bound is None or res.lower_bound <= res.length
+
+
+def test_milp_handles_coinciding_points():
+    """All distances zero: the trivial tour is optimal with bound 0."""
+    res = solve_tsp_milp(np.zeros((6, 6)), 0, time_limit_s=5, rng=np.random.default_rng(0))
+    assert res.optimal and res.length == 0.0 and res.lower_bound == 0.0
+
+
+def test_milp_rejects_an_unknown_backend():
+    """A misspelt backend is a ValueError naming the choices."""
+    with pytest.raises(ValueError, match="cbc"):
+        solve_tsp_milp(euclidean(5, 0), 0, time_limit_s=1, rng=np.random.default_rng(0),
+                       backend="gurobi")
+
+
+def test_phase_cuts_find_the_weak_link_between_two_triangles():
+    """Two triangles joined by edges of weight 0.5 give the cut {3, 4, 5} with value 1."""
+    w = np.zeros((6, 6))
+    for a, b in [(0, 1), (1, 2), (0, 2), (3, 4), (4, 5), (3, 5)]:
+        w[a, b] = w[b, a] = 1.0
+    for a, b in [(0, 3), (2, 5)]:
+        w[a, b] = w[b, a] = 0.5
+    cuts = _phase_cuts(w, 2.0 - 1e-6)
+    sides = {frozenset(np.nonzero(c)[0].tolist()) for c in cuts}
+    assert any(s in ({0, 1, 2}, {3, 4, 5}) for s in sides)
+
+
+def test_separate_fractional_reports_components_and_only_violated_cuts():
+    """Disconnected support: one cut per component away from 0; a 2-regular cycle: none."""
+    ei = np.array([0, 1, 0, 3, 4, 3])
+    ej = np.array([1, 2, 2, 4, 5, 5])
+    cuts = separate_fractional(6, ei, ej, np.ones(6))
+    assert [np.nonzero(c)[0].tolist() for c in cuts] == [[3, 4, 5]]
+    ring_i = np.arange(6)
+    ring_j = (ring_i + 1) % 6
+    assert separate_fractional(6, ring_i, ring_j, np.ones(6)) == []
