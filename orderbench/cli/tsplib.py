@@ -50,8 +50,8 @@ def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int
 def cmd_tsplib(args: argparse.Namespace) -> int:
     from orderbench.cli.solving import parse_options
     from orderbench.registry import find_solver_class
-    from solvers.tsp.tsplib import read_tsplib
     from solvers.tsp.tours import is_permutation, tour_length
+    from solvers.tsp.tsplib import read_tsplib
 
     if not args.time_limit_s > 0:
         raise OrderbenchError(f"--time-limit must be positive, got {args.time_limit_s}")
@@ -68,7 +68,10 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     dist = inst.distance_matrix()
     t0 = time.perf_counter()
-    res = solver.solve_matrix(dist, None, time_limit_s=args.time_limit_s, seed=args.seed)
+    try:
+        res = solver.solve_matrix(dist, None, time_limit_s=args.time_limit_s, seed=args.seed)
+    except ValueError as exc:  # solvers check their options when they run
+        raise OrderbenchError(f"solver {args.solver!r}: {exc}") from None
     runtime = time.perf_counter() - t0
     if not is_permutation(res.order, inst.n):
         raise OrderbenchError(f"solver {args.solver!r} returned an order that is not a tour")

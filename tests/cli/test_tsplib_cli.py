@@ -1,0 +1,94 @@
+"""``orderbench tsplib`` and ``orderbench solve`` with problem A solvers, through cli.main."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from orderbench.cli import main
+from orderbench.generate import generate
+from orderbench.instance_io import write_instance
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+TSPLIB_DIR = REPO_ROOT.parent / "shared" / "tsplib"
+needs_tsplib = pytest.mark.skipif(
+    not (TSPLIB_DIR / "eil51.tsp").is_file(),
+    reason=f"TSPLIB sample not found at {TSPLIB_DIR} (the shared/ folder next to the clone)")
+
+SQUARE = ("NAME : square\nTYPE : TSP\nDIMENSION : 4\nEDGE_WEIGHT_TYPE : EUC_2D\n"
+          "NODE_COORD_SECTION\n1 0 0\n2 10 0\n3 10 10\n4 0 10\nEOF\n")
+
+
+@pytest.fixture
+def square(tmp_path):
+    p = tmp_path / "square.tsp"
+    p.write_text(SQUARE)
+    return p
+
+
+@needs_tsplib
+def test_tsplib_json_reports_the_published_optimum_and_zero_gap(capsys):
+    """milp on eil51: optimal, length 426 = optimum from shared optima.csv, gap 0."""
+    assert main(["tsplib", str(TSPLIB_DIR / "eil51.tsp"), "--solver", "milp", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["status"] == "optimal" and rec["length"] == 426 == rec["optimum"]
+    assert rec["gap"] == 0.0 and sorted(rec["tour"]) == list(range(51))
+
+
+@needs_tsplib
+def test_tsplib_human_summary(capsys):
+    """Without --json: one line with length, optimum and gap."""
+    assert main(["tsplib", str(TSPLIB_DIR / "berlin52.tsp"), "--solver", "local-search",
+                 "--time-limit", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "berlin52" in out and "optimum 7542" in out and "gap" in out
+
+
+def test_tsplib_without_optima_table_says_unknown(square, capsys):
+    """A file with no optima.csv beside it: the optimum is unknown, the length still printed."""
+    assert main(["tsplib", str(square), "--solver", "held-karp"]) == 0
+    out = capsys.readouterr().out
+    assert "length 40" in out and "optimum unknown" in out
+
+
+def test_tsplib_optima_option(square, tmp_path, capsys):
+    """--optima points to another table; the gap is computed against it."""
+    table = tmp_path / "mine.csv"
+    table.write_text("name,optimal_tour_length\nsquare,40\n")
+    assert main(["tsplib", str(square), "--solver", "greedy", "--optima", str(table),
+                 "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["optimum"] == 40 and rec["gap"] == 0.0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["missing.tsp", "--solver", "milp"], "cannot read"),
+    (["{square}", "--solver", "no-such-solver"], "no solver named"),
+    (["{square}", "--solver", "milp", "--time-limit", "0"], "--time-limit"),
+    (["{square}", "--solver", "milp", "--option", "backend=gurobi"], "backend"),
+    (["{square}", "--solver", "milp", "--option", "colour=1"], "bad option"),
+    (["{square}", "--solver", "greedy", "--optima", "nope.csv"], "nope.csv"),
+])
+def test_tsplib_bad_input_is_one_line_and_nonzero(square, capsys, args, words):
+    """Bad files, solvers and options: a one-line error, exit status 2, no traceback."""
+    args = [a.replace("{square}", str(square)) for a in args]
+    try:
+        status = main(["tsplib", *args])
+    except ValueError as exc:  # an option error raised by the solver itself
+        pytest.fail(f"uncaught {exc!r}")
+    err = capsys.readouterr().err
+    assert status == 2
+    assert words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_solve_command_with_a_problem_a_solver(tmp_path, capsys):
+    """orderbench solve --problem no-propagation --solver milp --json prints SPEC 5."""
+    path = tmp_path / "i.json"
+    write_instance(generate("uniform", 12, 3), path)
+    assert main(["solve", str(path), "--problem", "no-propagation", "--solver", "milp",
+                 "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["status"] == "optimal" and rec["solver"] == "milp"
+    assert rec["bound"] <= rec["cost"] and len(rec["meetings"]) == 11
