@@ -45,19 +45,47 @@ class Instant(BaseSolver):
 
 
 class BusyLoop(BaseSolver):
-    """Burns ``seconds`` of CPU in a Python loop, then answers in index order."""
+    """Keeps a core busy, then answers in index order.
+
+    With ``iterations = 0`` it spins for ``seconds`` of wall time: the job takes 1 s
+    whatever else runs on the machine, so the throughput ratio measures the harness's own
+    concurrency.  With ``iterations > 0`` it does that fixed amount of CPU work instead, so
+    the ratio also depends on how many cores are free.
+    """
 
     name = "busy-loop"
     tags = SolverTags(problems=BOTH, exact=False)
 
-    def __init__(self, seconds: float = 1.0):
+    def __init__(self, seconds: float = 1.0, iterations: int = 0):
         self.seconds = seconds
+        self.iterations = iterations
 
     def _solve(self, problem, *, time_limit_s, seed):
-        end = time.perf_counter() + self.seconds
-        while time.perf_counter() < end:
-            pass
+        if self.iterations:
+            _spin(self.iterations)
+        else:
+            end = time.perf_counter() + self.seconds
+            while time.perf_counter() < end:
+                pass
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+def _spin(iterations: int) -> int:
+    x = 0
+    for k in range(iterations):
+        x ^= k
+    return x
+
+
+def calibrate_iterations(seconds: float) -> int:
+    """Loop iterations that take about ``seconds`` of CPU here (measured over 0.3 s)."""
+    count = 200_000
+    t0 = time.process_time()
+    done = 0
+    while time.process_time() - t0 < 0.3:
+        _spin(count)
+        done += count
+    return int(done * seconds / (time.process_time() - t0))
 
 
 def _write_instances(directory: Path, count: int, n: int = 6) -> None:
@@ -120,16 +148,17 @@ def measure_overhead(tmp: Path, jobs: int, repeats: int) -> dict[str, float]:
             "fixed_s": statistics.median(t.wall_s - t.first_to_last_s for t in timings)}
 
 
-def measure_throughput(tmp: Path, jobs: int, seconds: float) -> dict[str, float]:
+def measure_throughput(tmp: Path, jobs: int, seconds: float, iterations: int = 0,
+                       tag: str = "wall") -> dict[str, float]:
     """Jobs per second of whole runs (fixed costs included) at 1 and at 2 workers."""
-    inst_dir = tmp / "throughput-instances"
+    inst_dir = tmp / f"throughput-instances-{tag}"
     _write_instances(inst_dir, jobs)
     spec = f"{Path(__file__).resolve()}:BusyLoop"
     out = {}
     for workers in (1, 2):
         # No warm-up: warming a busy loop up would only add one job's time to both runs.
-        t = _timed_run([str(inst_dir)], spec, workers, tmp / f"t{workers}",
-                       {"seconds": seconds}, warmup=False)
+        t = _timed_run([str(inst_dir)], spec, workers, tmp / f"t{workers}-{tag}",
+                       {"seconds": seconds, "iterations": iterations}, warmup=False)
         out[f"wall_{workers}"] = t.wall_s
         out[f"jobs_per_s_{workers}"] = jobs / t.wall_s
     out["speedup"] = out["jobs_per_s_2"] / out["jobs_per_s_1"]
@@ -150,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmp_name)
         over = measure_overhead(tmp, args.jobs, args.repeats)
         thr = measure_throughput(tmp, args.busy_jobs, args.busy_seconds)
+        iterations = calibrate_iterations(args.busy_seconds)
+        cpu = measure_throughput(tmp, args.busy_jobs, args.busy_seconds, iterations, "cpu")
     over_ok = over["overhead_ms"] <= 50.0
     thr_ok = thr["speedup"] >= 1.7
     load = os.getloadavg()
@@ -170,11 +201,19 @@ def main(argv: list[str] | None = None) -> int:
         (f"{busy}, 2 workers", f"{thr['wall_2']:.2f} s ({thr['jobs_per_s_2']:.3f} jobs/s)", "", ""),
         ("throughput 2 workers / 1 worker", f"{thr['speedup']:.2f}x", ">= 1.7x",
          "yes" if thr_ok else "NO"),
+        (f"{busy} of fixed CPU work ({iterations} loop iterations), 1 worker",
+         f"{cpu['wall_1']:.2f} s ({cpu['jobs_per_s_1']:.3f} jobs/s)", "", ""),
+        ("same, 2 workers", f"{cpu['wall_2']:.2f} s ({cpu['jobs_per_s_2']:.3f} jobs/s)", "", ""),
+        ("throughput 2 / 1 workers, fixed CPU work (depends on free cores)",
+         f"{cpu['speedup']:.2f}x", "(info)", ""),
     ]
     note = ("Overhead = steady-state time from one stored result to the next, minus the solver's "
             "own runtime, in a whole `run_benchmark` of N jobs at 1 worker (pickled job to the "
             "persistent worker, problem set-up, verification, reply, one SQLite commit per job). "
-            "Throughput counts whole runs, fixed costs (worker start, metadata) included.")
+            "Throughput counts whole runs, fixed costs (worker start, metadata) included. The "
+            "target rows use jobs that spin for 1 s of wall time (each occupies a core for 1 s "
+            "whatever else runs), so they measure the harness's concurrency; the fixed-CPU-work "
+            "rows also measure how many cores the shared machine had free.")
     lines = ["# Harness benchmark", "", f"Command: {command}  ", f"Machine: {machine}.", "",
              "| measure | value | target | met |", "|---|---:|---:|---|",
              *(f"| {m} | {v} | {t} | {ok} |" for m, v, t, ok in rows), "", note]

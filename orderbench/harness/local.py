@@ -175,17 +175,24 @@ class _WorkerProcess:
         self.proc.wait()
         self.stderr.close()
 
+    def request_stop(self) -> None:
+        """Ask the worker to exit (it does when it next reads its input)."""
+        try:
+            assert self.proc.stdin is not None
+            pickle.dump(None, self.proc.stdin)
+            self.proc.stdin.close()
+        except (OSError, ValueError):
+            pass
+
     def stop(self) -> None:
         """Ask the worker to exit; kill it if it does not within a second."""
         if self.dead:
             return
         self.dead = True
+        self.request_stop()
         try:
-            assert self.proc.stdin is not None
-            pickle.dump(None, self.proc.stdin)
-            self.proc.stdin.close()
             self.proc.wait(timeout=1.0)
-        except (OSError, subprocess.TimeoutExpired, ValueError):
+        except subprocess.TimeoutExpired:
             try:
                 os.killpg(self.proc.pid, signal.SIGKILL)
             except (ProcessLookupError, PermissionError):
@@ -251,6 +258,10 @@ class LocalExecutor:
         self.close()
 
     def close(self) -> None:
+        """Stop every worker (all asked at once, then each waited for)."""
+        for w in self._pool:
+            if not w.dead:
+                w.request_stop()
         for w in self._pool:
             w.stop()
         self._pool.clear()
