@@ -10,6 +10,7 @@ from orderbench.errors import OrderbenchError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the benchmark sub-commands to the ``orderbench`` parser."""
     from orderbench.harness.run import DEFAULT_RESULTS_DIR, DEFAULT_TIME_LIMIT_S
 
     p = sub.add_parser(
@@ -96,6 +97,7 @@ def _solver_list(text: str | None) -> list[str] | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """``orderbench run``: the run, then the report and one summary line."""
     import os
 
     from orderbench.harness.jobs import parse_solver_options
@@ -140,10 +142,12 @@ def _report(results_dir: str, fmt: str) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    """``orderbench report``."""
     return _report(args.results_dir, args.fmt)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    """``orderbench export``: prints the files written."""
     from orderbench.report.export import EXPORT_FORMATS, export_results
 
     formats = EXPORT_FORMATS if args.fmt == "both" else (args.fmt,)
@@ -153,6 +157,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    """``orderbench plot``: prints the files written."""
     from orderbench.plots.benchmark_figures import write_benchmark_figures
 
     out = Path(args.out) if args.out else Path(args.results_dir) / "plots"
@@ -162,6 +167,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_plot_solution(args: argparse.Namespace) -> int:
+    """``orderbench plot-solution``: prints the image written."""
     from orderbench.plots.solution import save_solution_figure
 
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".png")

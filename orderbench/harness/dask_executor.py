@@ -105,10 +105,12 @@ class DaskExecutor:
         self.close()
 
     def close(self) -> None:
+        """Disconnect from the scheduler."""
         self.client.close()
 
     @property
     def workers(self) -> int:
+        """Total threads of the Dask workers (jobs that can run at once)."""
         info = self.client.scheduler_info()
         return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
 

@@ -67,10 +67,12 @@ class SolverChoice:
 
     @property
     def max_n(self) -> int | None:
+        """Largest n the solver takes (None: no limit)."""
         return self.tags.get("max_n")
 
     @property
     def deterministic(self) -> bool:
+        """Whether one seed is enough."""
         return bool(self.tags.get("deterministic", True))
 
 
@@ -102,6 +104,7 @@ class Job:
         return hashlib.sha256(canonical_json(ident).encode("utf-8")).hexdigest()[:32]
 
     def label(self) -> str:
+        """A short human-readable name for logs."""
         return f"{self.solver} on {self.instance_name} ({self.problem}, seed {self.seed})"
 
 
@@ -126,6 +129,7 @@ class InstanceEntry:
 
     @property
     def sha256(self) -> str:
+        """SHA-256 of the instance's agents (:meth:`Instance.content_sha256`)."""
         return self.instance.content_sha256()
 
 

@@ -72,9 +72,11 @@ class WorkerSettings:
     warmup_time_limit_s: float = 1.0
 
     def grace_for(self, time_limit_s: float) -> float:
+        """Seconds past ``time_limit_s`` before the watchdog kills a job."""
         return self.grace_s if self.grace_s is not None else 2.0 + 0.1 * time_limit_s
 
     def environment(self) -> dict[str, str]:
+        """The worker's environment: this process's, with the thread variables set."""
         env = dict(os.environ)
         env.update({name: str(self.threads) for name in THREAD_ENV_VARS})
         env["PYTHONUNBUFFERED"] = "1"
@@ -155,6 +157,7 @@ class _WorkerProcess:
             inbox.put((self, msg))
 
     def submit(self, request: WorkRequest) -> None:
+        """Send a request; the watchdog clock starts when the worker reports its phase."""
         assert self.proc.stdin is not None
         self.request = request
         self.phase = "queued"
@@ -167,6 +170,7 @@ class _WorkerProcess:
             pass  # the worker is gone; its reader thread reports EOF and the job is re-queued
 
     def kill(self) -> None:
+        """SIGKILL the worker and its process group (solver subprocesses included)."""
         self.dead = True
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
@@ -201,6 +205,7 @@ class _WorkerProcess:
         self.stderr.close()
 
     def stderr_tail(self, chars: int = 400) -> str:
+        """The last characters of the worker's stderr log, on one line."""
         try:
             data = self.log_path.read_bytes()[-chars:]
         except OSError:
@@ -209,6 +214,7 @@ class _WorkerProcess:
 
     @property
     def name(self) -> str:
+        """Worker label stored with each job (``local-K:PID``)."""
         return f"local-{self.index}:{self.pid}"
 
 

@@ -31,6 +31,7 @@ def cpu_model() -> str:
 
 
 def package_versions(names: Sequence[str] = TRACKED_PACKAGES) -> dict[str, str | None]:
+    """Installed versions of the given packages (None when absent)."""
     out: dict[str, str | None] = {}
     for name in names:
         try:

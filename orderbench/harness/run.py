@@ -120,6 +120,7 @@ class RunSummary:
                 f"{counts}{more}; results in {self.results_dir}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The summary as a JSON-ready dict (stored with the run)."""
         return asdict(self)
 
 

@@ -88,6 +88,7 @@ CREATE TABLE IF NOT EXISTS skips (
 
 
 def store_path(results_dir: str | os.PathLike[str]) -> Path:
+    """Path of the database file inside a results directory."""
     return Path(results_dir) / STORE_FILENAME
 
 
@@ -136,6 +137,7 @@ class ResultStore:
             raise HarnessError(f"{self.path}: not a results store ({exc})") from None
 
     def close(self) -> None:
+        """Close the database connection."""
         self.conn.close()
 
     def __enter__(self) -> Self:
@@ -155,11 +157,13 @@ class ResultStore:
         return int(cur.lastrowid)
 
     def finish_run(self, run_id: int, summary: dict[str, Any]) -> None:
+        """Record a run's end time and summary."""
         with self.conn:
             self.conn.execute("UPDATE runs SET finished_at = ?, summary = ? WHERE run_id = ?",
                               (time.time(), _json(summary), run_id))
 
     def add_instances(self, entries: Iterable[InstanceEntry]) -> None:
+        """Store (or refresh) the instances of a run."""
         with self.conn:
             self.conn.executemany(
                 "INSERT OR REPLACE INTO instances VALUES (?, ?, ?, ?, ?)",
@@ -167,6 +171,7 @@ class ResultStore:
                  for e in entries])
 
     def add_skips(self, run_id: int, skips: Iterable[Skip]) -> None:
+        """Store the matrix cells a run did not run, with the reason."""
         with self.conn:
             self.conn.executemany(
                 "INSERT OR REPLACE INTO skips VALUES (?, ?, ?, ?, ?, ?, ?)",
@@ -192,12 +197,15 @@ class ResultStore:
     # -- reading ---------------------------------------------------------------------------
 
     def stored_keys(self) -> set[str]:
+        """Keys of every stored job (what ``--resume`` skips)."""
         return {r[0] for r in self.conn.execute("SELECT job_key FROM jobs")}
 
     def count_jobs(self) -> int:
+        """Number of stored jobs."""
         return int(self.conn.execute("SELECT COUNT(*) FROM jobs").fetchone()[0])
 
     def runs(self) -> list[dict[str, Any]]:
+        """Every run with its metadata and summary, oldest first."""
         cur = self.conn.execute("SELECT run_id, started_at, finished_at, command_line, "
                                 "schedule_seed, metadata, summary FROM runs ORDER BY run_id")
         out = []

@@ -87,10 +87,12 @@ class _Worker:
         self.warm: set[tuple[str, str]] = set()
 
     def send(self, message: Any) -> None:
+        """Write one pickled message to the parent."""
         pickle.dump(message, self.out, protocol=pickle.HIGHEST_PROTOCOL)
         self.out.flush()
 
     def instance(self, job: Any) -> Any:
+        """The job's instance, parsed once per content hash and checked against it."""
         from orderbench.instance_io import instance_from_dict
 
         inst = self.instances.get(job.instance_sha256)
@@ -102,6 +104,7 @@ class _Worker:
         return inst
 
     def solver_class(self, spec: str, problem: str) -> type:
+        """The solver class of a spec and problem, loaded once per worker."""
         from orderbench.registry import find_solver_class
 
         key = (spec, problem)
@@ -110,6 +113,7 @@ class _Worker:
         return self.classes[key]
 
     def warm_up(self, request: WorkRequest, cls: type) -> str:
+        """Solve a tiny instance untimed; returns the error message, if any."""
         from orderbench.generate import generate
         from orderbench.solve import solve
 
@@ -123,6 +127,7 @@ class _Worker:
         return rec.message if rec.status == "error" else ""
 
     def run(self, request: WorkRequest) -> WorkReply:
+        """Run one request: set-up, optional warm-up, the timed solve, verification."""
         from orderbench.solution import SolveRecord, Status
         from orderbench.solve import solve
 
@@ -154,6 +159,7 @@ class _Worker:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The worker loop: start, then serve requests until EOF or a stop message."""
     parser = argparse.ArgumentParser(prog="orderbench.harness.worker")
     parser.add_argument("--memory-bytes", type=int, default=0)
     args = parser.parse_args(argv)

@@ -51,6 +51,7 @@ def to_markdown(df: pd.DataFrame, float_format: str = "{:.4g}") -> str:
 
 
 def latex_escape(text: str) -> str:
+    """Escape LaTeX's special characters."""
     return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
 
 

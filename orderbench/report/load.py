@@ -67,4 +67,5 @@ def frame_from_records(records: list[dict]) -> pd.DataFrame:
 
 
 def parse_json_column(series: pd.Series) -> list:
+    """Decode a column of JSON text (options, meetings, stats)."""
     return [json.loads(v) if isinstance(v, str) else v for v in series]

@@ -72,6 +72,7 @@ def build_report(data: ResultsData, results_dir: str = "") -> Report:
 
 
 def report_from_store(results_dir: str | os.PathLike[str]) -> Report:
+    """Load the store of ``results_dir`` and build its report."""
     return build_report(load_results(results_dir), str(results_dir))
 
 
