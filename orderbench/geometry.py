@@ -116,7 +116,8 @@ def _meeting_inputs(
     """
     d = orientation_difference(ti, tj)
     parallel = np.abs(d) <= ORIENTATION_TOLERANCE_RAD
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # Parallel pairs (masked by the caller) divide by zero or overflow: no warnings for them.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cot = 1.0 / np.tan(0.5 * d)
         dx = xj - xi
         dy = yj - yi

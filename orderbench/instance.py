@@ -40,7 +40,10 @@ class Instance:
     Raises
     ------
     ValueError
-        If the arrays have the wrong shape, contain NaN or inf, or n < 1.
+        If the arrays have the wrong shape, contain NaN or inf, or n < 1, or the name is
+        empty.
+    TypeError
+        If the name is not a string or meta / reference are not dicts.
     """
 
     positions: NDArray[np.float64]
@@ -66,6 +69,13 @@ class Instance:
             raise ValueError("positions contain NaN or inf")
         if not np.all(np.isfinite(ori)):
             raise ValueError("orientations contain NaN or inf")
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {type(self.name).__name__}")
+        if not self.name:
+            raise ValueError("name must be a non-empty string")
+        for label, value in (("meta", self.meta), ("reference", self.reference)):
+            if not isinstance(value, dict):
+                raise TypeError(f"{label} must be a dict, got {type(value).__name__}")
         object.__setattr__(self, "positions", _readonly(pos))
         object.__setattr__(self, "orientations", _readonly(ori))
         object.__setattr__(self, "meta", dict(self.meta))

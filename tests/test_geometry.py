@@ -68,7 +68,8 @@ def reference_meeting_point(xi, ti: float, xj, tj: float) -> np.ndarray:
 
 
 def rel_error(u: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.linalg.norm(u - ref) / np.linalg.norm(ref))
+    # math.hypot scales internally: no underflow for tiny points (np.linalg.norm squares).
+    return math.hypot(*(u - ref)) / math.hypot(*ref)
 
 
 # --- strategies ----------------------------------------------------------------------------
@@ -108,6 +109,19 @@ def family_instances(draw, min_n: int = 2, max_n: int = 12):
     family = draw(st.sampled_from(sorted(FAMILIES)))
     n = 4 if family == "paper" else draw(st.integers(min_n, max_n))
     return generate(family, n, draw(st.integers(0, 10_000)))
+
+
+@st.composite
+def raw_instances(draw, min_n: int = 2, max_n: int = 8):
+    """Arbitrary finite positions and orientations (any number of turns), not a family."""
+    n = draw(st.integers(min_n, max_n))
+    xs = draw(st.lists(st.tuples(coords, coords), min_size=n, max_size=n))
+    ths = draw(st.lists(angles, min_size=n, max_size=n))
+    return Instance(np.array(xs, dtype=float).reshape(n, 2), ths, name="raw")
+
+
+def any_instances(min_n: int = 2, max_n: int = 12):
+    return st.one_of(family_instances(min_n, max_n), raw_instances(min_n, min(max_n, 8)))
 
 
 # --- rotation and angles -----------------------------------------------------------------
@@ -184,8 +198,8 @@ def _residual_ok(inst: Instance, i: int, j: int) -> bool:
     return bool(np.linalg.norm(gap) <= 1e-13 * scale)
 
 
-@settings(max_examples=60, deadline=None)
-@given(family_instances())
+@settings(max_examples=80, deadline=None)
+@given(any_instances())
 def test_agents_meet_at_u_ij_every_family(inst):
     """x_i + R_i u_ij == x_j + R_j u_ij for every pair (to float64 rounding of |u_ij|)."""
     for i in range(inst.n):
@@ -195,7 +209,7 @@ def test_agents_meet_at_u_ij_every_family(inst):
 
 
 @settings(max_examples=60, deadline=None)
-@given(family_instances())
+@given(any_instances())
 def test_meeting_matrix_symmetric_and_equal_to_one_pair_path(inst):
     """u_ij == u_ji bitwise, and Instance.meeting_point gives the matrix's bits."""
     P = inst.meeting_points
@@ -208,8 +222,8 @@ def test_meeting_matrix_symmetric_and_equal_to_one_pair_path(inst):
                 np.testing.assert_array_equal(inst.meeting_point(i, j), P[i, j])
 
 
-@settings(max_examples=60, deadline=None)
-@given(family_instances(min_n=4))
+@settings(max_examples=80, deadline=None)
+@given(any_instances(min_n=4))
 def test_four_term_cycle_identity(inst):
     """R_01 u_01 + R_12 u_12 + R_23 u_23 + R_30 u_30 = 0 (relative to the terms' size)."""
     R = geometry.rotation(inst.orientations)

@@ -27,6 +27,18 @@ def test_invalid_arrays_raise_value_error_saying_what(positions, orientations, m
         Instance(positions, orientations)
 
 
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"name": ""}, ValueError, "name must be a non-empty string"),
+    ({"name": 3}, TypeError, "name must be a string"),
+    ({"meta": [1]}, TypeError, "meta must be a dict"),
+    ({"reference": "x"}, TypeError, "reference must be a dict"),
+])
+def test_invalid_name_meta_reference(kwargs, error, match):
+    """The name is a non-empty string; meta and reference are dicts (they go to JSON)."""
+    with pytest.raises(error, match=match):
+        Instance([[0, 0]], [0.0], **kwargs)
+
+
 def test_arrays_are_read_only_copies():
     """The instance owns read-only float64 copies: the caller's arrays cannot change it."""
     pos = np.array([[0.0, 0.0], [1.0, 0.0]])
