@@ -189,8 +189,8 @@ def _make_executor(config: RunConfig):
     if config.executor == "local":
         executor = LocalExecutor(config.workers, config.settings,
                                  log_dir=Path(config.results_dir) / "logs")
-        # Workers import numpy & co. (~0.5 s); start them now, while the parent reads
-        # instances, loads solver classes and writes the metadata.
+        # Workers import numpy & co. (~0.5 s); start them now, while the parent opens the
+        # store and writes the run's metadata.
         executor.prestart()
         return executor
     from orderbench.harness.dask_executor import DaskExecutor
@@ -247,9 +247,9 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     t0 = time.perf_counter()
     argv = list(command_line if command_line is not None else sys.argv)
     _check_executor(config)
+    plan = _plan(config)  # every argument error surfaces here, before anything is started
     with contextlib.ExitStack() as stack:
         executor = stack.enter_context(_make_executor(config))
-        plan = _plan(config)
         schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
                          else int(config.schedule_seed))
         store = stack.enter_context(ResultStore(config.results_dir))
