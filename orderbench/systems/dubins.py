@@ -144,26 +144,27 @@ def _ls_local(px: float, py: float, rho: float) -> tuple[float, float] | None:
 
 
 def _lr_local(px: float, py: float, rho: float) -> list[tuple[float, float]]:
-    """Left then right turn angles of every LR path to (px, py)."""
-    c1 = np.array([0.0, rho])
-    P = np.array([px, py])
-    v = P - c1
-    d = math.hypot(*v)
+    """Left then right turn angles of every LR path to (px, py).
+
+    Plain floats, no numpy: this runs once per leg evaluation in the ordering searches.
+    """
+    vx, vy = px, py - rho  # P - c1 with c1 = (0, rho)
+    d = math.hypot(vx, vy)
     if d < rho * (1.0 - 1e-12) or d > 3.0 * rho * (1.0 + 1e-12) or d == 0.0:
         return []
     d = min(max(d, rho), 3.0 * rho)
-    # Intersections of circle(c1, 2 rho) and circle(P, rho).
-    along = (4.0 * rho * rho - rho * rho + d * d) / (2.0 * d)
+    # Intersections c2 of circle(c1, 2 rho) and circle(P, rho).
+    along = (3.0 * rho * rho + d * d) / (2.0 * d)
     off = math.sqrt(max(4.0 * rho * rho - along * along, 0.0))
-    e = v / d
+    ex, ey = vx / d, vy / d
     out = []
     for sign in ((1.0, -1.0) if off > 0 else (1.0,)):
-        c2 = c1 + along * e + sign * off * np.array([-e[1], e[0]])
-        dx, dy = c2 - c1
+        dx = along * ex - sign * off * ey  # c2 - c1
+        dy = along * ey + sign * off * ex
         a = math.atan2(dx, -dy) % TWO_PI
-        q = c1 + rho * np.array([math.sin(a), -math.cos(a)])
-        phi_q = math.atan2(*(q - c2)[::-1])
-        phi_p = math.atan2(*(P - c2)[::-1])
+        # Switch point q = c1 + rho (sin a, -cos a) = c2 - (c2 - c1) / 2.
+        phi_q = math.atan2(-0.5 * dy, -0.5 * dx)
+        phi_p = math.atan2(py - (rho + dy), px - dx)
         b = (phi_q - phi_p) % TWO_PI  # clockwise sweep about c2
         out.append((a, b))
     return out
@@ -181,9 +182,9 @@ def paths_to_point(target: ArrayLike, turning_radius: float,
     rho = float(turning_radius)
     if not (math.isfinite(rho) and rho > 0):
         raise ValueError(f"turning radius must be positive and finite, got {turning_radius}")
-    T = np.asarray(target, dtype=np.float64)
+    tx, ty = float(target[0]), float(target[1])  # type: ignore[index]
     c, s = math.cos(start.heading), math.sin(start.heading)
-    dx, dy = T[0] - start.x, T[1] - start.y
+    dx, dy = tx - start.x, ty - start.y
     px, py = c * dx + s * dy, -s * dx + c * dy  # target in the start pose's frame
     if px == 0.0 and py == 0.0:
         return [ForwardPath(start, rho, ())]

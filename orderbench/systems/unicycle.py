@@ -229,23 +229,53 @@ def _nearest_neighbour(points: NDArray, rho: float) -> list[int]:
     return order
 
 
-def _improve(points: NDArray, order: list[int], rho: float, max_passes: int = 20) -> list[int]:
-    """2-opt (reverse a block) and or-opt (move a block of 1-3) until no move improves."""
+def _prefix_states(points: NDArray, order: Sequence[int], rho: float) -> tuple[list[Pose], list[float]]:
+    """Pose before leg k and cost of legs 0..k-1, for k = 0..len(order)."""
+    poses, costs = [ORIGIN_POSE], [0.0]
+    for j in order:
+        leg = shortest_path_to_point(points[j], rho, poses[-1])
+        poses.append(leg.end)
+        costs.append(costs[-1] + leg.length)
+    return poses, costs
+
+
+def _cost_from(points: NDArray, order: Sequence[int], first: int, pose: Pose, cost: float,
+               bound: float, rho: float) -> float:
+    """Cost of ``order`` given the pose and cost before leg ``first``; stops (returning
+    inf) as soon as the partial cost reaches ``bound``."""
+    for j in order[first:]:
+        leg = shortest_path_to_point(points[j], rho, pose)
+        cost += leg.length
+        if cost >= bound:
+            return math.inf
+        pose = leg.end
+    return cost
+
+
+def _improve(points: NDArray, order: list[int], rho: float, max_passes: int = 50) -> list[int]:
+    """2-opt (reverse a block) and or-opt (move a block of 1-3) until no move improves.
+
+    A move changes the order from some position on; the legs before it are reused, and a
+    candidate is abandoned once its partial cost reaches the incumbent's.
+    """
     best = list(order)
-    best_cost = _order_cost(points, best, rho)
     m = len(best)
     for _ in range(max_passes):
-        improved = False
-        moves = [best[:i] + best[i:j + 1][::-1] + best[j + 1:]
-                 for i, j in itertools.combinations(range(m), 2)]
+        poses, costs = _prefix_states(points, best, rho)
+        best_cost = costs[-1]
+        bound = best_cost - 1e-12 * max(1.0, best_cost)
+        moves: list[tuple[int, list[int]]] = [
+            (i, best[:i] + best[i:j + 1][::-1] + best[j + 1:])
+            for i, j in itertools.combinations(range(m), 2)]
         for size in (1, 2, 3):
             for i in range(m - size + 1):
-                block, rest = best[i:i + size], best[:i] + best[i + size:]
-                moves += [rest[:k] + block + rest[k:] for k in range(len(rest) + 1) if k != i]
-        for cand in moves:
-            c = _order_cost(points, cand, rho)
-            if c < best_cost - 1e-12 * max(1.0, best_cost):
-                best, best_cost, improved = cand, c, True
+                block, rest = best[:i] + best[i + size:], best[i:i + size]
+                moves += [(min(i, k), block[:k] + rest + block[k:])
+                          for k in range(len(block) + 1) if k != i]
+        improved = False
+        for first, cand in moves:
+            if _cost_from(points, cand, first, poses[first], costs[first], bound, rho) < bound:
+                best, improved = cand, True
                 break
         if not improved:
             break
