@@ -13,6 +13,7 @@ from orderbench.plots.profiles import plot_performance_profile
 from orderbench.plots.runtime_vs_n import plot_runtime_vs_n
 from orderbench.report.load import load_results
 from orderbench.report.profiles import performance_profile
+from orderbench.report.tables import label_configurations
 
 
 def write_benchmark_figures(results_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
@@ -23,7 +24,7 @@ def write_benchmark_figures(results_dir: str | os.PathLike[str], out_dir: str | 
     ``runtime_vs_n_<problem>`` with the given extension.
     """
     data = load_results(results_dir)
-    jobs = with_references(data.jobs, reference_table(data.jobs, data.instances))
+    jobs = label_configurations(with_references(data.jobs, reference_table(data.jobs, data.instances)))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []

@@ -17,6 +17,7 @@ from orderbench.report.load import ResultsData, load_results
 from orderbench.report.tables import (
     SGM_SHIFT_S,
     by_size_table,
+    label_configurations,
     skipped_table,
     summary_table,
 )
@@ -52,7 +53,7 @@ class Report:
 def build_report(data: ResultsData, results_dir: str = "") -> Report:
     """All report tables of the loaded store."""
     refs = reference_table(data.jobs, data.instances)
-    jobs = with_references(data.jobs, refs)
+    jobs = label_configurations(with_references(data.jobs, refs))
     violations = bound_violations(data.jobs, refs)
     if len(violations):
         log.error("%d verified cost(s) below a proven bound: a solver claims a bound it does "

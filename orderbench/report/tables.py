@@ -15,6 +15,7 @@ Definitions (also in docs/harness.md):
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -34,6 +35,26 @@ SUMMARY_COLUMNS = ["problem", "solver", "jobs", "solved", "proven", "timeout", "
                    "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
 BY_SIZE_COLUMNS = ["problem", "solver", "n", "jobs", "solved", "proven", "mean_gap_pct",
                    "max_gap_pct", "sgm_runtime_s"]
+
+
+def label_configurations(jobs: pd.DataFrame) -> pd.DataFrame:
+    """Jobs with ``solver`` naming the whole configuration, so variants are not pooled.
+
+    A solver run with options becomes ``name{key=value,...}``; when the store holds jobs
+    with different time limits, every label gets ``@<limit>s``.
+    """
+    out = jobs.copy()
+    labels = []
+    for solver, options in zip(out["solver"], out.get("options", pd.Series(["{}"] * len(out)))):
+        opts = json.loads(options) if isinstance(options, str) and options else options
+        opts = opts if isinstance(opts, dict) else {}  # NaN / None: no options
+        if opts:
+            solver = f"{solver}{{{','.join(f'{k}={v}' for k, v in sorted(opts.items()))}}}"
+        labels.append(solver)
+    out["solver"] = labels
+    if "time_limit_s" in out and out["time_limit_s"].nunique() > 1:
+        out["solver"] = [f"{s}@{t:g}s" for s, t in zip(out["solver"], out["time_limit_s"])]
+    return out
 
 
 def shifted_geometric_mean(values: np.ndarray | list[float], shift: float = SGM_SHIFT_S) -> float:

@@ -150,3 +150,15 @@ def test_verified_cost_below_a_proven_bound_is_flagged():
 def test_costs_at_the_bound_are_not_flagged(hand_jobs, hand_instances):
     """Costs equal to (or within tolerance of) the bound are fine."""
     assert bound_violations(hand_jobs, reference_table(hand_jobs, hand_instances)).empty
+
+
+def test_solver_variants_and_time_limits_are_not_pooled():
+    """Options and (when several) time limits become part of the solver's label."""
+    from orderbench.report.tables import label_configurations
+
+    jobs = frame_from_records([job("x", "ls", "feasible", 1.0, 1.0),
+                               job("x", "ls", "feasible", 1.0, 1.0, limit=60.0),
+                               {**job("x", "ls", "feasible", 1.0, 1.0), "options": '{"restarts": 5}'}])
+    assert label_configurations(jobs)["solver"].tolist() == ["ls@10s", "ls@60s", "ls{restarts=5}@10s"]
+    same_limit = jobs.iloc[[0, 2]]
+    assert label_configurations(same_limit)["solver"].tolist() == ["ls", "ls{restarts=5}"]
