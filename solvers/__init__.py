@@ -21,7 +21,9 @@ def _register(name: str, target: str) -> None:
 
 # Problem B (SPEC 3): solvers/propagation/.
 for _name, _target in (
+    ("milp", "solvers.propagation.milp:PropagationMILP"),
     ("exact-dp", "solvers.propagation.exact_dp:PropagationExactDP"),
+    ("gtsp", "solvers.propagation.gtsp:PropagationGTSP"),
     ("greedy", "solvers.propagation.greedy:PropagationGreedy"),
     ("greedy-lookahead", "solvers.propagation.greedy:PropagationGreedyLookahead"),
     ("local-search", "solvers.propagation.local_search:PropagationLocalSearch"),

@@ -1,0 +1,339 @@
+r"""Exact MILP of problem B: a GTSP path over candidate meetings with an informing order.
+
+Formulation
+-----------
+Nodes are the origin ``o`` and the candidate meetings ``a = (i, j)`` (informer i, informee
+``j >= 1``, ``can_meet[i, j]``); meeting a belongs to cluster ``C_j``.  Write ``c_ab`` for
+``||u_a - u_b||`` and ``c_oa = ||u_a||``.  Variables:
+
+- ``y_a in {0, 1}``: meeting a is used;
+- ``z_oa in {0, 1}`` (only for informer 0, the only agent informed at step 1) and
+  ``z_ab in {0, 1}`` for a, b in different clusters: b directly follows a (arcs whose
+  successor informs a's informer are left out: that agent is informed already);
+- ``t_j in [1, n-1]`` for every agent ``j >= 1`` and ``t_0 = 0``: the step at which j is
+  informed (continuous, exact at the optimum);
+- ``w_jk = sum over a in C_j, b in C_k of z_ab`` (an expression, not a variable).
+
+.. math::
+
+    \min\ & \sum_a c_{oa} z_{oa} + \sum_{a, b} c_{ab} z_{ab} \\
+    & \textstyle\sum_{a \in C_j} y_a = 1 && j = 1..n-1 \\
+    & \textstyle\sum_a z_{oa} = 1, \quad z_{ob} + \sum_a z_{ab} = y_b,
+      \quad \sum_b z_{ab} \le y_a && \text{path through the chosen meetings} \\
+    & t_j - t_k + (n-1) w_{jk} + (n-3) w_{kj} \le n-2 && \text{lifted MTZ on clusters} \\
+    & t_k \le 1 + (n-2) (1 - \textstyle\sum_{a \in C_k} z_{oa}) && \text{first step} \\
+    & t_j \ge t_i + 1 - (n-1)(1 - y_{(i, j)}) && i \ge 1: \text{the informer comes first}
+
+Why it is exact: every cluster has in-degree one (from the origin or another cluster) and
+out-degree at most one, and the MTZ rows force t to increase strictly along arcs, so there
+is no cycle and the arcs form one path from the origin through every cluster, visiting
+exactly the chosen meeting of each; t then increases strictly along that path, so
+``t_i < t_j`` says "i is informed before j" and the last family is exactly SPEC 3's rule on
+informers (for informer 0 it holds always).  Conversely a valid sequence with ``t`` = its
+step numbers satisfies every row (the lifted term is valid because an arc ``k -> j`` means
+``t_j = t_k + 1``).  The objective is the polyline length.  Size: about ``n^2`` meeting
+nodes and ``n^4`` arcs (6,500 binaries at n = 10).
+
+The solver is given a warm start (greedy with look-ahead) when the backend takes one and
+reports the backend's proven bound: the optimum when solved, the best bound on time-out.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import logging
+import os
+import re
+import sys
+import tempfile
+import warnings
+from collections.abc import Iterator
+
+import numpy as np
+import pulp
+
+from orderbench.solution import Solution, SolverResult, Status
+from orderbench.solver_api import BaseSolver, SolverTags
+from solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
+from solvers.propagation.greedy import greedy_sequence
+from solvers.propagation.local_search import PropagationLocalSearch
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("cbc", "highs")
+FORMULATIONS = ("mtz", "flow")
+
+#: Relative gap at which the backend may stop; results within 1e-6 count as proven optimal.
+MIP_GAP_REL = 1e-7
+
+
+def _highs_available() -> bool:
+    try:
+        return bool(pulp.HiGHS().available())
+    except (ImportError, OSError, AttributeError, pulp.PulpSolverError):  # a broken highspy install
+        return False
+
+
+def default_backend() -> str:
+    """``cbc``: bundled with PuLP, and faster than HiGHS on this model (see the benchmark)."""
+    return "cbc"
+
+
+def _var(prob: pulp.LpProblem, name: str, lowBound: float | None = None,
+         upBound: float | None = None, cat: str = "Continuous") -> pulp.LpVariable:
+    """A variable attached to ``prob`` (PuLP >= 3.3 API, plain constructor before)."""
+    if hasattr(prob, "add_variable"):
+        return prob.add_variable(name, lowBound, upBound, cat=cat)
+    return pulp.LpVariable(name, lowBound, upBound, cat=cat)
+
+
+class _Model:
+    """The PuLP model and its variables (kept together to read the solution back)."""
+
+    def __init__(self, arrays: MeetingArrays, formulation: str = "mtz") -> None:
+        n = arrays.n
+        pts, meet = arrays.points, arrays.can_meet
+        self.n = n
+        self.prob = pulp.LpProblem("propagation", pulp.LpMinimize)
+        nodes = [(int(i), int(j)) for j in range(1, n) for i in range(n) if meet[i, j]]
+        self.nodes = nodes
+        self.y = {a: _var(self.prob, f"y_{a[0]}_{a[1]}", cat="Binary") for a in nodes}
+        self.z0 = {a: _var(self.prob, f"s_{a[0]}_{a[1]}", cat="Binary") for a in nodes if a[0] == 0}
+        self.z: dict[tuple[tuple[int, int], tuple[int, int]], pulp.LpVariable] = {}
+        for a in nodes:
+            for b in nodes:
+                # b = (l, k) may follow a = (i, j) unless it informs a's cluster or a's informer.
+                if b[1] != a[1] and b[1] != a[0]:
+                    self.z[a, b] = _var(self.prob, f"z_{a[0]}_{a[1]}_{b[0]}_{b[1]}", cat="Binary")
+        prob = self.prob
+
+        def dist(a, b):
+            return float(np.hypot(*(pts[a] - pts[b])))
+
+        prob += (pulp.lpSum(float(np.hypot(*pts[a])) * v for a, v in self.z0.items())
+                 + pulp.lpSum(dist(a, b) * v for (a, b), v in self.z.items()))
+        out_arcs: dict = {a: [] for a in nodes}
+        in_arcs: dict = {a: [] for a in nodes}
+        w: dict[tuple[int, int], list] = {}
+        for (a, b), v in self.z.items():
+            out_arcs[a].append(v)
+            in_arcs[b].append(v)
+            w.setdefault((a[1], b[1]), []).append(v)
+        for a, v in self.z0.items():
+            w.setdefault((0, a[1]), []).append(v)
+        for j in range(1, n):
+            prob += pulp.lpSum(self.y[a] for a in nodes if a[1] == j) == 1, f"cluster_{j}"
+        prob += pulp.lpSum(self.z0.values()) == 1, "start"
+        for a in nodes:
+            prob += (pulp.lpSum(in_arcs[a]) + (self.z0.get(a, 0))
+                     == self.y[a]), f"in_{a[0]}_{a[1]}"
+            prob += pulp.lpSum(out_arcs[a]) <= self.y[a], f"out_{a[0]}_{a[1]}"
+        if formulation == "flow":
+            self._add_flow_order(w)
+        else:
+            self._add_mtz_order(w)
+
+    def _add_flow_order(self, w: dict) -> None:
+        """Order by one flow commodity per cluster on cluster-level arcs ``W``."""
+        n, prob = self.n, self.prob
+        W = {(p, q): _var(self.prob, f"W_{p}_{q}", lowBound=0, upBound=1)
+             for p in range(n) for q in range(1, n) if p != q}
+        for (p, q), v in W.items():
+            prob += v == pulp.lpSum(w.get((p, q), [])), f"W_{p}_{q}"
+        for k in range(1, n):
+            g = {(p, q): _var(self.prob, f"g_{k}_{p}_{q}", lowBound=0) for (p, q) in W if p != k}
+            for (p, q), v in g.items():
+                prob += v <= W[p, q], f"cap_{k}_{p}_{q}"
+            for c in range(n):
+                inflow = pulp.lpSum(v for (p, q), v in g.items() if q == c)
+                outflow = pulp.lpSum(v for (p, q), v in g.items() if p == c)
+                rhs = -1 if c == 0 else (1 if c == k else 0)
+                prob += inflow - outflow == rhs, f"flow_{k}_{c}"
+                if c not in (0, k) and (c, k) in self.y:
+                    # If c informs k, the origin-to-k path runs through c: c comes first.
+                    prob += inflow >= self.y[c, k], f"prec_{c}_{k}"
+
+    def _add_mtz_order(self, w: dict) -> None:
+        """Order by step variables t with lifted MTZ rows on cluster arcs."""
+        n, prob = self.n, self.prob
+        t = {j: _var(self.prob, f"t_{j}", lowBound=1, upBound=n - 1) for j in range(1, n)}
+        for j in range(1, n):
+            for k in range(j + 1, n):
+                wjk = pulp.lpSum(w.get((j, k), []))
+                wkj = pulp.lpSum(w.get((k, j), []))
+                prob += t[j] - t[k] + (n - 1) * wjk + (n - 3) * wkj <= n - 2, f"mtz_{j}_{k}"
+                prob += t[k] - t[j] + (n - 1) * wkj + (n - 3) * wjk <= n - 2, f"mtz_{k}_{j}"
+                if (j, k) in w and (k, j) in w:
+                    prob += pulp.lpSum(w[j, k]) + pulp.lpSum(w[k, j]) <= 1, f"twocycle_{j}_{k}"
+            prob += t[j] <= 1 + (n - 2) * (1 - pulp.lpSum(w.get((0, j), []))), f"first_{j}"
+        for (i, j), v in self.y.items():
+            if i != 0:
+                prob += t[j] >= t[i] + 1 - (n - 1) * (1 - v), f"prec_{i}_{j}"
+                # Cuts the big-M row implies only weakly in the LP: if i informs j, then j
+                # does not inform i and j does not come directly before i.
+                if (j, i) in self.y and i < j:
+                    prob += v + self.y[j, i] <= 1, f"pair_{i}_{j}"
+                prob += v + pulp.lpSum(w.get((j, i), [])) <= 1, f"notbefore_{i}_{j}"
+
+    def warm_start(self, solution: Solution) -> None:
+        """Set every variable's initial value from a valid meeting sequence."""
+        chosen = list(solution.meetings)
+        for v in [*self.y.values(), *self.z0.values(), *self.z.values()]:
+            v.setInitialValue(0)
+        for a in chosen:
+            self.y[a].setInitialValue(1)
+        self.z0[chosen[0]].setInitialValue(1)
+        for a, b in itertools.pairwise(chosen):
+            self.z[a, b].setInitialValue(1)
+
+    def extract(self) -> Solution | None:
+        """The meeting sequence of the current variable values (None if there are none)."""
+        succ = {a: b for (a, b), v in self.z.items() if (v.value() or 0) > 0.5}
+        start = [a for a, v in self.z0.items() if (v.value() or 0) > 0.5]
+        if len(start) != 1:
+            return None
+        seq = [start[0]]
+        while seq[-1] in succ and len(seq) < self.n - 1:
+            seq.append(succ[seq[-1]])
+        return Solution(tuple(seq)) if len(seq) == self.n - 1 else None
+
+
+def _cbc_bound(log_text: str) -> float | None:
+    """The proven lower bound in a CBC log (None when it states none).
+
+    A completed search proves its objective; a stopped one prints ``Lower bound:`` in its
+    summary, and ``best possible`` in its progress lines.
+    """
+    number = r"(-?[0-9][0-9.eE+-]*)"
+    if "Result - Optimal solution found" in log_text:
+        found = re.findall(r"Objective value:\s+" + number, log_text)
+        done = re.findall(r"Search completed - best objective " + number, log_text)
+        if done:
+            return float(done[-1])
+        if found:
+            return float(found[-1])
+    for pattern in (r"Lower bound:\s+" + number, r"best possible\s+" + number):
+        found = re.findall(pattern, log_text)
+        if found:
+            return float(found[-1])
+    return None
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence file descriptor 1: highspy prints a banner from C++ even with output off,
+    which would corrupt the CLI's JSON output."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+class PropagationMILP(BaseSolver):
+    """Exact MILP (GTSP path with cluster order variables), solved with PuLP.
+
+    Parameters
+    ----------
+    backend : {"cbc", "highs"} or None
+        MILP solver; None is CBC (bundled with PuLP); "highs" needs highspy.
+    formulation : {"mtz", "flow"}
+        How the order is modelled: step variables with lifted MTZ rows (default) or one
+        flow commodity per cluster (see the module docstring).
+    warm_start : bool
+        Start from a short local-search run's solution (CBC only; PuLP passes HiGHS none).
+    warm_start_time_share : float
+        Share of the time limit given to that local search.
+    threads : int
+        Solver threads.
+    """
+
+    name = "milp"
+    tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=True,
+                      anytime=True, returns_bound=True, optional_dependencies=("pulp",), max_n=14)
+
+    def __init__(self, backend: str | None = None, formulation: str = "mtz", warm_start: bool = True,
+                 warm_start_time_share: float = 0.05, threads: int = 1) -> None:
+        self.backend = backend
+        self.formulation = formulation
+        self.warm_start = warm_start
+        self.warm_start_time_share = warm_start_time_share
+        self.threads = threads
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        backend = self.backend or default_backend()
+        if backend not in BACKENDS:
+            raise ValueError(f"milp: backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"milp: formulation must be one of {', '.join(FORMULATIONS)}, "
+                             f"got {self.formulation!r}")
+        if backend == "highs" and not _highs_available():
+            raise ValueError("milp: backend 'highs' needs the highspy package, which is not installed")
+        deadline = Deadline(time_limit_s)
+        arrays = MeetingArrays.from_problem(problem)
+        start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
+        if self.warm_start:
+            found = PropagationLocalSearch(stall_rounds=30).solve(
+                problem, time_limit_s=max(1e-3, float(self.warm_start_time_share) * time_limit_s),
+                seed=seed).solution
+            assert found is not None
+            start = Sequence(np.array(found.informees), np.array(found.informers),
+                             sequence_cost(arrays, np.array(found.informers), np.array(found.informees)))
+        model = _Model(arrays, self.formulation)
+        stats: dict = {"backend": backend, "variables": len(model.prob.variables()),
+                       "constraints": model.prob.numConstraints(),
+                       "build_s": deadline.elapsed()}
+        limit = max(1.0, deadline.remaining())
+        bound: float | None = None
+        if backend == "cbc":
+            if self.warm_start:
+                model.warm_start(start.to_solution())
+            fd, log_path = tempfile.mkstemp(prefix="orderbench-cbc-", suffix=".log")
+            os.close(fd)
+            try:
+                with warnings.catch_warnings():
+                    # PuLP 3 flags its bundled CBC as deprecated for 4.0; it is what ships today.
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    solver = pulp.PULP_CBC_CMD(
+                        msg=False, timeLimit=limit, threads=int(self.threads),
+                        warmStart=bool(self.warm_start), logPath=log_path, gapRel=MIP_GAP_REL,
+                        options=[f"randomSeed {int(seed) + 1}"])
+                model.prob.solve(solver)
+                with open(log_path, encoding="utf-8", errors="replace") as fh:
+                    bound = _cbc_bound(fh.read())
+            finally:
+                os.unlink(log_path)
+        else:
+            solver = pulp.HiGHS(msg=False, timeLimit=limit, threads=int(self.threads),
+                                gapRel=MIP_GAP_REL, random_seed=int(seed))
+            with _quiet_stdout():
+                model.prob.solve(solver)
+            info = model.prob.solverModel.getInfo()
+            bound = float(info.mip_dual_bound)
+        status_text = pulp.LpStatus[model.prob.status]
+        solution = model.extract()
+        stats["pulp_status"] = status_text
+        stats["runtime_s"] = deadline.elapsed()
+        # PuLP reports "Optimal" for a time-limited run with an incumbent too, so optimality
+        # is judged by the gap between the incumbent and the backend's proven bound.
+        objective = pulp.value(model.prob.objective) if solution is not None else None
+        if solution is None:
+            if status_text == "Infeasible":
+                return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
+                                    "feasible instance (a modelling bug)", stats=stats)
+            return SolverResult(Status.FEASIBLE, start.to_solution(), bound=bound,
+                                objective=start.cost, stats=stats,
+                                message="milp found no solution in time; greedy-lookahead returned")
+        if bound is not None and objective is not None:
+            bound = min(bound, objective)
+        proven = (bound is not None and objective is not None
+                  and objective - bound <= 1e-6 * max(1.0, abs(objective)))
+        stats["gap"] = None if bound is None or objective is None else objective - bound
+        status = Status.OPTIMAL if proven else Status.FEASIBLE
+        return SolverResult(status, solution, bound=bound, objective=objective, stats=stats)
