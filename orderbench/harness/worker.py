@@ -77,6 +77,12 @@ def _cap_memory(limit_bytes: int | None) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, hard))
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process (all threads) plus its waited-for children (e.g. CBC)."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 class _Worker:
     """State kept between jobs: loaded instances and classes, which solvers are warm."""
 
@@ -150,10 +156,10 @@ class _Worker:
                               options=dict(job.options))
             return WorkReply(rec.to_dict(), 0.0, 0.0, warmed, warmup_error)
         self.send(("phase", request.job_id, "solve"))
-        cpu0, wall0 = time.process_time(), time.perf_counter()
+        cpu0, wall0 = _cpu_seconds(), time.perf_counter()
         rec = solve(instance, job.problem, solver, time_limit_s=job.time_limit_s, seed=job.seed,
                     options=job.options)
-        cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+        cpu, wall = _cpu_seconds() - cpu0, time.perf_counter() - wall0
         rec.solver = job.solver  # the registry name, not the class attribute
         return WorkReply(rec.to_dict(), cpu, wall, warmed, warmup_error)
 
