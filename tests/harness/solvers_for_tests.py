@@ -156,3 +156,18 @@ class FalseOptimum(BaseSolver):
         solution = Solution.from_order(range(1, problem.n))
         cost = verified_cost(problem.instance, problem.kind, solution.to_list())
         return SolverResult(Status.OPTIMAL, solution, bound=cost)
+
+
+_CALLS = {"count": 0}
+
+
+class CallCounter(BaseSolver):
+    """Reports how many solves this process has run, itself included (warm-up checks)."""
+
+    name = "call-counter"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        _CALLS["count"] += 1
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)),
+                            stats={"calls": _CALLS["count"], "n": problem.n})

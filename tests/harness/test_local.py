@@ -90,3 +90,12 @@ def test_a_killed_worker_is_replaced_and_later_jobs_run(tmp_path):
         outcomes = list(ex.run(hang + fine))
     assert [o.record["status"] for o in outcomes] == ["timeout", "feasible", "feasible"]
     assert outcomes[0].worker != outcomes[1].worker
+
+
+@pytest.mark.parametrize(("warmup", "calls"), [(True, [2, 3, 4]), (False, [1, 2, 3])])
+def test_each_solver_is_warmed_up_once_per_worker(tmp_path, warmup, calls):
+    """With warm-up, one untimed solve precedes the first timed job of a worker, only once."""
+    jobs = _jobs(tmp_path, ["CallCounter"], [6, 7, 8])
+    with LocalExecutor(1, WorkerSettings(warmup=warmup)) as ex:
+        outcomes = list(ex.run(jobs))
+    assert [o.record["stats"]["calls"] for o in outcomes] == calls
