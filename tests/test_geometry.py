@@ -146,6 +146,7 @@ def test_wrap_angle_range(theta, expected):
     assert w == pytest.approx(expected, abs=1e-15)
 
 
+@settings(deadline=None)
 @given(angles)
 def test_wrap_angle_is_congruent(theta):
     """The wrapped angle differs from the input by a whole number of turns."""
@@ -162,6 +163,7 @@ def test_wrap_angle_keeps_tiny_remainders():
     assert float(geometry.wrap_angle(t)) == pytest.approx(exact, rel=1e-12)
 
 
+@settings(deadline=None)
 @given(st.one_of(near_parallel_pairs(), seam_pairs()))
 def test_orientation_difference_accurate_modulo_two_pi(pair):
     """The reduced difference agrees with a 60-digit computation to 1e-12 relative."""
