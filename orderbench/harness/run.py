@@ -253,8 +253,10 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
         schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
                          else int(config.schedule_seed))
         store = stack.enter_context(ResultStore(config.results_dir))
-        stored = store.stored_keys() if config.resume else set()
-        todo = [j for j in plan.matrix.jobs if j.key not in stored]
+        # A stored job counts as done only if it ran the same solver version: a solver whose
+        # algorithm changed (version bumped) is re-run, and its row replaced.
+        stored = store.stored_versions() if config.resume else {}
+        todo = [j for j in plan.matrix.jobs if stored.get(j.key) != j.solver_version]
         schedule = shuffled(todo, schedule_seed)
         run_id = store.start_run(" ".join(argv), schedule_seed,
                                  _metadata(config, plan, argv, schedule_seed))

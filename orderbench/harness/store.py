@@ -197,8 +197,12 @@ class ResultStore:
     # -- reading ---------------------------------------------------------------------------
 
     def stored_keys(self) -> set[str]:
-        """Keys of every stored job (what ``--resume`` skips)."""
+        """Keys of every stored job."""
         return {r[0] for r in self.conn.execute("SELECT job_key FROM jobs")}
+
+    def stored_versions(self) -> dict[str, str]:
+        """``{job key: solver version}`` of every stored job (what ``--resume`` compares)."""
+        return dict(self.conn.execute("SELECT job_key, solver_version FROM jobs").fetchall())
 
     def count_jobs(self) -> int:
         """Number of stored jobs."""

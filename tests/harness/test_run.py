@@ -141,3 +141,15 @@ def test_corrupt_instance_file_names_the_file(tmp_path, capsys):
                    "--results", str(tmp_path / "r"), "--no-progress"])
     err = capsys.readouterr().err
     assert status == 2 and "bad.json" in err and "orientations" in err
+
+
+def test_resume_reruns_jobs_of_a_new_solver_version(small_set, tmp_path):
+    """A stored job whose solver version differs from the current one is run again."""
+    results = tmp_path / "results"
+    first = run_benchmark(_config(small_set, results, ["InOrder"]))
+    with sqlite3.connect(store_path(results)) as conn:
+        conn.execute("UPDATE jobs SET solver_version = 'old' WHERE rowid IN "
+                     "(SELECT rowid FROM jobs LIMIT 3)")
+    again = run_benchmark(_config(small_set, results, ["InOrder"], resume=True))
+    assert again.jobs_run == 3 and again.jobs_already_stored == first.jobs_run - 3
+    assert {r[0] for r in _rows(results)} and len(_rows(results)) == first.jobs_run
