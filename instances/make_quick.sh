@@ -20,3 +20,7 @@ for family in uniform clustered near-parallel ring; do
     "$OB" generate --family "$family" --n 8 --seed 0 --count 2 --out-dir "$OUT"
     "$OB" generate --family "$family" --n 12 --seed 0 --out-dir "$OUT"
 done
+
+# Proven optima of both problems go into each file's "reference" block (exact solvers;
+# about 10 s in all).  Files that already hold proven values are left as they are.
+"$OB" reference "$OUT"/*.json

@@ -20,6 +20,7 @@ from orderbench.errors import OrderbenchError
 COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.instances",
     "orderbench.cli.solving",
+    "orderbench.cli.reference",
     "orderbench.cli.check",
     "orderbench.cli.benchmark",
     "orderbench.cli.tsplib",

@@ -111,12 +111,25 @@ def _plan(path: Path, text: str, name: str, n: int, force: bool) -> _PlannedFile
         same = path.read_bytes() == text.encode("utf-8")
     except OSError as exc:
         raise OrderbenchError(f"{path}: exists and cannot be read ({exc.strerror})") from None
-    if same:
+    if same or _same_but_reference(path, text):
         return _PlannedFile(path, text, name, n, "unchanged")
     if not force:
         raise OrderbenchError(f"{path}: exists with other content; not overwritten "
                               "(use --force to replace it)")
     return _PlannedFile(path, text, name, n, "overwrite")
+
+
+def _same_but_reference(path: Path, text: str) -> bool:
+    """The file is the generated instance plus reference values (``orderbench reference``
+    adds them); regenerating keeps them rather than calling the file different."""
+    try:
+        existing = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    if not isinstance(existing, dict):
+        return False
+    existing.pop("reference", None)
+    return existing == json.loads(text)
 
 
 def cmd_generate(args: argparse.Namespace) -> int:

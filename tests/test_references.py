@@ -1,0 +1,99 @@
+"""Reference values in instance files: proven optima, stored atomically, kept on regeneration."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from orderbench.brute_force import brute_force
+from orderbench.cli import main
+from orderbench.generate import generate
+from orderbench.instance import Instance
+from orderbench.instance_io import read_instance, write_instance
+from orderbench.references import compute_reference, update_reference_file
+from orderbench.verify import verify
+
+QUICK = Path(__file__).resolve().parents[1] / "instances" / "quick"
+
+
+@pytest.mark.parametrize("problem", ["no-propagation", "propagation"])
+@pytest.mark.parametrize("family", ["uniform", "near-parallel", "paper"])
+def test_reference_is_the_brute_force_optimum(family, problem):
+    """compute_reference proves the same optimum as exhaustive enumeration."""
+    inst = generate(family, 4 if family == "paper" else 6, 3)
+    out = compute_reference(inst, problem, time_limit_s=30)
+    assert out.status == "optimal"
+    truth = brute_force(inst, problem)
+    assert out.block["value"] == pytest.approx(truth.cost, rel=1e-12)
+    assert out.block["bound"] <= out.block["value"] * (1 + 1e-9)
+    assert verify(inst, problem, out.block["meetings"]).cost == pytest.approx(out.block["value"], rel=1e-15)
+
+
+def test_infeasible_instance_gets_an_infeasible_reference(tmp_path):
+    """An agent parallel to agent 0 elsewhere: no-propagation is stored as infeasible."""
+    inst = Instance.from_arrays([[0, 0], [1, 0], [0, 1]], [0.0, 0.0, 1.0], name="par")
+    path = write_instance(inst, tmp_path / "par.json")
+    outcomes = {o.problem: o for o in update_reference_file(path, ("no-propagation", "propagation"))}
+    assert outcomes["no-propagation"].status == "infeasible"
+    assert outcomes["propagation"].status == "optimal"
+    ref = read_instance(path).reference
+    assert ref["no-propagation"]["status"] == "infeasible"
+    assert ref["propagation"]["value"] > 0
+
+
+def test_update_keeps_proven_values_and_the_agents(tmp_path):
+    """A second update solves nothing; the agents and content hash are unchanged."""
+    inst = generate("ring", 6, 1)
+    path = write_instance(inst, tmp_path / "ring.json")
+    first = update_reference_file(path, ("no-propagation",))
+    assert first[0].status == "optimal"
+    again = update_reference_file(path, ("no-propagation",))
+    assert again[0].status == "kept"
+    assert read_instance(path).content_sha256() == inst.content_sha256()
+
+
+def test_generate_leaves_a_file_with_references_unchanged(tmp_path, capsys):
+    """Regenerating over a file that only gained reference values keeps the file."""
+    out = tmp_path / "u.json"
+    assert main(["generate", "--family", "uniform", "--n", "5", "--seed", "2", "-o", str(out)]) == 0
+    assert main(["reference", str(out)]) == 0
+    with_refs = out.read_bytes()
+    assert b'"reference"' in with_refs
+    assert main(["generate", "--family", "uniform", "--n", "5", "--seed", "2", "-o", str(out)]) == 0
+    assert out.read_bytes() == with_refs
+    assert "unchanged" in capsys.readouterr().out
+
+
+def test_reference_cli_rejects_a_bad_file_before_any_work(tmp_path, capsys):
+    """A bad file among good ones: exit 2, one line naming it, the good file untouched."""
+    good = write_instance(generate("uniform", 5, 0), tmp_path / "good.json")
+    before = good.read_bytes()
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["reference", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.json" in err[0]
+    assert good.read_bytes() == before
+
+
+@pytest.mark.parametrize("path", sorted(QUICK.glob("*-n[45]-*.json")), ids=lambda p: p.stem)
+def test_shipped_quick_references_match_brute_force(path):
+    """The quick set's stored optima are the true optima (checked exhaustively for n <= 5)."""
+    inst = read_instance(path)
+    for problem in ("no-propagation", "propagation"):
+        block = inst.reference[problem]
+        truth = brute_force(inst, problem)
+        assert block["value"] == pytest.approx(truth.cost, rel=1e-12)
+
+
+def test_every_quick_instance_has_both_references():
+    """The main job's instances all carry proven values for both problems."""
+    files = sorted(QUICK.glob("*.json"))
+    assert len(files) >= 20
+    for path in files:
+        ref = json.loads(path.read_text())["reference"]
+        for problem in ("no-propagation", "propagation"):
+            assert ref[problem]["status"] == "optimal", (path.name, problem)
+            assert ref[problem]["value"] <= ref[problem]["bound"] * (1 + 1e-6) + 1e-12
