@@ -152,4 +152,5 @@ def test_resume_reruns_jobs_of_a_new_solver_version(small_set, tmp_path):
                      "(SELECT rowid FROM jobs LIMIT 3)")
     again = run_benchmark(_config(small_set, results, ["InOrder"], resume=True))
     assert again.jobs_run == 3 and again.jobs_already_stored == first.jobs_run - 3
-    assert {r[0] for r in _rows(results)} and len(_rows(results)) == first.jobs_run
+    keys = [r[0] for r in _rows(results)]
+    assert len(keys) == len(set(keys)) == first.jobs_run
