@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
             counts = report.counts()
             rows.append(f"| {entry.name} | {cls.__name__} | {','.join(sorted(cls.tags.problems))} "
                         f"| {counts['passed']} | {counts['failed']} | {counts['skipped']} "
-                        f"| {elapsed:.1f} | {'pass' if report.ok else 'FAIL'} |")
+                        f"| {elapsed:.2f} | {'pass' if report.ok else 'FAIL'} |")
             failures += [f"- `{entry.name}` ({cls.__name__}) `{o.check}`: {o.reason}"
                          for o in report.outcomes if o.status is CheckStatus.FAILED]
             print(f"{entry.name} {cls.__name__}: {report.summary()}", file=sys.stderr)
