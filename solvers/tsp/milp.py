@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linprog
 from scipy.sparse import csr_matrix
 
+from solvers.tsp.cuts import CutPool, separate_blossoms
 from solvers.tsp.local_search import iterated_local_search, neighbour_lists
 from solvers.tsp.separation import (
     components,
@@ -124,31 +125,25 @@ class _EdgeSet:
 
 @dataclass
 class _LpState:
-    """The last LP solution and its duals."""
+    """The last LP solution and its duals (``lam`` on the pool's rows, in ``<=`` form)."""
 
     x: NDArray[np.float64]
     pi: NDArray[np.float64]
-    y: NDArray[np.float64]
+    lam: NDArray[np.float64]
 
 
 def _tour_edges(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     return tour, np.roll(tour, -1)
 
 
-def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: list[NDArray[np.bool_]],
+def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: CutPool,
               fixed_mask: NDArray[np.bool_], time_limit_s: float) -> _LpState | None:
     m, ne = edges.m, edges.ei.size
     c = cost[edges.ei, edges.ej]
     rows = np.concatenate([edges.ei, edges.ej])
     cols = np.concatenate([np.arange(ne), np.arange(ne)])
     a_eq = csr_matrix((np.ones(2 * ne), (rows, cols)), shape=(m, ne))
-    a_ub = None
-    b_ub = None
-    if pool:
-        memb = np.array(pool)
-        cross = memb[:, edges.ei] != memb[:, edges.ej]
-        a_ub = -csr_matrix(cross.astype(np.float64))
-        b_ub = -2.0 * np.ones(len(pool))
+    a_ub, b_ub = pool.rows(edges.ei, edges.ej)
     lb = np.where(fixed_mask[edges.ei, edges.ej], 1.0, 0.0)
     bounds = np.stack([lb, np.ones(ne)], axis=1)
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=2.0 * np.ones(m), bounds=bounds,
@@ -156,29 +151,29 @@ def _solve_lp(cost: NDArray[np.float64], edges: _EdgeSet, pool: list[NDArray[np.
     if res.status != 0:
         log.debug("LP not solved: %s", res.message)
         return None
-    y = np.zeros(len(pool)) if not pool else np.maximum(0.0, -np.asarray(res.ineqlin.marginals))
-    return _LpState(np.asarray(res.x), np.asarray(res.eqlin.marginals), y)
+    # Duals of "<=" rows are <= 0 for a minimisation; clipping keeps the bound valid.
+    lam = np.zeros(len(pool)) if not len(pool) else np.minimum(0.0, res.ineqlin.marginals)
+    return _LpState(np.asarray(res.x), np.asarray(res.eqlin.marginals), lam)
 
 
-def _reduced_costs(cost: NDArray[np.float64], pool: list[NDArray[np.bool_]],
-                   pi: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``r_ij = c_ij - pi_i - pi_j - sum_{S: ij crosses S} y_S`` for every pair (dense)."""
+def _reduced_costs(cost: NDArray[np.float64], pool: CutPool, pi: NDArray[np.float64],
+                   lam: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``r_ij = c_ij - pi_i - pi_j - sum_k lam_k a_k(ij)`` for every pair (dense)."""
     r = cost - pi[:, None] - pi[None, :]
-    if pool:
-        memb = np.array(pool, dtype=np.float64)
-        a = memb.T @ y
-        q = (memb * y[:, None]).T @ memb
-        r = r - (a[:, None] + a[None, :] - 2.0 * q)
+    if len(pool):
+        r = r - pool.dual_term(lam)
     return r
 
 
-def _lagrangian_bound(r: NDArray[np.float64], pi: NDArray[np.float64], y: NDArray[np.float64],
-                      fixed_mask: NDArray[np.bool_]) -> float:
-    """Lower bound on every tour from duals (pi free, y >= 0) and their reduced costs."""
+def _lagrangian_bound(r: NDArray[np.float64], pi: NDArray[np.float64], lam: NDArray[np.float64],
+                      pool: CutPool, fixed_mask: NDArray[np.bool_]) -> float:
+    """Lower bound on every tour from duals (pi free, lam <= 0) and their reduced costs:
+    ``c x = r x + pi A_eq x + lam A_ub x >= r x + 2 sum(pi) + lam b_ub`` for every tour x."""
     iu, ju = np.triu_indices(r.shape[0], k=1)
     ru = r[iu, ju]
     fixed = fixed_mask[iu, ju]
-    return float(2.0 * pi.sum() + 2.0 * y.sum() + ru[fixed].sum()
+    cut_part = float(lam @ pool.rhs()) if len(pool) else 0.0
+    return float(2.0 * pi.sum() + cut_part + ru[fixed].sum()
                  + np.minimum(ru[~fixed], 0.0).sum())
 
 
@@ -251,7 +246,7 @@ class _MilpOutcome:
 
 
 def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
-                fixed_mask: NDArray[np.bool_], pool: list[NDArray[np.bool_]],
+                fixed_mask: NDArray[np.bool_], pool: CutPool,
                 incumbent: NDArray[np.int64], backend: str, time_limit_s: float) -> _MilpOutcome:
     """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``."""
     m = cost.shape[0]
@@ -273,9 +268,14 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
         incident[b].append(x)
     for v in range(m):
         prob += pulp.LpAffineExpression([(x, 1.0) for x in incident[v]]) == 2, f"deg{v}"
-    for k, cut in enumerate(pool):
+    for k, cut in enumerate(pool.subtours):
         cross = np.nonzero(cut[ei] != cut[ej])[0]
-        prob += pulp.LpAffineExpression([(xs[e], 1.0) for e in cross]) >= 2, f"cut{k}"
+        prob += pulp.LpAffineExpression([(xs[e], 1.0) for e in cross]) >= 2, f"sub{k}"
+    for k, blossom in enumerate(pool.blossoms):
+        coef = blossom.coefficients(ei, ej)
+        nz = np.nonzero(coef)[0]
+        prob += (pulp.LpAffineExpression([(xs[e], float(coef[e])) for e in nz])
+                 <= blossom.rhs), f"blossom{k}"
     prob.solve(_milp_solver(backend, time_limit_s))
     status = pulp.LpStatus[prob.status]
     values = np.array([x.varValue if x.varValue is not None else 0.0 for x in xs])
@@ -287,7 +287,7 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     obj = float(sum(cost[a, b] for a, b in zip(ei[chosen], ej[chosen])))
     comps = components(m, ei[chosen], ej[chosen])
     if len(comps) > 1:
-        pool.extend(normalise(c) for c in comps if not c[0])
+        pool.subtours.extend(normalise(c) for c in comps if not c[0])
         return _MilpOutcome(None, obj * (1 - MIP_GAP_REL) if optimal else None, False)
     tour = _order_from_edges(m, ei[chosen], ej[chosen])
     return _MilpOutcome(tour, obj * (1 - MIP_GAP_REL) if optimal else None, optimal)
@@ -376,17 +376,17 @@ def solve_tsp_milp(
     edges.add(*_tour_edges(incumbent))
     fi, fj = np.nonzero(np.triu(fixed))
     edges.add(fi, fj)
-    pool: list[NDArray[np.bool_]] = []
+    pool = CutPool(m)
     best_lb = -np.inf
     best_r: NDArray[np.float64] | None = None
     lp: _LpState | None = None
-    lp_pool: list[NDArray[np.bool_]] = []
+    lp_pool = pool.copy()
     while time.perf_counter() < deadline:
         state = _solve_lp(c, edges, pool, fixed, deadline - time.perf_counter())
         stats["lp_rounds"] += 1
         if state is None:
             break
-        lp, lp_pool = state, list(pool)
+        lp, lp_pool = state, pool.copy()
         if time.perf_counter() >= deadline:
             break
         exact = m <= HEURISTIC_SEPARATION_ABOVE or (
@@ -396,11 +396,16 @@ def solve_tsp_milp(
         if not cuts and not exact:
             break  # no time left for the exact min-cut that would prove the LP bound
         if cuts:
-            pool.extend(cuts)
+            pool.subtours.extend(cuts)
             stats["cuts"] += len(cuts)
             continue
-        r = _reduced_costs(c, pool, lp.pi, lp.y)
-        lb = _lagrangian_bound(r, lp.pi, lp.y, fixed)
+        blossoms = separate_blossoms(m, edges.ei, edges.ej, lp.x)
+        if blossoms:
+            pool.blossoms.extend(blossoms)
+            stats["blossoms"] = stats.get("blossoms", 0) + len(blossoms)
+            continue
+        r = _reduced_costs(c, pool, lp.pi, lp.lam)
+        lb = _lagrangian_bound(r, lp.pi, lp.lam, pool, fixed)
         if lb > best_lb:
             best_lb, best_r = lb, r
         iu, ju = np.nonzero(np.triu(r < -1e-9, k=1) & (edges.index < 0))
@@ -410,10 +415,11 @@ def solve_tsp_milp(
         edges.add(iu[worst], ju[worst])
     if best_r is None and lp is not None:
         # Out of time before the cuts converged: the last duals still give a valid bound.
-        best_r = _reduced_costs(c, lp_pool, lp.pi, lp.y)
-        best_lb = _lagrangian_bound(best_r, lp.pi, lp.y, fixed)
+        best_r = _reduced_costs(c, lp_pool, lp.pi, lp.lam)
+        best_lb = _lagrangian_bound(best_r, lp.pi, lp.lam, lp_pool, fixed)
         stats["lp_converged"] = 0
     stats["lp_edges"] = int(edges.ei.size)
+    stats["lagrangian_bound"] = float(best_lb * scale) if best_r is not None else None
     stats["lp_s"] = round(time.perf_counter() - t_start, 4)
     bound = best_lb * scale if best_r is not None else None
     if best_r is None or lp is None or stats.get("lp_converged") == 0:

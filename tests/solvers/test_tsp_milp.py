@@ -89,3 +89,63 @@ def test_separate_fractional_reports_components_and_only_violated_cuts():
     ring_i = np.arange(6)
     ring_j = (ring_i + 1) % 6
     assert separate_fractional(6, ring_i, ring_j, np.ones(6)) == []
+
+
+def test_cut_pool_dual_term_matches_each_cuts_coefficients():
+    """The dense dual term equals sum_k lam_k a_k(ij) computed cut by cut, for every pair."""
+    from solvers.tsp.cuts import Blossom, CutPool
+
+    rng = np.random.default_rng(0)
+    m = 9
+    pool = CutPool(m, subtours=[rng.random(m) < 0.4 for _ in range(3)],
+                   blossoms=[Blossom(np.isin(np.arange(m), [0, 1, 2]),
+                                     np.array([[0, 5], [1, 6], [2, 7]]))])
+    lam = -rng.random(len(pool))
+    iu, ju = np.triu_indices(m, k=1)
+    a_ub, b_ub = pool.rows(iu, ju)
+    expected = a_ub.T @ lam
+    assert np.allclose(pool.dual_term(lam)[iu, ju], expected)
+    assert b_ub.tolist() == [-2.0, -2.0, -2.0, 4.0]
+
+
+def test_separated_cuts_are_valid_for_the_optimal_tour():
+    """Every subtour and blossom cut the MILP generates holds at a known optimal tour."""
+    import solvers.tsp.milp as milp_module
+    from solvers.tsp.cuts import CutPool
+
+    d = euclidean(70, 21)
+    pools: list[CutPool] = []
+    original = milp_module.CutPool
+
+    class Recording(original):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            pools.append(self)
+
+    milp_module.CutPool = Recording
+    try:
+        res = solve_tsp_milp(d, None, time_limit_s=60, rng=np.random.default_rng(0))
+    finally:
+        milp_module.CutPool = original
+    assert res.optimal
+    tour = np.array(res.order)
+    ti, tj = tour, np.roll(tour, -1)
+    a_ub, b_ub = pools[0].rows(ti, tj)
+    assert a_ub is not None and np.all(a_ub @ np.ones(len(tour)) <= b_ub + 1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_milp_is_never_beaten_by_a_long_local_search(seed):
+    """Proven optima and raw Lagrangian bounds never exceed the best tour ILS finds."""
+    from orderbench.generate import generate
+    from orderbench.problems import make_problem
+    from solvers.tsp.local_search import iterated_local_search
+
+    d = np.array(make_problem(generate("uniform", 80, seed), "no-propagation").distance_matrix)
+    res = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(seed),
+                         heuristic_time_s=0.01)
+    ils = iterated_local_search(d, 0, time_limit_s=30, rng=np.random.default_rng(9),
+                                max_kicks=20000)
+    assert res.optimal
+    assert res.length <= ils.length * (1 + 1e-9)
+    assert res.stats["lagrangian_bound"] <= ils.length * (1 + 1e-9)

@@ -1,0 +1,133 @@
+"""The cut pool of the TSP MILP: subtour-elimination and blossom inequalities.
+
+Both kinds are valid for every tour, so the pool only grows.  Every cut is stored in
+``<=`` form ``a x <= b`` with its coefficients defined for *all* node pairs, so that the
+reduced cost of an edge outside the LP can be priced from the duals:
+
+- subtour elimination for a node set S: ``-x(delta(S)) <= -2``;
+- blossom (2-matching) with handle H and an odd number t >= 3 of disjoint teeth (edges
+  with one end in H): ``x(E(H)) + x(teeth) <= |H| + (t - 1) / 2``.
+
+References
+----------
+M. W. Padberg and S. Hong, "On the symmetric travelling salesman problem: a computational
+study", Math. Programming Study 12, 1980 (the odd-component blossom heuristic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+
+
+@dataclass(frozen=True)
+class Blossom:
+    """A blossom inequality: ``handle`` (node mask) and ``teeth`` (t x 2 node pairs)."""
+
+    handle: NDArray[np.bool_]
+    teeth: NDArray[np.int64]
+
+    @property
+    def rhs(self) -> float:
+        return float(self.handle.sum()) + (len(self.teeth) - 1) / 2.0
+
+    def coefficients(self, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.float64]:
+        coef = (self.handle[ei] & self.handle[ej]).astype(np.float64)
+        a = np.minimum(self.teeth[:, 0], self.teeth[:, 1])
+        b = np.maximum(self.teeth[:, 0], self.teeth[:, 1])
+        lo, hi = np.minimum(ei, ej), np.maximum(ei, ej)
+        tooth_codes = set((a * (1 << 32) + b).tolist())
+        is_tooth = np.fromiter(((int(p) << 32) + int(q) in tooth_codes
+                                for p, q in zip(lo, hi)), dtype=bool, count=len(lo))
+        return coef + is_tooth
+
+
+@dataclass
+class CutPool:
+    """Subtour sets and blossoms, in the order they were added (duals follow this order)."""
+
+    m: int
+    subtours: list[NDArray[np.bool_]] = field(default_factory=list)
+    blossoms: list[Blossom] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.subtours) + len(self.blossoms)
+
+    def copy(self) -> CutPool:
+        return CutPool(self.m, list(self.subtours), list(self.blossoms))
+
+    def rows(self, ei: NDArray[np.int64], ej: NDArray[np.int64]
+             ) -> tuple[csr_matrix | None, NDArray[np.float64] | None]:
+        """``A_ub`` (cuts x edges) and ``b_ub`` for the edges (ei, ej); subtours first."""
+        if not len(self):
+            return None, None
+        blocks = []
+        if self.subtours:
+            memb = np.array(self.subtours)
+            blocks.append(-(memb[:, ei] != memb[:, ej]).astype(np.float64))
+        if self.blossoms:
+            blocks.append(np.array([b.coefficients(ei, ej) for b in self.blossoms]))
+        return csr_matrix(np.vstack(blocks)), self.rhs()
+
+    def rhs(self) -> NDArray[np.float64]:
+        return np.concatenate([-2.0 * np.ones(len(self.subtours)),
+                               np.array([b.rhs for b in self.blossoms])])
+
+    def dual_term(self, lam: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``sum_k lam_k a_k(i, j)`` for every node pair (dense m x m)."""
+        m = self.m
+        out = np.zeros((m, m))
+        ns = len(self.subtours)
+        if ns:
+            y = -lam[:ns]
+            memb = np.array(self.subtours, dtype=np.float64)
+            a = memb.T @ y
+            q = (memb * y[:, None]).T @ memb
+            # a_k(ij) = -1 for pairs crossing S, so lam_k a_k(ij) = y_k on crossing pairs.
+            out += a[:, None] + a[None, :] - 2.0 * q
+        if self.blossoms:
+            lb = lam[ns:]
+            hm = np.array([b.handle for b in self.blossoms], dtype=np.float64)
+            out += (hm * lb[:, None]).T @ hm
+            for k, b in enumerate(self.blossoms):
+                out[b.teeth[:, 0], b.teeth[:, 1]] += lb[k]
+                out[b.teeth[:, 1], b.teeth[:, 0]] += lb[k]
+        np.fill_diagonal(out, 0.0)
+        return out
+
+
+def separate_blossoms(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
+                      x: NDArray[np.float64], tol: float = 1e-6) -> list[Blossom]:
+    """Violated blossoms by the odd-component heuristic (Padberg and Hong).
+
+    Handles are the connected components of the fractional edges; teeth are the edges at
+    1 leaving a handle.  A handle with an odd number (>= 3) of disjoint teeth whose
+    inequality is violated gives a cut.
+    """
+    from solvers.tsp.separation import components
+
+    frac = (x > tol) & (x < 1 - tol)
+    if not frac.any():
+        return []
+    ones = x >= 1 - tol
+    out = []
+    for comp in components(m, ei[frac], ej[frac]):
+        if comp.sum() < 3:
+            continue
+        leaving = ones & (comp[ei] != comp[ej])
+        t = int(leaving.sum())
+        if t < 3 or t % 2 == 0:
+            continue
+        teeth = np.stack([ei[leaving], ej[leaving]], axis=1)
+        ends = teeth.ravel()
+        if np.unique(ends).size != ends.size:
+            continue  # teeth share a node: not a blossom
+        inside = comp[ei] & comp[ej]
+        lhs = x[inside].sum() + x[leaving].sum()
+        rhs = comp.sum() + (t - 1) / 2.0
+        if lhs > rhs + tol:
+            out.append(Blossom(comp.copy(), teeth))
+    return out
