@@ -15,6 +15,7 @@ import json
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from orderbench.errors import OrderbenchError, SolverNotFoundError
 from orderbench.instance import Instance
 from orderbench.instance_io import instance_to_dict
 from orderbench.problems import PROBLEM_KINDS, ProblemKind
-from orderbench.registry import available_solvers, find_solver_class, is_file_spec
+from orderbench.registry import all_entries, available_solvers, find_solver_class, is_file_spec
 
 log = logging.getLogger(__name__)
 
@@ -160,6 +161,14 @@ def parse_solver_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _absolute_spec(spec: str) -> str:
+    """A file spec with an absolute path, so workers with another cwd find the file."""
+    if not is_file_spec(spec):
+        return spec
+    path, _, cls_name = spec.rpartition(":")
+    return f"{Path(path).resolve()}:{cls_name}"
+
+
 def _missing_dependencies(cls: type) -> list[str]:
     deps = getattr(cls.tags, "optional_dependencies", ()) or ()
     return [d for d in deps if importlib.util.find_spec(d) is None]
@@ -206,15 +215,18 @@ def resolve_solvers(
                 choices.append(_choice(entry.name, entry.name, cls, problem,
                                        options.get(entry.name, {})))
         return choices, notes
+    known = {e.name for e in all_entries()}
     for spec in specs:
+        if not is_file_spec(spec) and spec not in known:
+            raise HarnessError(f"no solver named {spec!r}; known solvers: {', '.join(sorted(known))}")
         found = False
         for problem in problems:
             try:
                 entry, cls = find_solver_class(spec, problem)
             except SolverNotFoundError as exc:
-                if "does not solve" in str(exc):
-                    continue
-                raise HarnessError(str(exc)) from None
+                if is_file_spec(spec) and "does not solve" not in str(exc):
+                    raise HarnessError(str(exc)) from None
+                continue  # the name exists, but not for this problem
             except (ImportError, AttributeError, SyntaxError) as exc:
                 raise HarnessError(f"solver {spec!r} cannot be loaded: "
                                    f"{type(exc).__name__}: {exc}") from None
@@ -224,7 +236,7 @@ def resolve_solvers(
                 raise HarnessError(f"solver {spec!r} needs {', '.join(missing)}, not installed")
             name = str(cls.name) if is_file_spec(spec) else entry.name
             opts = {**options.get(name, {}), **options.get(spec, {})}
-            choices.append(_choice(name, spec, cls, problem, opts))
+            choices.append(_choice(name, _absolute_spec(spec), cls, problem, opts))
         if not found:
             raise HarnessError(f"solver {spec!r} solves none of the problems {', '.join(problems)}")
     return choices, notes
