@@ -27,11 +27,13 @@ def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
         _, ax = plt.subplots(figsize=(6, 4))
     tau_max = float(profile["tau"].max()) if len(profile) else 2.0
     tau_max = max(tau_max * 1.5, 2.0)
-    for solver, g in profile.groupby("solver", sort=True):
+    styles = ("-", "--", "-.", ":")  # solvers often coincide (all at 1): keep each visible
+    for k, (solver, g) in enumerate(profile.groupby("solver", sort=True)):
         taus = np.concatenate([[1.0], g["tau"].to_numpy(), [tau_max]])
         fracs = g["fraction"].to_numpy()
         steps = np.concatenate([[0.0 if g["tau"].iloc[0] > 1.0 else fracs[0]], fracs, [fracs[-1]]])
-        ax.step(taus, steps, where="post", label=str(solver))
+        ax.step(taus, steps, where="post", label=str(solver), ls=styles[k % len(styles)],
+                lw=1.8 - 0.2 * (k % 4))
     ax.set_xscale("log")
     ax.set_xlim(1.0, tau_max)
     ax.set_ylim(0.0, 1.02)
