@@ -3,23 +3,34 @@
 A candidate solution is an informee order ``j_1 .. j_{n-1}``; its cost is the optimum over
 all informer choices, computed by the layered shortest path of :mod:`.layered`.  Because
 every order is scored with its best informers, a move that changes a single informer of a
-scored sequence can never lower its cost: the informer moves are contained in the scoring
-(every evaluation re-chooses all informers optimally, the strongest such move there is).
+scored sequence can never lower its cost: the informer moves are contained in the scoring.
 
-Neighbourhood (first improvement, scanned in a rotated order):
+Exact-scoring engine (n <= ``exact_scoring_max_n``, default 30)
+    Neighbourhood, first improvement, scanned from a random rotation:
 
-- **segment move** (relocate for length 1, Or-opt for lengths 2 and 3, also reversed);
-- **swap** of two informees;
-- **segment reversal** (2-opt on the order).
+    - **segment move** (relocate for length 1, Or-opt for lengths 2 and 3, also reversed);
+    - **swap** of two informees;
+    - **segment reversal** (2-opt on the order).
 
-A move changes the order from some position p onwards, so only layers p.. are recomputed,
-and the evaluation stops as soon as a layer's minimum exceeds the incumbent (path costs only
-grow).  The descent runs in a numba kernel with an evaluation budget, so control returns to
-Python often enough to honour the time limit.  Between descents the best order is perturbed
-by a random double bridge (``A B C D -> A C B D``); the search stops after ``stall_rounds``
-rounds without improvement or at the time limit, whichever comes first (anytime: the best
-sequence so far is returned).  On large instances (n > ``window``) moves are limited to
-positions at most ``window`` apart.
+    A move changes the order from some position p onwards, so only layers p.. are
+    recomputed, and the evaluation stops as soon as a layer's minimum exceeds the incumbent
+    (path costs only grow).  Moves are limited to positions at most ``window`` apart.
+
+Re-insertion engine (larger n)
+    A layered evaluation costs O(n^3) (30 ms at n = 200), too slow for a neighbourhood of
+    n^2 moves.  This engine keeps the other informers fixed and evaluates in O(n) each move
+    that takes one meeting out and re-inserts its informee at the best position with the
+    best informer available there; re-insertion at the same position is the move that
+    changes a **single informer**.  An informee that informs later steps stays before them.
+    When it converges, all informers are re-chosen exactly by the layered shortest path and
+    the descent repeats while that helps.
+
+Both descents run in numba kernels with budgets sized from measured speed, so control
+returns to Python often enough to honour the time limit.  Between descents the best order
+is perturbed by a random double bridge (``A B C D -> A C B D``, repaired if some informee
+would precede all its possible informers); the search stops after ``stall_rounds`` rounds
+without improvement or at the time limit, whichever comes first (anytime: the best
+sequence so far is returned).
 """
 
 from __future__ import annotations
@@ -32,7 +43,7 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import Deadline, MeetingArrays
+from solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
 from solvers.propagation.greedy import greedy_sequence
 from solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
 
@@ -131,6 +142,104 @@ def descend(points, can_meet, order, table, cost, window, max_evals, offset):  #
     return cost, evals, True
 
 
+@numba.njit(cache=True)
+def _pt_dist(points, a, j, x, y):  # pragma: no cover - numba
+    return math.hypot(points[a, j, 0] - x, points[a, j, 1] - y)
+
+
+@numba.njit(cache=True)
+def reinsert_descent(points, can_meet, order, informers, max_steps, offset):  # pragma: no cover
+    """Best-improvement re-insertion of single meetings with the informers of the others fixed.
+
+    For each step k (scanned from ``offset``) the meeting is taken out and its informee put
+    back at the best position, with the best informer available there (re-insertion at the
+    same position is a change of that step's informer alone).  Informees that inform later
+    steps stay before them.  O(n^2) per step; ``order`` and ``informers`` change in place.
+
+    Returns (steps examined, moves applied, converged).
+    """
+    m = order.shape[0]
+    r_ord = np.empty(m - 1 if m > 1 else 1, dtype=np.int64)
+    r_inf = np.empty_like(r_ord)
+    examined = 0
+    moves = 0
+    since_move = 0
+    k = offset % m
+    while since_move < m:
+        if examined >= max_steps:
+            return examined, moves, False
+        examined += 1
+        since_move += 1
+        j = order[k]
+        first_dep = m
+        for s in range(k + 1, m):
+            if informers[s] == j:
+                first_dep = s
+                break
+        px = 0.0
+        py = 0.0
+        if k > 0:
+            px = points[informers[k - 1], order[k - 1], 0]
+            py = points[informers[k - 1], order[k - 1], 1]
+        cx = points[informers[k], j, 0]
+        cy = points[informers[k], j, 1]
+        removed = math.hypot(cx - px, cy - py)
+        if k + 1 < m:
+            nx = points[informers[k + 1], order[k + 1], 0]
+            ny = points[informers[k + 1], order[k + 1], 1]
+            removed += math.hypot(nx - cx, ny - cy) - math.hypot(nx - px, ny - py)
+        q = 0
+        for s in range(m):
+            if s != k:
+                r_ord[q] = order[s]
+                r_inf[q] = informers[s]
+                q += 1
+        best = -1e-12 * max(removed, 1e-300) - 1e-15
+        best_t = -1
+        best_a = -1
+        last_t = min(first_dep - 1, m - 1)
+        lx = 0.0
+        ly = 0.0
+        for t in range(last_t + 1):
+            if t > 0:
+                lx = points[r_inf[t - 1], r_ord[t - 1], 0]
+                ly = points[r_inf[t - 1], r_ord[t - 1], 1]
+            has_right = t < m - 1
+            rx = 0.0
+            ry = 0.0
+            base = 0.0
+            if has_right:
+                rx = points[r_inf[t], r_ord[t], 0]
+                ry = points[r_inf[t], r_ord[t], 1]
+                base = math.hypot(rx - lx, ry - ly)
+            for ai in range(t + 1):
+                a = 0 if ai == 0 else r_ord[ai - 1]
+                if not can_meet[a, j]:
+                    continue
+                add = _pt_dist(points, a, j, lx, ly)
+                if has_right:
+                    add += _pt_dist(points, a, j, rx, ry) - base
+                delta = add - removed
+                if delta < best:
+                    best = delta
+                    best_t = t
+                    best_a = a
+        if best_t >= 0 and not (best_t == k and best_a == informers[k]):
+            q = 0
+            for s in range(m):
+                if s == best_t:
+                    order[s] = j
+                    informers[s] = best_a
+                else:
+                    order[s] = r_ord[q]
+                    informers[s] = r_inf[q]
+                    q += 1
+            moves += 1
+            since_move = 0
+        k = (k + 1) % m
+    return examined, moves, True
+
+
 def double_bridge(order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """``A B C D -> A C B D`` with random cut points (a random swap for very short orders)."""
     m = len(order)
@@ -156,16 +265,20 @@ class PropagationLocalSearch(BaseSolver):
         Largest distance between the positions a move touches.
     evals_per_call : int
         Move evaluations per kernel call between time checks.
+    exact_scoring_max_n : int
+        Up to this n every move is scored exactly; above it the re-insertion engine runs.
     """
 
     name = "local-search"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
 
-    def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000) -> None:
+    def __init__(self, stall_rounds: int = 20, window: int = 40, evals_per_call: int = 2000,
+                 exact_scoring_max_n: int = 30) -> None:
         self.stall_rounds = stall_rounds
         self.window = window
         self.evals_per_call = evals_per_call
+        self.exact_scoring_max_n = exact_scoring_max_n
 
     def _solve(self, problem, *, time_limit_s, seed):
         for opt in ("stall_rounds", "window", "evals_per_call"):
@@ -175,34 +288,21 @@ class PropagationLocalSearch(BaseSolver):
         rng = np.random.default_rng(seed)
         arrays = MeetingArrays.from_problem(problem)
         start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
-        best_order, best_cost = start.order.copy(), start.cost
-        stats = {"start_cost": start.cost, "rounds": 0, "evaluations": 0, "improvements": 0,
-                 "stopped_by": "stall"}
-        order, cost = best_order.copy(), best_cost
+        exact = arrays.n <= int(self.exact_scoring_max_n)
+        stats = {"start_cost": start.cost, "engine": "exact-scoring" if exact else "reinsertion",
+                 "rounds": 0, "evaluations": 0, "improvements": 0, "stopped_by": "stall"}
+        best = start
+        current = start
         stall = 0
-        # A first guess of one evaluation's time (a full layered pass is ~n^3 / 3 distances).
-        sec_per_eval = 2e-9 * arrays.n ** 3
+        timing = {"sec_per_eval": 2e-9 * arrays.n ** 3, "sec_per_step": 3e-9 * arrays.n ** 2}
         while True:
-            table = new_table(arrays.n)
-            cost = layered_suffix(arrays.points, arrays.can_meet, order, table, table, 0, math.inf)
-            converged = False
-            while not converged:
-                if deadline.expired():
-                    break
-                # Size each kernel call so that it returns within a slice of the time left.
-                budget = int(min(int(self.evals_per_call),
-                                 max(1.0, min(CALL_SLICE_S, deadline.remaining()) / sec_per_eval)))
-                offset = int(rng.integers(len(order)))
-                t0 = time.perf_counter()
-                cost, evals, converged = descend(
-                    arrays.points, arrays.can_meet, order, table, cost, int(self.window),
-                    budget, offset)
-                if evals >= 8:
-                    sec_per_eval = max((time.perf_counter() - t0) / evals, 1e-9)
-                stats["evaluations"] += int(evals)
+            if exact:
+                current = self._descend_exact(arrays, current.order, deadline, rng, stats, timing)
+            else:
+                current = self._descend_reinsertion(arrays, current, deadline, rng, stats, timing)
             stats["rounds"] += 1
-            if cost < best_cost * (1 - IMPROVEMENT_TOL_REL):
-                best_order, best_cost = order.copy(), cost
+            if current.cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
+                best = current
                 stats["improvements"] += 1
                 stall = 0
             else:
@@ -212,9 +312,58 @@ class PropagationLocalSearch(BaseSolver):
                 break
             if stall >= int(self.stall_rounds):
                 break
-            order = repair_order(arrays, double_bridge(best_order, rng))
-        final = best_informers(arrays, best_order)
+            kicked = best_informers(arrays, repair_order(arrays, double_bridge(best.order, rng)))
+            assert kicked is not None  # a repaired order always has informers
+            current = kicked
+        final = best_informers(arrays, best.order)
         assert final is not None  # the best order was scored finite
+        if final.cost > best.cost:  # the re-insertion engine's sequence can only be matched
+            final = best
         stats["runtime_s"] = deadline.elapsed()
         return SolverResult(Status.FEASIBLE, final.to_solution(), objective=final.cost, stats=stats)
 
+    def _descend_exact(self, arrays, order, deadline, rng, stats, timing) -> Sequence:
+        """Descent with every move scored by the exact layered shortest path."""
+        order = np.array(order, dtype=np.int64)
+        table = new_table(arrays.n)
+        cost = layered_suffix(arrays.points, arrays.can_meet, order, table, table, 0, math.inf)
+        converged = False
+        while not converged and not deadline.expired():
+            # Size each kernel call so that it returns within a slice of the time left.
+            budget = int(min(int(self.evals_per_call),
+                             max(1.0, min(CALL_SLICE_S, deadline.remaining()) / timing["sec_per_eval"])))
+            t0 = time.perf_counter()
+            cost, evals, converged = descend(arrays.points, arrays.can_meet, order, table, cost,
+                                             int(self.window), budget, int(rng.integers(len(order))))
+            if evals >= 8:
+                timing["sec_per_eval"] = max((time.perf_counter() - t0) / evals, 1e-9)
+            stats["evaluations"] += int(evals)
+        seq = best_informers(arrays, order)
+        assert seq is not None
+        return seq
+
+    def _descend_reinsertion(self, arrays, seq: Sequence, deadline, rng, stats, timing) -> Sequence:
+        """Re-insertion descent with fixed informers, alternated with exact informer choice."""
+        order = seq.order.copy()
+        informers = seq.informers.copy()
+        cost = seq.cost
+        while not deadline.expired():
+            converged = False
+            moves_total = 0
+            while not converged and not deadline.expired():
+                budget = int(max(1.0, min(CALL_SLICE_S, deadline.remaining()) / timing["sec_per_step"]))
+                t0 = time.perf_counter()
+                steps, moves, converged = reinsert_descent(
+                    arrays.points, arrays.can_meet, order, informers, budget,
+                    int(rng.integers(len(order))))
+                if steps >= 8:
+                    timing["sec_per_step"] = max((time.perf_counter() - t0) / steps, 1e-9)
+                stats["evaluations"] += int(steps)
+                moves_total += int(moves)
+            cost = sequence_cost(arrays, informers, order)
+            better = best_informers(arrays, order)
+            if better is not None and better.cost < cost * (1 - IMPROVEMENT_TOL_REL):
+                informers, cost = better.informers.copy(), better.cost
+            elif moves_total == 0 or not converged:
+                break
+        return Sequence(order, informers, cost)
