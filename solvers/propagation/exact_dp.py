@@ -236,7 +236,7 @@ class PropagationExactDP(BaseSolver):
         limit = float(self.max_memory_gib) * 2**30
         if need > limit:
             raise InstanceTooLargeError(
-                f"exact-dp: n = {n} needs a {need / 2**30:.1f} GiB table (2^{n - 1} sets x {n}^2 "
+                f"exact-dp: n = {n} needs a {need / 2**30:.3g} GiB table (2^{n - 1} sets x {n}^2 "
                 f"points x 8 bytes), above max_memory_gib = {self.max_memory_gib}; use "
                 "local-search or milp, or raise max_memory_gib")
         deadline = Deadline(time_limit_s)

@@ -150,6 +150,8 @@ class PropagationGTSP(BaseSolver):
                     dim.CumulVar(manager.NodeToIndex(2 + q)).SetMin(1)
         params = pywrapcp.DefaultRoutingSearchParameters()
         params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+        # A limit before closing too: OR-Tools warns about guided local search without one.
+        params.time_limit.FromMilliseconds(int(max(0.05, deadline.remaining()) * 1000))
         index_of = {a: 2 + q for q, a in enumerate(nodes)}
         # ReadAssignmentFromRoutes takes routing indices, which differ from node numbers.
         initial_route = [manager.NodeToIndex(index_of[(int(i), int(j))])

@@ -32,10 +32,28 @@ exactly the chosen meeting of each; t then increases strictly along that path, s
 informers (for informer 0 it holds always).  Conversely a valid sequence with ``t`` = its
 step numbers satisfies every row (the lifted term is valid because an arc ``k -> j`` means
 ``t_j = t_k + 1``).  The objective is the polyline length.  Size: about ``n^2`` meeting
-nodes and ``n^4`` arcs (6,500 binaries at n = 10).
+nodes and ``n^4`` arcs (5,300 binaries at n = 10).
 
-The solver is given a warm start (greedy with look-ahead) when the backend takes one and
-reports the backend's proven bound: the optimum when solved, the best bound on time-out.
+Valid cuts added to the ``mtz`` model (each holds for every valid sequence):
+``y_(i,j) + y_(j,i) <= 1``, ``y_(i,j) + w_ji <= 1`` (if i informs j, j is not right before
+i) and ``w_jk + w_kj <= 1``.
+
+Alternative order model, ``formulation="flow"``
+    Instead of t: cluster arcs ``W_pq = w_pq`` (p = 0 is the origin) and one flow commodity
+    per cluster k, sending one unit from the origin to k on arcs with ``g^k_pq <= W_pq``;
+    the precedence is ``inflow of g^k into cluster i >= y_(i,k)`` (the origin-to-k path
+    passes through i).  With integer W the support is the origin path plus possibly cycles,
+    but flow from the origin reaches only clusters on the path, so every cluster is on it;
+    and the unique origin-to-k path passes i exactly when i comes before k.
+
+Both LP relaxations are weak on this problem (about half of the optimum at n = 10: a
+fractional solution mixes orders in which different informers come first), so the search
+tree, not the model size, limits the MILP; ``exact-dp`` is the exact solver to use beyond
+n = 9.
+
+The backend gets a warm start (a short local-search run) when it takes one (CBC) and the
+solver reports the backend's proven bound: the optimum when solved, the best bound on
+time-out (CBC's from its log, HiGHS's ``mip_dual_bound``).
 """
 
 from __future__ import annotations
@@ -43,6 +61,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import logging
+import math
 import os
 import re
 import sys
@@ -316,6 +335,8 @@ class PropagationMILP(BaseSolver):
                 model.prob.solve(solver)
             info = model.prob.solverModel.getInfo()
             bound = float(info.mip_dual_bound)
+            if not math.isfinite(bound):  # HiGHS reports +-inf before it has a bound
+                bound = None
         status_text = pulp.LpStatus[model.prob.status]
         solution = model.extract()
         stats["pulp_status"] = status_text
@@ -323,13 +344,15 @@ class PropagationMILP(BaseSolver):
         # PuLP reports "Optimal" for a time-limited run with an incumbent too, so optimality
         # is judged by the gap between the incumbent and the backend's proven bound.
         objective = pulp.value(model.prob.objective) if solution is not None else None
+        if objective is not None and not math.isfinite(objective):
+            objective = None
         if solution is None:
             if status_text == "Infeasible":
                 return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
                                     "feasible instance (a modelling bug)", stats=stats)
             return SolverResult(Status.FEASIBLE, start.to_solution(), bound=bound,
                                 objective=start.cost, stats=stats,
-                                message="milp found no solution in time; greedy-lookahead returned")
+                                message="milp found no solution in time; its warm-start solution is returned")
         if bound is not None and objective is not None:
             bound = min(bound, objective)
         proven = (bound is not None and objective is not None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -151,3 +152,12 @@ def test_cbc_log_bound_parsing():
     stopped = "Cbc0010I After 0 nodes, 1 on tree, 0.92 best solution, best possible 0.75156886 (0.42 seconds)\n"
     assert _cbc_bound(stopped) == pytest.approx(0.75156886)
     assert _cbc_bound("nothing here") is None
+
+
+def test_milp_highs_time_out_gives_json_safe_record():
+    """HiGHS stopped early (no incumbent, infinite dual bound) still gives a SPEC 5 record."""
+    inst = generate("uniform", 11, 2)
+    rec = solve_b(inst, "milp", time_limit_s=0.5, backend="highs")
+    assert rec.status in ("feasible", "optimal")
+    assert rec.bound is None or rec.bound <= rec.cost * (1 + 1e-6)
+    json.loads(rec.to_json())
