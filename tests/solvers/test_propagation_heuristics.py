@@ -151,3 +151,15 @@ def test_cli_solve_reaches_each_solver(name, tmp_path, capsys):
     assert record["solver"] == name and record["problem"] == "propagation"
     assert record["status"] in ("optimal", "feasible")
     assert len(record["meetings"]) == 5
+
+
+def test_reinsertion_engine_keeps_informers_valid():
+    """The large-n engine (forced on small instances) returns verified, improved sequences."""
+    from solvers.propagation.local_search import PropagationLocalSearch
+
+    forced = PropagationLocalSearch(exact_scoring_max_n=1)
+    for inst in (partly_parallel_instance(), only_via_relay_instance(), generate("clustered", 40, 2)):
+        rec = solve_b(inst, forced, time_limit_s=2.0)
+        assert rec.status == "feasible"
+        assert rec.stats["engine"] == "reinsertion"
+        assert rec.cost <= rec.stats["start_cost"] * (1 + 1e-12)
