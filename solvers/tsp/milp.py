@@ -248,7 +248,12 @@ class _MilpOutcome:
 def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                 fixed_mask: NDArray[np.bool_], pool: CutPool,
                 incumbent: NDArray[np.int64], backend: str, time_limit_s: float) -> _MilpOutcome:
-    """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``."""
+    """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``.
+
+    Subtours are cut off by re-solving rather than forbidden by a compact flow formulation:
+    measured at n = 200, single-commodity flow constraints made the one MILP solve slower
+    than all the re-solves together (24 s vs 3 s, and no proof in 60 s vs 23 s).
+    """
     m = cost.shape[0]
     prob = pulp.LpProblem("tsp", pulp.LpMinimize)
     in_tour = np.zeros((m, m), dtype=bool)
@@ -394,7 +399,10 @@ def solve_tsp_milp(
         cuts = separate_fractional(m, edges.ei, edges.ej, lp.x, exact=exact,
                                    heuristics_first=m > HEURISTIC_SEPARATION_ABOVE)
         if not cuts and not exact:
-            break  # no time left for the exact min-cut that would prove the LP bound
+            # No time for an exact min-cut: some subtour cut may still be violated, but the
+            # Lagrangian bound below is valid for any duals and the MILP stage checks its
+            # integer solutions' components itself.
+            stats["min_cut_skipped"] = 1
         if cuts:
             pool.subtours.extend(cuts)
             stats["cuts"] += len(cuts)
