@@ -45,14 +45,14 @@ def test_milp_proves_a_60_node_path_with_a_weak_incumbent():
 
 def test_milp_timeout_returns_the_incumbent_with_a_valid_bound():
     """Too little time for a proof: a feasible tour, not optimal, bound below its length."""
-    d = euclidean(150, 2)
+    d = euclidean(400, 2)
     t0 = time.perf_counter()
-    res = solve_tsp_milp(d, 0, time_limit_s=0.4, rng=np.random.default_rng(0))
+    res = solve_tsp_milp(d, 0, time_limit_s=0.3, rng=np.random.default_rng(0))
     elapsed = time.perf_counter() - t0
-    assert is_permutation(res.order, 150)
-    assert elapsed <= 0.4 * 1.1 + 0.5
-    if not res.optimal:
-        assert res.lower_bound is None or res.lower_bound <= res.length
+    assert is_permutation(res.order, 400) and res.order[0] == 0
+    assert elapsed <= 0.3 + 0.5
+    assert not res.optimal  # 400 nodes cannot be proven in 0.3 s
+    assert res.lower_bound is None or res.lower_bound <= res.length
 
 
 def test_milp_handles_coinciding_points():
