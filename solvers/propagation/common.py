@@ -78,11 +78,17 @@ def is_valid_sequence(arrays: MeetingArrays, informers: NDArray[np.int64], order
 
 
 class Deadline:
-    """Wall-clock deadline of one solve (``time.perf_counter`` based)."""
+    """Wall-clock deadline of one solve (``time.perf_counter`` based).
 
-    def __init__(self, time_limit_s: float) -> None:
+    ``reserve_share`` of the limit (at most ``max_reserve_s``) is kept back for the work a
+    solver does after its search stops (the final exact informer choice, building the
+    result), so that the whole call stays within the limit.
+    """
+
+    def __init__(self, time_limit_s: float, reserve_share: float = 0.0, max_reserve_s: float = 1.0) -> None:
         self.start = time.perf_counter()
-        self.end = self.start + float(time_limit_s)
+        reserve = min(float(max_reserve_s), float(reserve_share) * float(time_limit_s))
+        self.end = self.start + float(time_limit_s) - reserve
 
     def remaining(self) -> float:
         return self.end - time.perf_counter()

@@ -46,6 +46,12 @@ from solvers.propagation.layered import best_informers
 
 log = logging.getLogger(__name__)
 
+#: Routing operators that swap which meeting of a cluster is performed, off by default in
+#: OR-Tools; they matter here because every cluster offers many alternative meetings.
+EXTRA_OPERATORS = ("use_extended_swap_active", "use_relocate_and_make_active",
+                   "use_exchange_and_make_active", "use_inactive_lns", "use_path_lns")
+BOOL_TRUE = 3  # OptionalBoolean.BOOL_TRUE
+
 #: Integer scale of arc costs: the longest arc becomes about this many units.
 COST_SCALE = 10**7
 
@@ -79,15 +85,19 @@ class PropagationGTSP(BaseSolver):
         Up to this n every candidate meeting is a node; above it clusters are reduced.
     candidates_per_cluster : int
         Informers kept per cluster on larger instances.
+    extra_operators : bool
+        Switch on the routing operators that change which meeting of a cluster is used.
     """
 
     name = "gtsp"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True, optional_dependencies=("ortools",))
 
-    def __init__(self, full_candidates_max_n: int = 16, candidates_per_cluster: int = 4) -> None:
+    def __init__(self, full_candidates_max_n: int = 16, candidates_per_cluster: int = 4,
+                 extra_operators: bool = True) -> None:
         self.full_candidates_max_n = full_candidates_max_n
         self.candidates_per_cluster = candidates_per_cluster
+        self.extra_operators = extra_operators
 
     def _solve(self, problem, *, time_limit_s, seed):
         if int(self.candidates_per_cluster) < 1:
@@ -150,6 +160,8 @@ class PropagationGTSP(BaseSolver):
                     dim.CumulVar(manager.NodeToIndex(2 + q)).SetMin(1)
         params = pywrapcp.DefaultRoutingSearchParameters()
         params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+        for op in EXTRA_OPERATORS if self.extra_operators else ():
+            setattr(params.local_search_operators, op, BOOL_TRUE)
         # A limit before closing too: OR-Tools warns about guided local search without one.
         params.time_limit.FromMilliseconds(int(max(0.05, deadline.remaining()) * 1000))
         index_of = {a: 2 + q for q, a in enumerate(nodes)}

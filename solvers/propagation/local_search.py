@@ -284,7 +284,7 @@ class PropagationLocalSearch(BaseSolver):
         for opt in ("stall_rounds", "window", "evals_per_call"):
             if int(getattr(self, opt)) < 1:
                 raise ValueError(f"local-search: {opt} must be >= 1, got {getattr(self, opt)}")
-        deadline = Deadline(time_limit_s)
+        deadline = Deadline(time_limit_s, reserve_share=0.03)
         rng = np.random.default_rng(seed)
         arrays = MeetingArrays.from_problem(problem)
         start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
