@@ -17,7 +17,8 @@ are Euclidean distances between meeting points, scaled to integers.
 
 A route of this model is exactly a valid meeting sequence of SPEC 3 and its cost is the
 polyline length, so the reduction is exact; the routing search (a first solution given by
-the look-ahead greedy, then guided local search until the time limit) is a heuristic.
+the look-ahead greedy, then guided local search until the time limit, with the operators
+that swap which meeting of a cluster is performed switched on) is a heuristic.
 
 Candidates and repair
 ---------------------

@@ -73,6 +73,16 @@ def test_exact_solvers_agree_up_to_n9(family):
     assert pruned.cost == pytest.approx(plain.cost, rel=REL)
 
 
+@pytest.mark.parametrize("family,n", [("uniform", 8), ("near-parallel", 9)])
+def test_milp_and_exact_dp_agree_at_n8_and_n9(family, n):
+    """The two exact solvers prove the same optimum at n = 8 and 9 (instances milp closes fast)."""
+    inst = generate(family, n, 1)
+    dp = solve_b(inst, "exact-dp")
+    milp = solve_b(inst, "milp")
+    assert dp.status == milp.status == "optimal"
+    assert milp.cost == pytest.approx(dp.cost, rel=1e-7)
+
+
 @pytest.mark.parametrize("family", FAMILY_NAMES)
 def test_propagation_optimum_not_above_no_propagation(family):
     """opt(B) <= opt(A) (SPEC 3), both by exhaustive search and by exact-dp."""
