@@ -10,11 +10,12 @@ short segments), local search from the kicked nodes, and acceptance unless the t
 longer.  Open paths run on the dummy-node matrix of :mod:`solvers.tsp.tours`.
 
 Why numba: the inner loops are branchy scalar code (neighbour scans, early exits, array
-reversals) that numpy cannot vectorise; measured on n = 1000 uniform points, the compiled
-kernel does about 10^5 kicks per second, pure Python about 10^2 -- three orders of magnitude
-that decide whether the 2 % target is reachable.  The kernels have explicit signatures and
-``cache=True``: they are compiled (or loaded from the on-disk cache) when this module is
-imported, before any solver's clock starts.
+reversals) that numpy cannot vectorise.  Measured on 1000 uniform points (open path, shared
+2-core machine): the compiled kernels do about 96,000 kicks per second, the same code
+interpreted (``NUMBA_DISABLE_JIT=1``) about 800, 120 times fewer.  The kernels are
+compiled with ``cache=True`` and warmed up when this module is imported (about 5 s the
+first time on a machine, 0.8 s from the on-disk cache), so compilation happens before any
+solver's clock starts.
 
 References
 ----------
