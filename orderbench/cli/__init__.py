@@ -12,7 +12,7 @@ import argparse
 import importlib
 import logging
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from orderbench.errors import OrderbenchError
 
@@ -63,6 +63,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:
+        # A path the user gave cannot be read or written (output directory under a file,
+        # read-only or missing mount): the operating system's reason, named by its file,
+        # on one line, as for every other bad input.
+        print(f"orderbench: error: {os_error_message(exc)}", file=sys.stderr)
+        return 2
+
+
+def os_error_message(exc: OSError) -> str:
+    """``FILE: reason`` for an operating-system error (the file it names, if any)."""
+    reason = exc.strerror or str(exc)
+    if isinstance(exc, FileExistsError):
+        reason += " and is not a directory"  # mkdir of an output folder that is a file
+    names = [str(f) for f in (exc.filename, exc.filename2) if f is not None]
+    return f"{' -> '.join(names)}: {reason}" if names else reason
 
 
 def fail(message: str, status: int = 2) -> int:
