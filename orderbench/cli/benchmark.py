@@ -98,6 +98,7 @@ def _solver_list(text: str | None) -> list[str] | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``orderbench run``: the run, then the report and one summary line."""
+    import math
     import os
 
     from orderbench.harness.jobs import parse_solver_options
@@ -108,14 +109,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"--threads must be at least 1, got {args.threads}")
     if args.memory_limit_mb < 0:
         raise OrderbenchError(f"--memory-limit must be >= 0, got {args.memory_limit_mb}")
-    if args.grace_s is not None and args.grace_s < 0:
-        raise OrderbenchError(f"--grace must be >= 0, got {args.grace_s}")
+    # NaN would give the watchdog a deadline it never reaches (no kill, a busy loop).
+    if args.grace_s is not None and not (math.isfinite(args.grace_s) and args.grace_s >= 0):
+        raise OrderbenchError(f"--grace must be a number of seconds >= 0, got {args.grace_s}")
     settings = WorkerSettings(threads=args.threads, memory_limit_mb=args.memory_limit_mb or None,
                               grace_s=args.grace_s, warmup=not args.no_warmup)
     config = RunConfig(
         instances=args.instances, problems=args.problems, solvers=_solver_list(args.solvers),
         options=parse_solver_options(args.option), time_limit_s=args.time_limit_s,
-        seeds=args.seeds, workers=args.workers or os.cpu_count() or 1, executor=args.executor,
+        seeds=args.seeds,
+        workers=args.workers if args.workers is not None else os.cpu_count() or 1, executor=args.executor,
         scheduler=args.scheduler, results_dir=args.results_dir, resume=args.resume,
         schedule_seed=args.schedule_seed, settings=settings, progress=not args.no_progress,
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from orderbench.errors import OrderbenchError
 from orderbench.problems import PROBLEM_KINDS
@@ -29,8 +30,8 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from orderbench.instance_io import read_instance
     from orderbench.references import update_reference_file
 
-    if not args.time_limit_s > 0:
-        raise OrderbenchError(f"--time-limit must be positive, got {args.time_limit_s}")
+    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
+        raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     problems = tuple(args.problem or PROBLEM_KINDS)
     for path in args.files:  # read every file first: a bad one stops before any work
         read_instance(path)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from orderbench.instance_io import read_instance
 from orderbench.problems import PROBLEM_KINDS
@@ -51,8 +52,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from orderbench.errors import OrderbenchError
     from orderbench.solve import solve
 
-    if not args.time_limit_s > 0:
-        raise OrderbenchError(f"--time-limit must be positive, got {args.time_limit_s}")
+    # inf would be stored in the SPEC 5 record, which must stay valid JSON.
+    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
+        raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
+    if args.seed < 0:
+        raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
     instance = read_instance(args.instance)
     options = parse_options(args.option)
     try:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -53,8 +54,8 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
     from solvers.tsp.tours import is_permutation, tour_length
     from solvers.tsp.tsplib import read_tsplib
 
-    if not args.time_limit_s > 0:
-        raise OrderbenchError(f"--time-limit must be positive, got {args.time_limit_s}")
+    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
+        raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     path = Path(args.file)
     inst = read_tsplib(path)
     optimum = _published_optimum(path, inst.name, args.optima)

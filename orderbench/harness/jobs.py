@@ -13,6 +13,7 @@ import hashlib
 import importlib.util
 import json
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -257,8 +258,9 @@ def build_matrix(
     """
     if seeds < 1:
         raise HarnessError(f"--seeds must be at least 1, got {seeds}")
-    if not time_limit_s > 0:
-        raise HarnessError(f"--time-limit must be positive, got {time_limit_s}")
+    # A job's key is canonical JSON and the watchdog needs a deadline: no inf or NaN.
+    if not (math.isfinite(time_limit_s) and time_limit_s > 0):
+        raise HarnessError(f"--time-limit must be a positive number of seconds, got {time_limit_s}")
     jobs: list[Job] = []
     skips: list[Skip] = []
     for entry in instances:

@@ -183,6 +183,8 @@ def _check_executor(config: RunConfig) -> None:
         raise HarnessError("--executor dask needs --scheduler ADDRESS")
     if config.executor == "local" and config.workers < 1:
         raise HarnessError(f"--workers must be at least 1, got {config.workers}")
+    if config.schedule_seed is not None and config.schedule_seed < 0:
+        raise HarnessError(f"--schedule-seed must be >= 0, got {config.schedule_seed}")
 
 
 def _make_executor(config: RunConfig):
