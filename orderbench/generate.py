@@ -27,6 +27,7 @@ paper
 
 from __future__ import annotations
 
+import inspect
 import math
 import zlib
 from collections.abc import Callable
@@ -159,6 +160,7 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
         raise ValueError(f"n must be >= 1, got {n}")
     if int(seed) < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
+    _check_options(fam, options)
     rng = family_rng(family, int(seed))
     try:
         positions, orientations = fam.make(rng, n, **options)
@@ -174,6 +176,29 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
         meta["options"] = {k: options[k] for k in sorted(options)}
     return Instance.from_arrays(positions, orientations, name=instance_name(family, n, seed, options),
                                 meta=meta)
+
+
+def family_options(family: str) -> tuple[str, ...]:
+    """The parameter names a family takes (its ``**options``)."""
+    params = inspect.signature(FAMILIES[family].make).parameters
+    return tuple(name for name in params if name not in ("rng", "n"))
+
+
+def _check_options(fam: Family, options: dict[str, Any]) -> None:
+    """Unknown names and non-finite numbers are errors before anything is drawn.
+
+    A NaN or inf option would reach the instance's ``meta`` (and its name), which must be
+    valid JSON, or silently make every position NaN.
+    """
+    known = family_options(fam.name)
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        takes = ", ".join(known) if known else "no options"
+        raise ValueError(f"{fam.name}: bad option: unknown {', '.join(map(repr, unknown))} "
+                         f"(this family takes {takes})")
+    for key, value in options.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{fam.name}: option {key} must be a finite number, got {value}")
 
 
 def family_rng(family: str, seed: int) -> np.random.Generator:

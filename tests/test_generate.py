@@ -161,3 +161,31 @@ def test_quick_set_matches_the_generator():
         assert doc == json.loads(dumps_instance(regenerated)), path.name
         families.add(meta["family"])
     assert families == set(FAMILIES)
+
+
+@pytest.mark.parametrize("family, option", [("paper", "jitter"), ("ring", "radius"),
+                                            ("clustered", "spread"), ("near-parallel", "band_rad")])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_options_are_rejected(family, option, value):
+    """A NaN/inf family option is a ValueError naming it (it used to reach meta and break JSON)."""
+    with pytest.raises(ValueError, match=f"{family}: option {option} must be a finite number"):
+        generate(family, 4, seed=0, **{option: value})
+
+
+def test_unknown_option_names_the_option_and_the_known_ones():
+    """An unknown option is named with the family's real parameters, not a Python TypeError."""
+    with pytest.raises(ValueError, match=r"clustered: bad option: unknown 'cluster' \(this family takes "
+                                         r"clusters, spread\)"):
+        generate("clustered", 6, seed=0, cluster=3)
+
+
+def test_cli_generate_with_a_nan_option_is_one_line(tmp_path, capsys):
+    """generate --option jitter=NaN: exit 2 and one error line, no file written."""
+    from orderbench.cli import main
+
+    out = tmp_path / "p.json"
+    assert main(["generate", "--family", "paper", "-o", str(out), "--option", "jitter=NaN"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "jitter" in err
+    assert not out.exists()
