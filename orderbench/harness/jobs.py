@@ -176,6 +176,13 @@ def _missing_dependencies(cls: type) -> list[str]:
 
 
 def _choice(name: str, spec: str, cls: type, problem: str, options: dict[str, Any]) -> SolverChoice:
+    # Constructors only store their options (the solver protocol), so building one is
+    # cheap; a misspelt or ill-typed option fails here, before any worker starts, instead
+    # of turning every job of the solver into an error.
+    try:
+        cls(**options)
+    except (TypeError, ValueError) as exc:
+        raise HarnessError(f"--option {name} ({problem}): bad option ({exc})") from None
     tags = cls.tags.to_dict() if hasattr(cls.tags, "to_dict") else {}
     return SolverChoice(name=name, spec=spec, problem=problem, options=dict(options),
                         version=str(getattr(cls, "version", "1")), tags=tags)
@@ -204,6 +211,22 @@ def resolve_solvers(
         A named solver does not exist, or solves none of the requested problems.
     """
     options = options or {}
+    choices, notes = _resolve(specs, problems, options)
+    used = {c.name for c in choices} | set(specs or ())
+    unused = sorted(set(options) - used)
+    if unused:
+        # An option for a solver that does not run is a typo or a forgotten --solvers.
+        raise HarnessError(f"--option {unused[0]}: no solver of this run is called "
+                           f"{unused[0]!r} (it runs {', '.join(sorted({c.name for c in choices}))})")
+    return choices, notes
+
+
+def _resolve(
+    specs: Sequence[str] | None,
+    problems: Sequence[str],
+    options: dict[str, dict[str, Any]],
+) -> tuple[list[SolverChoice], list[str]]:
+    """:func:`resolve_solvers` without the check that every option was used."""
     choices: list[SolverChoice] = []
     notes: list[str] = []
     if specs is None:

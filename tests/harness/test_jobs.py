@@ -83,3 +83,25 @@ def test_duplicate_jobs_are_refused(entries):
     choices, _ = resolve_solvers([spec("InOrder")], ["no-propagation"])
     with pytest.raises(HarnessError, match="identical"):
         build_matrix(entries + entries[:1], choices, seeds=1, time_limit_s=1.0)
+
+
+def test_option_for_a_solver_outside_the_run_is_an_error():
+    """--option for a solver that is not run (typo, missing --solvers) stops the run up front."""
+    with pytest.raises(HarnessError, match="--option nosuch: no solver of this run"):
+        resolve_solvers(["greedy"], ["no-propagation"], {"nosuch": {"x": 1}})
+    with pytest.raises(HarnessError, match="--option held-karp: no solver of this run"):
+        resolve_solvers(["greedy"], ["no-propagation"], {"held-karp": {"max_n": 3}})
+
+
+def test_misspelt_option_is_an_error_before_any_job_runs():
+    """An option the solver's constructor does not take is a HarnessError, not error jobs."""
+    with pytest.raises(HarnessError, match=r"--option greedy \(no-propagation\): bad option"):
+        resolve_solvers(["greedy"], ["no-propagation"], {"greedy": {"colour": 1}})
+    with pytest.raises(HarnessError, match="bad option"):
+        resolve_solvers(None, ["no-propagation"], {"greedy": {"colour": 1}})
+
+
+def test_valid_options_reach_the_choice():
+    """Options a solver takes are kept on its choice (the check does not drop them)."""
+    choices, _ = resolve_solvers([spec("InOrder")], ["no-propagation"], {"in-order": {"sleep_s": 0.0}})
+    assert [c.options for c in choices] == [{"sleep_s": 0.0}]
