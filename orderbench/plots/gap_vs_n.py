@@ -24,6 +24,9 @@ def plot_gap_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *, title: str | No
     for solver, g in finite.groupby("solver", sort=True):
         per_n = g.groupby("n")["gap"].mean() * 100
         ax.plot(per_n.index, per_n.to_numpy(), marker="o", label=str(solver))
+    sizes = sorted(int(v) for v in finite["n"].unique())
+    if sizes:  # n is an integer: tick the sizes that were run, not 4.2, 4.4, ...
+        ax.set_xticks(sizes, [str(v) for v in sizes])
     ax.set_xlabel("n (agents)")
     ax.set_ylabel("mean gap to best known (%)")
     ax.grid(True, alpha=0.3)

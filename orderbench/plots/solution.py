@@ -29,16 +29,18 @@ def plot_input_polyline(instance: Instance, solution: Solution, ax: Axes) -> Axe
     """The input polyline in u-space with each meeting point labelled ``k: i→j``."""
     poly = solution.polyline(instance)
     ax.plot(poly[:, 0], poly[:, 1], "-", color="0.3", lw=1.5, zorder=1)
-    ax.plot([0], [0], "ks", ms=6, zorder=3, label="u = 0")
+    ax.plot([0], [0], "ks", ms=6, zorder=3, label="start u = 0")
     for k, (i, j) in enumerate(solution.meetings, start=1):
         u = poly[k]
-        ax.plot(u[0], u[1], "o", color="tab:red", ms=6, zorder=3)
+        ax.plot(u[0], u[1], "o", color="tab:red", ms=6, zorder=3,
+                label="meeting point u_ij (step: informer→informee)" if k == 1 else None)
         ax.annotate(f"{k}: {i}→{j}", u, textcoords="offset points", xytext=(5, 5), fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("u₁")
     ax.set_ylabel("u₂")
     ax.set_title("input u(t)")
     ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
     return ax
 
 
@@ -65,7 +67,8 @@ def plot_agent_paths(instance: Instance, solution: Solution, ax: Axes,
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    ax.set_title("agents in the workspace (★ = meeting, numbered by step)")
+    # Short enough to fit over a half-width panel (the longer wording was clipped).
+    ax.set_title("agent paths (● start, ★ meeting k)")
     ax.grid(True, alpha=0.3)
     return ax
 

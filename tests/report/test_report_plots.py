@@ -75,3 +75,34 @@ def test_plot_solution_needs_a_problem_for_a_bare_list(paper_files, capsys):
     status = main(["plot-solution", str(paper_files / "paper.json"), str(paper_files / "bare.json"),
                    "--problem", "propagation", "--out", str(paper_files / "b.png")])
     assert status == 0 and (paper_files / "b.png").is_file()
+
+
+def test_solution_figure_titles_fit_inside_the_figure():
+    """Both panel titles lie within the figure (the right one used to be cut off)."""
+    inst = generate("uniform", 5, seed=0)
+    opt = brute_force(inst, "propagation")
+    fig = solution_figure(inst, "propagation", opt.solution.to_list())
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    width = fig.bbox.width
+    for ax in fig.axes:
+        box = ax.title.get_window_extent(renderer)
+        assert box.x0 >= 0 and box.x1 <= width, ax.title.get_text()
+    assert fig.axes[0].get_legend() is not None  # the markers of the input panel are named
+
+
+def test_gap_vs_n_ticks_are_the_sizes_run():
+    """The n axis of gap vs n is ticked at the integer sizes, not at 4.2, 4.4, ..."""
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from orderbench.plots.gap_vs_n import plot_gap_vs_n
+
+    jobs = pd.DataFrame({"solver": ["a", "a", "b", "b"], "n": [4, 5, 4, 5],
+                         "gap": [0.0, 0.1, 0.05, 0.0]})
+    ax = Figure().subplots()
+    plot_gap_vs_n(jobs, ax)
+    assert list(ax.get_xticks()) == [4, 5]
