@@ -133,7 +133,11 @@ def bound_violations(jobs: pd.DataFrame, references: pd.DataFrame) -> pd.DataFra
     Returns the offending jobs with the bound and where it came from.
     """
     merged = jobs.merge(references[KEY + ["best_bound", "best_bound_source"]], on=KEY, how="left")
-    has = merged["cost"].notna() & merged["best_bound"].notna()
-    below = has & (merged["cost"] < merged["best_bound"] * (1 - REL_TOL) - ABS_TOL)
+    # As floats: a column of Nones (no job reported a bound) is object-typed, and comparing
+    # it warned "invalid value encountered in less" into every report's output.
+    cost = pd.to_numeric(merged["cost"], errors="coerce").astype(float)
+    bound = pd.to_numeric(merged["best_bound"], errors="coerce").astype(float)
+    has = cost.notna() & bound.notna()
+    below = has & (cost.where(has, 0.0) < bound.where(has, 0.0) * (1 - REL_TOL) - ABS_TOL)
     cols = KEY + ["solver", "seed", "status", "cost", "best_bound", "best_bound_source"]
     return merged.loc[below, cols].reset_index(drop=True)

@@ -162,3 +162,19 @@ def test_solver_variants_and_time_limits_are_not_pooled():
     assert label_configurations(jobs)["solver"].tolist() == ["ls@10s", "ls@60s", "ls{restarts=5}@10s"]
     same_limit = jobs.iloc[[0, 2]]
     assert label_configurations(same_limit)["solver"].tolist() == ["ls", "ls{restarts=5}"]
+
+
+def test_no_bound_anywhere_gives_no_numpy_warning():
+    """Jobs without any bound (heuristics only): no flags and no RuntimeWarning in the output."""
+    import warnings
+
+    jobs = frame_from_records([
+        {"instance": "a", "problem": "no-propagation", "solver": "h", "status": "feasible",
+         "cost": 2.0, "wall_s": 0.1, "time_limit_s": 1.0},
+        {"instance": "b", "problem": "no-propagation", "solver": "h", "status": "feasible",
+         "cost": 3.0, "wall_s": 0.1, "time_limit_s": 1.0},
+    ])
+    refs = reference_table(jobs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(bound_violations(jobs, refs)) == 0
