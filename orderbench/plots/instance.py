@@ -127,11 +127,35 @@ def plot_input_space(instance: Instance, ax: Axes | None = None, *,
                 ax.annotate(f"{k}: {i}->{j}", p, xytext=(4, -10), textcoords="offset points",
                             fontsize=7, color=_PATH)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("input space: meeting points", fontsize=10)
+    title = "input space: meeting points"
+    if solution is not None and len(solution) and _zoom_to(ax, solution.polyline(instance), pts, meet):
+        title += " (zoomed to u(t))"
+    ax.set_title(title, fontsize=10)
     ax.set_xlabel("u1")
     ax.set_ylabel("u2")
     ax.legend(fontsize=7, loc="best")
     return ax
+
+
+#: Zoom the input panel to the solution's path when all meeting points span more than
+#: this many times the path's extent (far points would squeeze the path into a corner and
+#: pile its step labels on top of each other).
+ZOOM_RATIO = 3.0
+
+
+def _zoom_to(ax: Axes, line: np.ndarray, pts: np.ndarray, meet: np.ndarray) -> bool:
+    """Limit the view to the input path (plus a margin) when far points would hide it."""
+    every = np.concatenate([line, pts[meet], np.zeros((1, 2))])
+    lo, hi = line.min(axis=0), line.max(axis=0)
+    path_extent = float((hi - lo).max())
+    full_extent = float(np.ptp(every, axis=0).max())
+    if path_extent <= 0 or full_extent <= ZOOM_RATIO * path_extent:
+        return False
+    centre, half = 0.5 * (lo + hi), 0.6 * path_extent
+    ax.set_aspect("equal", adjustable="box")  # fixed limits: the box, not the data, adapts
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    return True
 
 
 def plot_instance(instance: Instance, axes: tuple[Axes, Axes] | None = None, *,

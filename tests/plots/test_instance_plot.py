@@ -59,3 +59,22 @@ def test_save_svg_is_reproducible(tmp_path):
     a = save_instance_plot(inst, tmp_path / "a.svg").read_bytes()
     b = save_instance_plot(inst, tmp_path / "b.svg").read_bytes()
     assert a == b and b"<svg" in a
+
+
+def test_input_panel_zooms_to_the_solution_when_far_points_would_hide_it():
+    """With a solution and meeting points far away, the input view frames the path, not them."""
+    from orderbench.brute_force import brute_force
+
+    inst = generate("uniform", 6, 1)  # one u_ij lies ~15 away, the optimal path within 0.3
+    opt = brute_force(inst, "propagation").solution
+    ax = plot_input_space(inst, Figure().subplots(), solution=opt)
+    line = opt.polyline(inst)
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    assert x0 <= line[:, 0].min() and line[:, 0].max() <= x1
+    assert y0 <= line[:, 1].min() and line[:, 1].max() <= y1
+    far = np.hypot(inst.meeting_points[..., 0], inst.meeting_points[..., 1]).max()
+    assert max(abs(x0), abs(x1), abs(y0), abs(y1)) < far / 3
+    assert "zoomed" in ax.get_title()
+    # Without a solution nothing is hidden: every meeting point stays in view.
+    ax = plot_input_space(inst, Figure().subplots())
+    assert "zoomed" not in ax.get_title()
