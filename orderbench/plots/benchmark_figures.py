@@ -33,7 +33,8 @@ def write_benchmark_figures(results_dir: str | os.PathLike[str], out_dir: str | 
         for measure in ("runtime", "cost"):
             fig = Figure(figsize=(6, 4), layout="constrained")
             plot_performance_profile(performance_profile(g, measure), fig.subplots(),
-                                     measure=measure, title=f"{problem}: {measure} profile")
+                                     measure=measure, title=f"{problem}: {measure} profile",
+                                     solvers=sorted(g["solver"].unique()))
             figures[f"profile_{measure}_{problem}"] = fig
         fig = Figure(figsize=(6, 4), layout="constrained")
         plot_gap_vs_n(g, fig.subplots(), title=f"{problem}: gap vs n")

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 
 
 def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
-                             measure: str = "runtime", title: str | None = None) -> Axes:
+                             measure: str = "runtime", title: str | None = None,
+                             solvers: Sequence[str] | None = None) -> Axes:
     """Draw ``rho_s(tau)`` for each solver of a profile table.
 
     Parameters
@@ -20,6 +23,9 @@ def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
         Where to draw; a new figure if None.
     measure : str
         "runtime" or "cost" (axis label only).
+    solvers : sequence of str, optional
+        Every solver of the run.  One that solved no case has no rows in ``profile``; it
+        is drawn as a flat line at 0 (and named in the legend) instead of vanishing.
     """
     import matplotlib.pyplot as plt
 
@@ -28,7 +34,14 @@ def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
     tau_max = float(profile["tau"].max()) if len(profile) else 2.0
     tau_max = max(tau_max * 1.5, 2.0)
     styles = ("-", "--", "-.", ":")  # solvers often coincide (all at 1): keep each visible
-    for k, (solver, g) in enumerate(profile.groupby("solver", sort=True)):
+    names = sorted(set(profile["solver"]) | set(solvers or ()))
+    for k, solver in enumerate(names):
+        g = profile[profile["solver"] == solver]
+        if not len(g):
+            taus, steps = np.array([1.0, tau_max]), np.zeros(2)
+            ax.step(taus, steps, where="post", label=f"{solver} (solved none)",
+                    ls=styles[k % len(styles)], lw=1.8 - 0.2 * (k % 4))
+            continue
         taus = np.concatenate([[1.0], g["tau"].to_numpy(), [tau_max]])
         fracs = g["fraction"].to_numpy()
         steps = np.concatenate([[0.0 if g["tau"].iloc[0] > 1.0 else fracs[0]], fracs, [fracs[-1]]])
@@ -36,12 +49,13 @@ def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
                 lw=1.8 - 0.2 * (k % 4))
     ax.set_xscale("log")
     ax.set_xlim(1.0, tau_max)
-    ax.set_ylim(0.0, 1.02)
+    ax.set_ylim(-0.02, 1.02)  # a solver at 0 stays visible above the axis
     what = "runtime" if measure == "runtime" else "cost"
     ax.set_xlabel(f"τ ({what} within a factor τ of the best)")
     ax.set_ylabel("fraction of instances")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    if names:
+        ax.legend(loc="lower right", fontsize="small")
     if title:
         ax.set_title(title)
     return ax

@@ -106,3 +106,56 @@ def test_gap_vs_n_ticks_are_the_sizes_run():
     ax = Figure().subplots()
     plot_gap_vs_n(jobs, ax)
     assert list(ax.get_xticks()) == [4, 5]
+
+
+def test_profile_names_a_solver_that_solved_nothing():
+    """A solver that failed on every case is drawn at 0 and named, not silently left out."""
+    import warnings
+
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from orderbench.plots.profiles import plot_performance_profile
+    from orderbench.report.load import frame_from_records
+    from orderbench.report.profiles import performance_profile
+
+    jobs = frame_from_records([
+        {"instance": "a", "problem": "propagation", "solver": "good", "status": "optimal",
+         "cost": 1.0, "wall_s": 0.5, "time_limit_s": 1.0},
+        {"instance": "a", "problem": "propagation", "solver": "bad", "status": "error",
+         "cost": None, "wall_s": 0.1, "time_limit_s": 1.0},
+    ])
+    profile = performance_profile(jobs, "runtime")
+    assert set(profile["solver"]) == {"good"}  # the table has no row for "bad" ...
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # ... and an all-failed run draws without warnings
+        ax = plot_performance_profile(profile, Figure().subplots(), solvers=["bad", "good"])
+        plot_performance_profile(pd.DataFrame(columns=profile.columns), Figure().subplots(),
+                                 solvers=["bad"])
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["bad (solved none)", "good"]
+    bad = next(line for line in ax.lines if line.get_label() == "bad (solved none)")
+    assert set(bad.get_ydata()) == {0.0}
+    assert ax.get_ylim()[0] < 0.0  # the line at 0 is not hidden under the axis
+
+
+def test_plot_command_profiles_list_every_solver(tmp_path, monkeypatch, capsys):
+    """orderbench plot passes the run's solvers, so a failing one appears in the profile."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from report_helpers import write_store
+
+    from orderbench.plots import benchmark_figures
+
+    seen = []
+    original = benchmark_figures.plot_performance_profile
+
+    def spy(profile, ax, **kw):
+        seen.append(sorted(kw.get("solvers") or []))
+        return original(profile, ax, **kw)
+
+    monkeypatch.setattr(benchmark_figures, "plot_performance_profile", spy)
+    assert main(["plot", "--results", str(write_store(tmp_path / "r"))]) == 0
+    assert seen and all(s == ["exact", "heur"] for s in seen)
