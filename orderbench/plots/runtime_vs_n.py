@@ -66,7 +66,8 @@ def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
         ax.set_xticks(sizes, [str(v) for v in sizes])
         ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("n (agents)")
-    ax.set_ylabel("median runtime of solved jobs (s)")
+    # Say so on the axis: a solver faster than the floor is drawn at it, not at its time.
+    ax.set_ylabel(f"median runtime of solved jobs (s, floor {FIT_FLOOR_S * 1e3:g} ms)")
     ax.grid(True, which="both", alpha=0.3)
     if len(solved):
         ax.legend(fontsize="small")

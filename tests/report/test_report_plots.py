@@ -159,3 +159,17 @@ def test_plot_command_profiles_list_every_solver(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(benchmark_figures, "plot_performance_profile", spy)
     assert main(["plot", "--results", str(write_store(tmp_path / "r"))]) == 0
     assert seen and all(s == ["exact", "heur"] for s in seen)
+
+
+def test_runtime_vs_n_axis_says_fast_jobs_sit_at_the_floor():
+    """Sub-millisecond runtimes are drawn at the 1 ms floor, and the y label says so."""
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from orderbench.plots.runtime_vs_n import FIT_FLOOR_S, plot_runtime_vs_n
+
+    jobs = pd.DataFrame({"solver": ["g", "g"], "n": [4, 8], "status": ["feasible"] * 2,
+                         "wall_s": [5e-5, 8e-5]})
+    ax = plot_runtime_vs_n(jobs, Figure().subplots())
+    assert set(ax.lines[0].get_ydata()) == {FIT_FLOOR_S}
+    assert "floor 1 ms" in ax.get_ylabel()
