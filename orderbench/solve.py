@@ -8,14 +8,17 @@ claim of infeasibility on a feasible instance is ``invalid`` too.
 from __future__ import annotations
 
 import logging
+import math
 import time
 import traceback
 from typing import Any
 
+import numpy as np
+
 from orderbench.instance import Instance
 from orderbench.problems import ProblemKind, make_problem
 from orderbench.registry import make_solver
-from orderbench.solution import SolverResult, SolveRecord, Status
+from orderbench.solution import Solution, SolveRecord, SolverResult, Status
 from orderbench.verify import verify
 
 log = logging.getLogger(__name__)
@@ -43,8 +46,18 @@ def record_from_result(
     meetings = None
     message = result.message
     bound = result.bound
-    if status.has_solution:
-        assert result.solution is not None
+    if bound is not None and not math.isfinite(bound):
+        # NaN says nothing and +-inf cannot be stored as JSON; +inf beside a solution is
+        # a claim above every cost, and is judged as such below.
+        if bound > 0 and status.has_solution:
+            message = f"claimed bound {bound!r} exceeds every cost"
+            status = Status.INVALID
+        bound = None
+    if status.has_solution and not isinstance(result.solution, Solution):
+        status = Status.INVALID
+        message = (f"the result's solution is a {type(result.solution).__name__}, not an "
+                   "orderbench.solution.Solution")
+    elif status.has_solution:
         meetings = result.solution.to_list()
         verdict = verify(instance, kind, result.solution)
         if verdict.ok:
@@ -63,9 +76,28 @@ def record_from_result(
     return SolveRecord(
         instance=instance.name, problem=kind, solver=solver_name, status=str(status),
         cost=cost, bound=bound, meetings=meetings, runtime_s=float(runtime_s), seed=int(seed),
-        time_limit_s=time_limit_s, message=message, stats=dict(result.stats),
+        time_limit_s=time_limit_s, message=message, stats=_json_safe(dict(result.stats)),
         options=dict(options or {}),
     )
+
+
+def _json_safe(value: Any) -> Any:
+    """Stats as plain JSON: numpy scalars and arrays unwrapped, inf and NaN as strings.
+
+    Solvers commonly report ``inf`` (no upper bound yet); strict JSON has no such number,
+    and ``solve --json`` must print valid JSON whatever a plug-in puts in its stats.
+    """
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
 
 
 def solve(
@@ -91,7 +123,7 @@ def solve(
     start = time.perf_counter()
     try:
         result = solver.solve(prob, time_limit_s=time_limit_s, seed=seed)
-    except Exception as exc:  # the record says what went wrong; the caller goes on
+    except Exception as exc:  # noqa: BLE001 - the record says what went wrong; the caller goes on
         runtime = time.perf_counter() - start
         log.debug("solver %s raised:\n%s", name, traceback.format_exc())
         return SolveRecord(
@@ -107,5 +139,14 @@ def solve(
             time_limit_s=time_limit_s, message=f"solve() returned {type(result).__name__}, "
             "not a SolverResult", options=params,
         )
-    return record_from_result(instance, kind, name, result, runtime_s=runtime, seed=seed,
-                              time_limit_s=time_limit_s, options=params)
+    try:
+        return record_from_result(instance, kind, name, result, runtime_s=runtime, seed=seed,
+                                  time_limit_s=time_limit_s, options=params)
+    except Exception as exc:  # noqa: BLE001 - a result too broken to record is the solver's fault
+        log.debug("recording the result of %s failed:\n%s", name, traceback.format_exc())
+        return SolveRecord(
+            instance=instance.name, problem=kind, solver=name, status=str(Status.INVALID),
+            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
+            time_limit_s=time_limit_s, options=params,
+            message=f"the solver's result cannot be recorded: {type(exc).__name__}: {exc}",
+        )
