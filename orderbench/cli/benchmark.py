@@ -138,8 +138,9 @@ def _report(results_dir: str, fmt: str) -> int:
     print(render(report, fmt))
     print(f"report written to {', '.join(str(p) for p in paths)}")
     if report.has_bugs:
-        print(f"orderbench: BUG: {len(report.bound_violations)} verified cost(s) below a proven "
-              "bound; see the report's first section", file=sys.stderr)
+        print(f"orderbench: BUG: {len(report.bound_violations)} verified cost(s) and "
+              f"{len(report.reference_conflicts)} reference value(s) below a proven bound; see "
+              "the report's first section", file=sys.stderr)
         return 3
     return 0
 

@@ -141,3 +141,21 @@ def bound_violations(jobs: pd.DataFrame, references: pd.DataFrame) -> pd.DataFra
     below = has & (cost.where(has, 0.0) < bound.where(has, 0.0) * (1 - REL_TOL) - ABS_TOL)
     cols = KEY + ["solver", "seed", "status", "cost", "best_bound", "best_bound_source"]
     return merged.loc[below, cols].reset_index(drop=True)
+
+
+def reference_conflicts(references: pd.DataFrame) -> pd.DataFrame:
+    """(instance, problem) whose instance-file value lies below the best proven bound.
+
+    An instance file's ``reference.value`` is taken as a best known cost without a
+    solution to verify.  When it lies below a proven lower bound, either the file or the
+    bound is wrong, and every gap of that case is measured against an impossible value;
+    the report flags it with the bound violations.  (A *verified* cost below the bound is
+    already listed by :func:`bound_violations`.)
+    """
+    value = pd.to_numeric(references["best_known"], errors="coerce").astype(float)
+    bound = pd.to_numeric(references["best_bound"], errors="coerce").astype(float)
+    from_file = references["best_known_source"].fillna("").astype(str).str.startswith("instance file")
+    has = value.notna() & bound.notna() & from_file
+    below = has & (value.where(has, 0.0) < bound.where(has, 0.0) * (1 - REL_TOL) - ABS_TOL)
+    cols = KEY + ["best_known", "best_known_source", "best_bound", "best_bound_source"]
+    return references.loc[below, cols].reset_index(drop=True)

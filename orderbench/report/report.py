@@ -10,7 +10,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from orderbench.harness.reference import bound_violations, reference_table, with_references
+from orderbench.harness.reference import (
+    bound_violations,
+    reference_conflicts,
+    reference_table,
+    with_references,
+)
 from orderbench.instance_io import atomic_write_text
 from orderbench.report.formatting import latex_escape, to_latex, to_markdown
 from orderbench.report.load import ResultsData, load_results
@@ -43,11 +48,12 @@ class Report:
     errors: pd.DataFrame
     runs: pd.DataFrame
     notes: list[str] = field(default_factory=list)
+    reference_conflicts: pd.DataFrame = field(default_factory=pd.DataFrame)
 
     @property
     def has_bugs(self) -> bool:
-        """A verified cost below a proven bound was found."""
-        return len(self.bound_violations) > 0
+        """A verified cost, or an instance file's reference value, lies below a proven bound."""
+        return len(self.bound_violations) > 0 or len(self.reference_conflicts) > 0
 
 
 def build_report(data: ResultsData, results_dir: str = "") -> Report:
@@ -58,6 +64,10 @@ def build_report(data: ResultsData, results_dir: str = "") -> Report:
     if len(violations):
         log.error("%d verified cost(s) below a proven bound: a solver claims a bound it does "
                   "not have, or an instance file's reference is wrong", len(violations))
+    conflicts = reference_conflicts(refs)
+    if len(conflicts):
+        log.error("%d instance-file reference value(s) below a proven bound: the file or the "
+                  "bound is wrong, and those gaps are measured against it", len(conflicts))
     bad_cols = ["problem", "solver", "instance", "seed", "message"]
     invalid = jobs.loc[jobs["status"] == "invalid", bad_cols].reset_index(drop=True)
     errors = (jobs.loc[jobs["status"] == "error", bad_cols]
@@ -68,7 +78,7 @@ def build_report(data: ResultsData, results_dir: str = "") -> Report:
         results_dir=str(results_dir), jobs=jobs, references=refs,
         summary=summary_table(jobs, data.skips), by_size=by_size_table(jobs),
         skipped=skipped_table(data.skips), bound_violations=violations, invalid=invalid,
-        errors=errors, runs=data.runs,
+        errors=errors, runs=data.runs, reference_conflicts=conflicts,
     )
 
 
@@ -102,7 +112,12 @@ def _run_lines(report: Report) -> list[str]:
 def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
     """(title, table, text before it) in report order."""
     out: list[tuple[str, pd.DataFrame, str]] = []
-    if report.has_bugs:
+    if len(report.reference_conflicts):
+        out.append(("BUG: reference value below a proven bound", report.reference_conflicts,
+                    ("An instance file gives a best known value below a lower bound that a "
+                     "solver or the file claims as proven. One of the two is wrong; the gaps of "
+                     "these cases are measured against that value.")))
+    if len(report.bound_violations):
         out.append(("BUG: verified cost below a proven bound", report.bound_violations,
                     ("These costs were recomputed by the verifier and lie below a lower bound "
                      "that a solver or an instance file claimed as proven. One of the two is "

@@ -178,3 +178,31 @@ def test_no_bound_anywhere_gives_no_numpy_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert len(bound_violations(jobs, refs)) == 0
+
+
+def test_file_reference_below_a_proven_bound_is_flagged():
+    """A file's best known value under a solver's proven optimum is a BUG, not a silent 115 % gap."""
+    from orderbench.harness.reference import reference_conflicts
+    from orderbench.report.load import ResultsData
+    from orderbench.report.report import build_report, render
+
+    jobs = frame_from_records([job("c", "exact", "optimal", 1.0, 0.1, bound=1.0)])
+    ref = {P: {"value": 0.5, "bound": 0.5, "source": "typo"}}
+    instances = pd.DataFrame([{"sha256": "sha-c", "name": "c", "n": 5, "path": "c.json",
+                               "reference": json.dumps(ref)}])
+    refs = reference_table(jobs, instances)
+    conflicts = reference_conflicts(refs)
+    assert conflicts[["instance", "best_known", "best_bound"]].values.tolist() == [["c", 0.5, 1.0]]
+    assert bound_violations(jobs, refs).empty  # the verified cost itself is fine
+    empty = pd.DataFrame(columns=["instance", "instance_sha256", "n", "problem", "solver",
+                                  "reason", "run_id"])
+    report = build_report(ResultsData(jobs, instances, empty, pd.DataFrame()))
+    assert report.has_bugs
+    assert "BUG: reference value below a proven bound" in render(report, "md")
+
+
+def test_consistent_file_references_are_not_flagged(hand_jobs, hand_instances):
+    """A file value at or above every proven bound (the hand-made store) raises no flag."""
+    from orderbench.harness.reference import reference_conflicts
+
+    assert reference_conflicts(reference_table(hand_jobs, hand_instances)).empty
