@@ -34,7 +34,12 @@ def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
     tau_max = float(profile["tau"].max()) if len(profile) else 2.0
     tau_max = max(tau_max * 1.5, 2.0)
     styles = ("-", "--", "-.", ":")  # solvers often coincide (all at 1): keep each visible
-    names = sorted(set(profile["solver"]) | set(solvers or ()))
+    names = sorted(set(profile["solver"]) | set(solvers or ())) if len(profile) else []
+    if not len(profile):
+        # No case to rank (e.g. every instance proven infeasible): say so, draw no lines.
+        word = "runtime" if measure == "runtime" else "cost"
+        ax.text(0.5, 0.5, f"nothing to rank: no solver has a {word} on any case",
+                transform=ax.transAxes, ha="center", va="center", color="0.4")
     for k, solver in enumerate(names):
         g = profile[profile["solver"] == solver]
         if not len(g):

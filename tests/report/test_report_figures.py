@@ -206,3 +206,17 @@ def test_consistent_file_references_are_not_flagged(hand_jobs, hand_instances):
     from orderbench.harness.reference import reference_conflicts
 
     assert reference_conflicts(reference_table(hand_jobs, hand_instances)).empty
+
+
+def test_cost_profile_leaves_out_cases_proven_infeasible():
+    """Proven-infeasible cases have no cost ratio: they do not count against correct solvers."""
+    rows = [job("x", s, "infeasible", None, 0.1) for s in ("A", "B")]
+    rows += [job("y", "A", "feasible", 1.0, 0.1), job("y", "B", "feasible", 2.0, 0.1)]
+    jobs = frame_from_records(rows)
+    cost = performance_profile(jobs, "cost")
+    assert profile_at(cost, "A", 1.0) == 1.0  # best on the one case with a cost
+    assert profile_at(cost, "B", 2.0) == 1.0
+    runtime = performance_profile(jobs, "runtime")  # proving infeasibility takes time: kept
+    assert len(performance_ratios(jobs, "runtime")) == 2
+    assert profile_at(runtime, "A", 1.0) == 1.0
+    assert performance_profile(jobs[jobs["instance"] == "x"], "cost").empty

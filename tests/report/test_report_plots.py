@@ -173,3 +173,16 @@ def test_runtime_vs_n_axis_says_fast_jobs_sit_at_the_floor():
     ax = plot_runtime_vs_n(jobs, Figure().subplots())
     assert set(ax.lines[0].get_ydata()) == {FIT_FLOOR_S}
     assert "floor 1 ms" in ax.get_ylabel()
+
+
+def test_empty_profile_says_there_is_nothing_to_rank():
+    """No case with a value (all infeasible or all failed): a note, no '(solved none)' lines."""
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from orderbench.plots.profiles import plot_performance_profile
+
+    empty = pd.DataFrame(columns=["problem", "solver", "tau", "fraction"])
+    ax = plot_performance_profile(empty, Figure().subplots(), measure="cost", solvers=["a", "b"])
+    assert not ax.lines and ax.get_legend() is None
+    assert [t.get_text() for t in ax.texts] == ["nothing to rank: no solver has a cost on any case"]
