@@ -1,66 +1,94 @@
-"""Dolan-Moré performance profiles: one step curve per solver."""
+"""Dolan-Moré performance profiles (Dolan & Moré, Math. Program. 91, 2002).
+
+For a set of cases P (here: the (instance, problem) pairs of one problem kind) and solvers
+S, with a measure ``v[p, s]`` (runtime, or cost) that is +inf when s failed on p:
+
+    r[p, s] = v[p, s] / min_s' v[p, s']            (performance ratio)
+    rho_s(tau) = |{p : r[p, s] <= tau}| / |P|       (fraction within a factor tau)
+
+``rho_s(1)`` is the fraction of cases where s was best; ``rho_s(tau)`` for large tau the
+fraction s solved at all.  A case nobody solved counts against every solver.  The cost
+profile leaves out the cases proven infeasible (a verified answer that has no cost: the
+ratio is undefined, and counting them would charge every correct solver with a failure);
+the runtime profile keeps them (proving infeasibility takes time too).
+
+The value of a solver on a case is the median over its jobs there (several seeds), a
+failed job counting as +inf.  Runtimes are floored at :data:`RUNTIME_FLOOR_S` so that
+timer noise on sub-millisecond jobs does not make huge ratios.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 import pandas as pd
-from matplotlib.axes import Axes
+
+from orderbench.harness.reference import SOLUTION_STATUSES, SOLVED_STATUSES
+
+RUNTIME_FLOOR_S = 1e-3
+#: Added to numerator and denominator of cost ratios so a zero optimum (n = 1) gives 1.
+COST_EPS = 1e-12
+
+PROFILE_COLUMNS = ["problem", "solver", "tau", "fraction"]
 
 
-def plot_performance_profile(profile: pd.DataFrame, ax: Axes | None = None, *,
-                             measure: str = "runtime", title: str | None = None,
-                             solvers: Sequence[str] | None = None) -> Axes:
-    """Draw ``rho_s(tau)`` for each solver of a profile table.
+def _values(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
+    """Cases x solvers matrix of the measure (inf where the solver failed)."""
+    df = jobs.copy()
+    if measure == "runtime":
+        ok = df["status"].isin(SOLVED_STATUSES)
+        df["value"] = np.where(ok, np.maximum(df["wall_s"].astype(float), RUNTIME_FLOOR_S), np.inf)
+    elif measure == "cost":
+        infeasible = df.loc[df["status"] == "infeasible", ["instance", "instance_sha256"]]
+        proven = set(map(tuple, infeasible.to_numpy()))
+        df = df[[(a, b) not in proven for a, b in zip(df["instance"], df["instance_sha256"])]]
+        ok = df["status"].isin(SOLUTION_STATUSES) & df["cost"].notna()
+        df = df.assign(value=np.where(ok, df["cost"].astype(float), np.inf))
+    else:
+        raise ValueError(f"measure must be 'runtime' or 'cost', got {measure!r}")
+    table = df.pivot_table(index=["instance", "instance_sha256"], columns="solver", values="value",
+                           aggfunc="median")
+    return table.replace(np.nan, np.inf)
 
-    Parameters
-    ----------
-    profile : DataFrame
-        Rows ``solver, tau, fraction`` of one problem kind
-        (:func:`orderbench.report.profiles.performance_profile`).
-    ax : matplotlib Axes, optional
-        Where to draw; a new figure if None.
-    measure : str
-        "runtime" or "cost" (axis label only).
-    solvers : sequence of str, optional
-        Every solver of the run.  One that solved no case has no rows in ``profile``; it
-        is drawn as a flat line at 0 (and named in the legend) instead of vanishing.
+
+def performance_ratios(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
+    """The ratio matrix ``r[p, s]`` of one problem kind's jobs (cases x solvers)."""
+    v = _values(jobs, measure)
+    if measure == "cost":
+        v = v + COST_EPS
+    best = v.min(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = v.div(best, axis=0)
+    r.loc[~np.isfinite(best)] = np.inf  # nobody solved the case: it counts against all
+    return r.fillna(np.inf)
+
+
+def performance_profile(jobs: pd.DataFrame, measure: str = "runtime") -> pd.DataFrame:
+    """The step points of every solver's profile, per problem kind.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``problem, solver, tau, fraction``: for each solver the sorted finite
+        ratios ``tau`` and ``fraction = rho_s(tau)`` just after each step (ties merged).
     """
-    import matplotlib.pyplot as plt
+    rows = []
+    for problem, g in jobs.groupby("problem", sort=True):
+        r = performance_ratios(g, measure)
+        n_cases = len(r)
+        for solver in r.columns:
+            ratios = np.sort(r[solver].to_numpy())
+            ratios = ratios[np.isfinite(ratios)]
+            taus, counts = np.unique(ratios, return_counts=True)
+            for tau, frac in zip(taus, np.cumsum(counts) / n_cases):
+                rows.append({"problem": problem, "solver": solver, "tau": float(tau),
+                             "fraction": float(frac)})
+    return pd.DataFrame(rows, columns=PROFILE_COLUMNS)
 
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4))
-    tau_max = float(profile["tau"].max()) if len(profile) else 2.0
-    tau_max = max(tau_max * 1.5, 2.0)
-    styles = ("-", "--", "-.", ":")  # solvers often coincide (all at 1): keep each visible
-    names = sorted(set(profile["solver"]) | set(solvers or ())) if len(profile) else []
-    if not len(profile):
-        # No case to rank (e.g. every instance proven infeasible): say so, draw no lines.
-        word = "runtime" if measure == "runtime" else "cost"
-        ax.text(0.5, 0.5, f"nothing to rank: no solver has a {word} on any case",
-                transform=ax.transAxes, ha="center", va="center", color="0.4")
-    for k, solver in enumerate(names):
-        g = profile[profile["solver"] == solver]
-        if not len(g):
-            taus, steps = np.array([1.0, tau_max]), np.zeros(2)
-            ax.step(taus, steps, where="post", label=f"{solver} (solved none)",
-                    ls=styles[k % len(styles)], lw=1.8 - 0.2 * (k % 4))
-            continue
-        taus = np.concatenate([[1.0], g["tau"].to_numpy(), [tau_max]])
-        fracs = g["fraction"].to_numpy()
-        steps = np.concatenate([[0.0 if g["tau"].iloc[0] > 1.0 else fracs[0]], fracs, [fracs[-1]]])
-        ax.step(taus, steps, where="post", label=str(solver), ls=styles[k % len(styles)],
-                lw=1.8 - 0.2 * (k % 4))
-    ax.set_xscale("log")
-    ax.set_xlim(1.0, tau_max)
-    ax.set_ylim(-0.02, 1.02)  # a solver at 0 stays visible above the axis
-    what = "runtime" if measure == "runtime" else "cost"
-    ax.set_xlabel(f"τ ({what} within a factor τ of the best)")
-    ax.set_ylabel("fraction of instances")
-    ax.grid(True, which="both", alpha=0.3)
-    if names:
-        ax.legend(loc="lower right", fontsize="small")
-    if title:
-        ax.set_title(title)
-    return ax
+
+def profile_at(profile: pd.DataFrame, solver: str, tau: float, problem: str | None = None) -> float:
+    """``rho_s(tau)`` read off a profile table."""
+    p = profile[profile["solver"] == solver]
+    if problem is not None:
+        p = p[p["problem"] == problem]
+    below = p[p["tau"] <= tau]
+    return float(below["fraction"].max()) if len(below) else 0.0
