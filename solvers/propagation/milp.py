@@ -51,6 +51,13 @@ fractional solution mixes orders in which different informers come first), so th
 tree, not the model size, limits the MILP; ``exact-dp`` is the exact solver to use beyond
 n = 9.
 
+Reduction by the upper bound: before the model is built, meetings and arcs that no sequence
+as short as the warm start can use are left out (:func:`reduce_by_bound`: every other
+cluster is visited before the meeting, via some point, or after it, from it; the informer's
+cluster always before).  The reduced model still holds every solution at least as good as
+the warm start, so it stays exact; at n = 10 it keeps about 30-50 % of the arcs and lifts
+the bound CBC reaches in 60 s from about half of the optimum to about 75-90 %.
+
 The backend gets a warm start (a short local-search run) when it takes one (CBC) and the
 solver reports the backend's proven bound: the optimum when solved, the best bound on
 time-out (CBC's from its log, HiGHS's ``mip_dual_bound``).
@@ -68,6 +75,7 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 import pulp
@@ -83,8 +91,8 @@ log = logging.getLogger(__name__)
 BACKENDS = ("cbc", "highs")
 FORMULATIONS = ("mtz", "flow")
 
-#: Relative gap at which the backend may stop; results within 1e-6 count as proven optimal.
-MIP_GAP_REL = 1e-7
+#: Relative gap at which the backend may stop (a proven "optimal" is optimal within it).
+MIP_GAP_REL = 1e-9
 
 
 def _highs_available() -> bool:
@@ -107,31 +115,115 @@ def _var(prob: pulp.LpProblem, name: str, lowBound: float | None = None,
     return pulp.LpVariable(name, lowBound, upBound, cat=cat)
 
 
+@dataclass(frozen=True)
+class Reduction:
+    """Meetings and arcs that may lie on a solution no longer than an upper bound."""
+
+    nodes: list[tuple[int, int]]
+    arcs: set[tuple[tuple[int, int], tuple[int, int]]]
+    #: Lower bounds on every sequence that uses a meeting (first, from the origin) or an arc.
+    first_lb: dict[tuple[int, int], float] = field(default_factory=dict)
+    arc_lb: dict[tuple[tuple[int, int], tuple[int, int]], float] = field(default_factory=dict)
+
+
+def reduce_by_bound(arrays: MeetingArrays, upper: float | None,
+                    keep: Solution | None = None) -> Reduction:
+    """Drop meetings and arcs that no sequence of length <= ``upper`` can use.
+
+    A sequence that contains meeting q visits every other cluster C_k either after q (then
+    it is at least ``||u_q|| + dist(u_q, C_k)`` long) or before q (at least
+    ``min over p in C_k of ||u_p|| + ||u_p - u_q||``), so the larger of ``||u_q||`` and, over
+    k, the smaller of the two is a lower bound for every sequence through q.  For an arc
+    q -> r the same argument with "before q" or "after r" bounds sequences using the arc.
+    With ``upper`` None nothing is dropped; the meetings and arcs of ``keep`` always stay.
+    """
+    n = arrays.n
+    nodes = [(int(i), int(j)) for j in range(1, n) for i in range(n) if arrays.can_meet[i, j]]
+    # b = (l, k) may follow a = (i, j) unless it informs a's cluster or a's informer.
+    arcs = {(a, b) for a in nodes for b in nodes if b[1] != a[1] and b[1] != a[0]}
+    if upper is None:
+        return Reduction(nodes, arcs)
+    limit = upper * (1 + 1e-7) + 1e-12
+    pts = np.array([arrays.points[a] for a in nodes])
+    cl = np.array([a[1] for a in nodes])
+    d0 = np.hypot(pts[:, 0], pts[:, 1])
+    D = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    via = np.zeros((len(nodes), n))    # via[q, k]: origin -> C_k -> u_q
+    reach = np.zeros((len(nodes), n))  # reach[q, k]: u_q -> C_k
+    for k in range(1, n):
+        members = cl == k
+        via[:, k] = (d0[members][None, :] + D[:, members]).min(axis=1)
+        reach[:, k] = D[:, members].min(axis=1)
+    other = np.ones((len(nodes), n), dtype=bool)
+    other[:, 0] = False
+    other[np.arange(len(nodes)), cl] = False
+    # The informer of q is informed before q: its cluster is visited before, not after.
+    informer = np.array([a[0] for a in nodes])
+    first = np.zeros((len(nodes), n), dtype=bool)
+    has_informer = informer > 0
+    first[np.nonzero(has_informer)[0], informer[has_informer]] = True
+    either = np.where(first, via, np.minimum(d0[:, None] + reach, via))
+    node_lb = np.maximum(d0, np.where(other, either, 0.0).max(axis=1))
+    alive = node_lb <= limit
+    # Arc bound: ||u_q|| + ||u_q - u_r|| + max over other k of min(via - ||u_q||, reach from r),
+    # where the informers of q and r must come before q.
+    before = (via - d0[:, None])[:, None, :]
+    extra = np.minimum(before, reach[None, :, :])
+    must_before = first[:, None, :] | first[None, :, :]
+    extra = np.where(must_before, np.broadcast_to(before, extra.shape), extra)
+    mask = other[:, None, :] & other[None, :, :]
+    arc_lb = d0[:, None] + D + np.where(mask, extra, 0.0).max(axis=2)
+    index = {a: q for q, a in enumerate(nodes)}
+    forced_nodes = set(keep.meetings) if keep is not None else set()
+    forced_arcs = set(itertools.pairwise(keep.meetings)) if keep is not None else set()
+    kept_nodes = [a for a in nodes if alive[index[a]] or a in forced_nodes]
+    kept = set(kept_nodes)
+    kept_arcs = {(a, b) for (a, b) in arcs
+                 if (a in kept and b in kept and arc_lb[index[a], index[b]] <= limit)
+                 or (a, b) in forced_arcs}
+    first_lb = {a: float(node_lb[index[a]]) for a in kept_nodes if a[0] == 0}
+    arc_bounds = {(a, b): float(arc_lb[index[a], index[b]]) for (a, b) in kept_arcs}
+    return Reduction(kept_nodes, kept_arcs, first_lb, arc_bounds)
+
+
 class _Model:
     """The PuLP model and its variables (kept together to read the solution back)."""
 
-    def __init__(self, arrays: MeetingArrays, formulation: str = "mtz") -> None:
+    def __init__(self, arrays: MeetingArrays, formulation: str = "mtz",
+                 reduction: Reduction | None = None) -> None:
         n = arrays.n
-        pts, meet = arrays.points, arrays.can_meet
+        pts = arrays.points
         self.n = n
         self.prob = pulp.LpProblem("propagation", pulp.LpMinimize)
-        nodes = [(int(i), int(j)) for j in range(1, n) for i in range(n) if meet[i, j]]
+        reduction = reduction if reduction is not None else reduce_by_bound(arrays, None)
+        nodes = reduction.nodes
         self.nodes = nodes
         self.y = {a: _var(self.prob, f"y_{a[0]}_{a[1]}", cat="Binary") for a in nodes}
         self.z0 = {a: _var(self.prob, f"s_{a[0]}_{a[1]}", cat="Binary") for a in nodes if a[0] == 0}
         self.z: dict[tuple[tuple[int, int], tuple[int, int]], pulp.LpVariable] = {}
-        for a in nodes:
-            for b in nodes:
-                # b = (l, k) may follow a = (i, j) unless it informs a's cluster or a's informer.
-                if b[1] != a[1] and b[1] != a[0]:
-                    self.z[a, b] = _var(self.prob, f"z_{a[0]}_{a[1]}_{b[0]}_{b[1]}", cat="Binary")
+        for a, b in sorted(reduction.arcs):
+            self.z[a, b] = _var(self.prob, f"z_{a[0]}_{a[1]}_{b[0]}_{b[1]}", cat="Binary")
         prob = self.prob
 
         def dist(a, b):
             return float(np.hypot(*(pts[a] - pts[b])))
 
-        prob += (pulp.lpSum(float(np.hypot(*pts[a])) * v for a, v in self.z0.items())
-                 + pulp.lpSum(dist(a, b) * v for (a, b), v in self.z.items()))
+        length = _var(prob, "length", 0)
+        self.length = length
+        self.points = pts
+        prob += length
+        prob += length == (pulp.lpSum(float(np.hypot(*pts[a])) * v for a, v in self.z0.items())
+                           + pulp.lpSum(dist(a, b) * v for (a, b), v in self.z.items())), "length"
+        if reduction.arc_lb:
+            # Exactly one arc enters each cluster, and a sequence using an arc is at least as
+            # long as that arc's bound: the length is at least their weighted average.
+            entering: dict[int, list] = {}
+            for (a, b), v in self.z.items():
+                entering.setdefault(b[1], []).append(reduction.arc_lb[a, b] * v)
+            for b, v in self.z0.items():
+                entering.setdefault(b[1], []).append(reduction.first_lb[b] * v)
+            for k, terms in entering.items():
+                prob += length >= pulp.lpSum(terms), f"lb_enter_{k}"
         out_arcs: dict = {a: [] for a in nodes}
         in_arcs: dict = {a: [] for a in nodes}
         w: dict[tuple[int, int], list] = {}
@@ -202,6 +294,8 @@ class _Model:
             v.setInitialValue(0)
         for a in chosen:
             self.y[a].setInitialValue(1)
+        polyline = np.vstack([np.zeros((1, 2)), [self.points[a] for a in chosen]])
+        self.length.setInitialValue(float(np.hypot(*np.diff(polyline, axis=0).T).sum()))
         self.z0[chosen[0]].setInitialValue(1)
         for a, b in itertools.pairwise(chosen):
             self.z[a, b].setInitialValue(1)
@@ -269,6 +363,9 @@ class PropagationMILP(BaseSolver):
         Start from a short local-search run's solution (CBC only; PuLP passes HiGHS none).
     warm_start_time_share : float
         Share of the time limit given to that local search.
+    reduce_by_bound : bool
+        Leave out meetings and arcs that no sequence as short as the warm start can use
+        (:func:`reduce_by_bound`); the model keeps every better solution, so it stays exact.
     threads : int
         Solver threads.
     """
@@ -278,9 +375,11 @@ class PropagationMILP(BaseSolver):
                       anytime=True, returns_bound=True, optional_dependencies=("pulp",), max_n=14)
 
     def __init__(self, backend: str | None = None, formulation: str = "mtz", warm_start: bool = True,
-                 warm_start_time_share: float = 0.05, threads: int = 1) -> None:
+                 warm_start_time_share: float = 0.05, reduce_by_bound: bool = True,
+                 threads: int = 1) -> None:
         self.backend = backend
         self.formulation = formulation
+        self.reduce_by_bound = reduce_by_bound
         self.warm_start = warm_start
         self.warm_start_time_share = warm_start_time_share
         self.threads = threads
@@ -304,12 +403,16 @@ class PropagationMILP(BaseSolver):
             assert found is not None
             start = Sequence(np.array(found.informees), np.array(found.informers),
                              sequence_cost(arrays, np.array(found.informers), np.array(found.informees)))
-        model = _Model(arrays, self.formulation)
-        stats: dict = {"backend": backend, "variables": len(model.prob.variables()),
+        reduction = reduce_by_bound(arrays, start.cost if self.reduce_by_bound else None,
+                                    keep=start.to_solution())
+        model = _Model(arrays, self.formulation, reduction)
+        stats: dict = {"backend": backend, "meetings_kept": len(reduction.nodes),
+                       "arcs_kept": len(reduction.arcs), "variables": len(model.prob.variables()),
                        "constraints": model.prob.numConstraints(),
                        "build_s": deadline.elapsed()}
         limit = max(1.0, deadline.remaining())
         bound: float | None = None
+        finished = False
         if backend == "cbc":
             if self.warm_start:
                 model.warm_start(start.to_solution())
@@ -325,7 +428,9 @@ class PropagationMILP(BaseSolver):
                         options=[f"randomSeed {int(seed) + 1}"])
                 model.prob.solve(solver)
                 with open(log_path, encoding="utf-8", errors="replace") as fh:
-                    bound = _cbc_bound(fh.read())
+                    log_text = fh.read()
+                bound = _cbc_bound(log_text)
+                finished = "Result - Optimal solution found" in log_text
             finally:
                 os.unlink(log_path)
         else:
@@ -343,9 +448,11 @@ class PropagationMILP(BaseSolver):
         stats["runtime_s"] = deadline.elapsed()
         # PuLP reports "Optimal" for a time-limited run with an incumbent too, so optimality
         # is judged by the gap between the incumbent and the backend's proven bound.
-        objective = pulp.value(model.prob.objective) if solution is not None else None
-        if objective is not None and not math.isfinite(objective):
-            objective = None
+        # The length recomputed from the meetings: solution files print few digits.
+        objective = (sequence_cost(arrays, np.array(solution.informers), np.array(solution.informees))
+                     if solution is not None else None)
+        if finished and objective is not None:
+            bound = objective  # a finished search proves its incumbent optimal
         if solution is None:
             if status_text == "Infeasible":
                 return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
