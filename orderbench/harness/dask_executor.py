@@ -96,6 +96,8 @@ class DaskExecutor:
             self.client = Client(address, timeout=connect_timeout_s)
         except (OSError, TimeoutError) as exc:
             raise HarnessError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+        except ValueError as exc:  # distributed's parser: no port, unknown protocol, ...
+            raise HarnessError(f"--scheduler {address}: not a scheduler address ({exc})") from None
         self.address = address
 
     def __enter__(self) -> Self:

@@ -53,3 +53,13 @@ def test_dask_without_scheduler_is_an_error(small_set, tmp_path):
                        results_dir=str(tmp_path), executor="dask", progress=False)
     with pytest.raises(HarnessError, match="--scheduler"):
         run_benchmark(config)
+
+
+@pytest.mark.parametrize("address", ["notanaddress", "nosuchproto://127.0.0.1:8786"])
+def test_malformed_scheduler_address_is_a_harness_error(address):
+    """--scheduler without a port (or with an unknown protocol) is one error, not a ValueError."""
+    from orderbench.harness.dask_executor import DaskExecutor
+    from orderbench.harness.jobs import HarnessError
+
+    with pytest.raises(HarnessError, match="not a scheduler address"):
+        DaskExecutor(address, connect_timeout_s=1.0)
