@@ -178,11 +178,14 @@ def _missing_dependencies(cls: type) -> list[str]:
 def _choice(name: str, spec: str, cls: type, problem: str, options: dict[str, Any]) -> SolverChoice:
     # Constructors only store their options (the solver protocol), so building one is
     # cheap; a misspelt or ill-typed option fails here, before any worker starts, instead
-    # of turning every job of the solver into an error.
-    try:
-        cls(**options)
-    except (TypeError, ValueError) as exc:
-        raise HarnessError(f"--option {name} ({problem}): bad option ({exc})") from None
+    # of turning every job of the solver into an error.  Without options nothing is tried:
+    # a plug-in that cannot even be built with defaults is recorded per job, as before,
+    # and never stops a run of every solver.
+    if options:
+        try:
+            cls(**options)
+        except (TypeError, ValueError) as exc:
+            raise HarnessError(f"--option {name} ({problem}): bad option ({exc})") from None
     tags = cls.tags.to_dict() if hasattr(cls.tags, "to_dict") else {}
     return SolverChoice(name=name, spec=spec, problem=problem, options=dict(options),
                         version=str(getattr(cls, "version", "1")), tags=tags)

@@ -171,3 +171,16 @@ class CallCounter(BaseSolver):
         _CALLS["count"] += 1
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)),
                             stats={"calls": _CALLS["count"], "n": problem.n})
+
+
+class NeedsArgument(BaseSolver):
+    """Breaks the protocol: its constructor has a required argument (cannot be built bare)."""
+
+    name = "needs-argument"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def __init__(self, required):
+        self.required = required
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))

@@ -105,3 +105,9 @@ def test_valid_options_reach_the_choice():
     """Options a solver takes are kept on its choice (the check does not drop them)."""
     choices, _ = resolve_solvers([spec("InOrder")], ["no-propagation"], {"in-order": {"sleep_s": 0.0}})
     assert [c.options for c in choices] == [{"sleep_s": 0.0}]
+
+
+def test_a_solver_needing_arguments_does_not_stop_a_run_without_options():
+    """Building solvers to check options happens only for solvers given options."""
+    choices, _ = resolve_solvers([spec("NeedsArgument")], ["no-propagation"])
+    assert [c.name for c in choices] == ["needs-argument"]
