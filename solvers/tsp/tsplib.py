@@ -150,11 +150,15 @@ def read_optima(path: str | Path) -> dict[str, PublishedOptimum]:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise TsplibFileError(p, None, f"cannot read ({exc.strerror or exc})") from None
-    rows = list(csv.DictReader(text.splitlines()))
+    reader = csv.DictReader(text.splitlines())
+    # Check the header even when there are no rows: a file of another kind (JSON, say)
+    # parses as a header line without rows and must not pass as "no optimum known".
+    missing = [c for c in ("name", "optimal_tour_length") if c not in (reader.fieldnames or [])]
+    if missing:
+        raise TsplibFileError(p, "/".join(missing), "missing column (expected a CSV with a "
+                              "header 'name,optimal_tour_length,...')")
     out: dict[str, PublishedOptimum] = {}
-    for k, row in enumerate(rows, start=2):
-        if "name" not in row or "optimal_tour_length" not in row:
-            raise TsplibFileError(p, "name/optimal_tour_length", "missing column")
+    for k, row in enumerate(reader, start=2):
         try:
             length = int(row["optimal_tour_length"])
         except (TypeError, ValueError):

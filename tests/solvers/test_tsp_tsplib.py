@@ -78,6 +78,15 @@ def test_read_optima_rejects_non_integer_lengths(tmp_path):
         read_optima(p)
 
 
+@pytest.mark.parametrize("text", ['{"eil51": 426}\n', "", "instance,length\neil51,426\n"])
+def test_read_optima_rejects_a_file_without_the_columns(tmp_path, text):
+    """A JSON file, an empty file or other columns is an error, not 'no optimum known'."""
+    p = tmp_path / "optima.json"
+    p.write_text(text)
+    with pytest.raises(TsplibFileError, match="missing column"):
+        read_optima(p)
+
+
 @needs_tsplib
 @pytest.mark.parametrize("name, optimum", _optima())
 def test_published_optimal_tour_has_the_published_length(name, optimum):
