@@ -329,8 +329,17 @@ def _cbc_bound(log_text: str) -> float | None:
     for pattern in (r"Lower bound:\s+" + number, r"best possible\s+" + number):
         found = re.findall(pattern, log_text)
         if found:
-            return float(found[-1])
+            return _round_down(found[-1])
     return None
+
+
+def _round_down(text: str) -> float:
+    """A printed number less half a unit of its last digit: CBC rounds its bound to a few
+    digits, and a bound rounded up would no longer be proven."""
+    mantissa = text.lower().split("e")[0]
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    exponent = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
+    return float(text) - 0.5 * 10.0 ** (exponent - decimals)
 
 
 @contextlib.contextmanager

@@ -160,7 +160,8 @@ def test_cbc_log_bound_parsing():
     done = "Search completed - best objective 0.9240953228423601, took 3\nResult - Optimal solution found\n"
     assert _cbc_bound(done) == pytest.approx(0.9240953228423601)
     stopped = "Cbc0010I After 0 nodes, 1 on tree, 0.92 best solution, best possible 0.75156886 (0.42 seconds)\n"
-    assert _cbc_bound(stopped) == pytest.approx(0.75156886)
+    assert _cbc_bound(stopped) == pytest.approx(0.751568855)  # less half a printed unit
+    assert _cbc_bound("Lower bound:                    0.947\n") == pytest.approx(0.9465)
     assert _cbc_bound("nothing here") is None
 
 
@@ -171,3 +172,26 @@ def test_milp_highs_time_out_gives_json_safe_record():
     assert rec.status in ("feasible", "optimal")
     assert rec.bound is None or rec.bound <= rec.cost * (1 + 1e-6)
     json.loads(rec.to_json())
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_bound_reduction_keeps_every_optimal_meeting_and_arc(family):
+    """reduce_by_bound with the optimum as bound keeps the optimal sequence and drops others."""
+    from itertools import pairwise
+
+    from solvers.propagation.milp import reduce_by_bound
+
+    inst = small_instance(family, 6, seed=21)
+    truth = brute_force(inst, "propagation")
+    arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
+    full = reduce_by_bound(arrays, None)
+    reduced = reduce_by_bound(arrays, truth.cost)
+    assert set(truth.solution.meetings) <= set(reduced.nodes)
+    assert set(pairwise(truth.solution.meetings)) <= reduced.arcs
+    assert reduced.arcs <= full.arcs
+    # The bounds are valid: none exceeds the length of the optimal sequence that uses them.
+    loose = reduce_by_bound(arrays, 10 * truth.cost + 1.0)
+    first = truth.solution.meetings[0]
+    assert loose.first_lb[first] <= truth.cost * (1 + 1e-12)
+    for arc in pairwise(truth.solution.meetings):
+        assert loose.arc_lb[arc] <= truth.cost * (1 + 1e-12)
