@@ -88,20 +88,6 @@ class _PlannedFile:
     state: str  # "new", "unchanged" or "overwrite"
 
 
-def _parse_options(items: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep or not key:
-            raise OrderbenchError(f"--option must be KEY=VALUE, got {item!r}")
-        try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            raise OrderbenchError(f"--option {key}: {raw!r} is not a JSON value "
-                                  "(numbers as 0.01, strings in double quotes)") from None
-    return out
-
-
 def _plan(path: Path, text: str, name: str, n: int, force: bool) -> _PlannedFile:
     if path.is_dir():
         raise OrderbenchError(f"{path}: is a directory")
@@ -143,7 +129,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise OrderbenchError("--count needs --out-dir (-o writes a single file)")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
-    options = _parse_options(args.option)
+    from orderbench.cli.solving import parse_options
+
+    options = parse_options(args.option, bare_strings=False)
     planned = []
     for seed in range(args.seed, args.seed + args.count):
         try:

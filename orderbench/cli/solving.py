@@ -33,7 +33,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.set_defaults(func=cmd_solvers)
 
 
-def parse_options(items: list[str]) -> dict[str, object]:
+def parse_options(items: list[str], *, bare_strings: bool = True) -> dict[str, object]:
+    """``KEY=VALUE`` command-line options; VALUE is JSON (``3``, ``0.5``, ``"highs"``).
+
+    With ``bare_strings`` a VALUE that is not JSON is taken as a string (``backend=highs``);
+    without, it is an error that says how to write it.
+    """
     from orderbench.errors import OrderbenchError
 
     out: dict[str, object] = {}
@@ -44,6 +49,9 @@ def parse_options(items: list[str]) -> dict[str, object]:
         try:
             out[key] = json.loads(raw)
         except json.JSONDecodeError:
+            if not bare_strings:
+                raise OrderbenchError(f"--option {key}: {raw!r} is not a JSON value "
+                                      "(numbers as 0.01, strings in double quotes)") from None
             out[key] = raw
     return out
 
