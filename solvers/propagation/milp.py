@@ -89,7 +89,10 @@ from solvers.propagation.local_search import PropagationLocalSearch
 log = logging.getLogger(__name__)
 
 BACKENDS = ("cbc", "highs")
-FORMULATIONS = ("mtz", "flow")
+FORMULATIONS = ("layered", "mtz", "flow")
+
+#: Below this many seconds left the backend is not started (it could not even read the model).
+_MIN_BACKEND_S = 0.05
 
 #: Relative gap at which the backend may stop (a proven "optimal" is optimal within it).
 MIP_GAP_REL = 1e-9
@@ -312,6 +315,202 @@ class _Model:
         return Solution(tuple(seq)) if len(seq) == self.n - 1 else None
 
 
+@dataclass(frozen=True)
+class LayerBounds:
+    """Which meetings may sit at which step, and walk-length bounds per step.
+
+    ``prefix[k, q]`` is the length of the shortest walk of k + 1 legs from the origin that
+    ends at meeting q (step k, 0-based), ``suffix[k, q]`` the shortest continuation from q
+    at step k to the last step; both use only arcs of the reduction, so together they bound
+    every sequence that has q at step k from below.
+    """
+
+    nodes: list[tuple[int, int]]
+    dist0: np.ndarray   # ||u_q||, shape (N,)
+    dist: np.ndarray    # ||u_q - u_r||, shape (N, N)
+    arc_ok: np.ndarray  # reduction arcs, shape (N, N)
+    prefix: np.ndarray  # shape (L, N), inf where unreachable
+    suffix: np.ndarray  # shape (L, N)
+
+    @property
+    def walk_lower_bound(self) -> float:
+        """A lower bound on every sequence in the reduction (shortest full walk)."""
+        return float(self.prefix[-1].min())
+
+
+def layer_bounds(arrays: MeetingArrays, reduction: Reduction) -> LayerBounds:
+    """Shortest prefix and suffix walks in the time-expanded network of the reduction.
+
+    A meeting whose informer is not agent 0 cannot be step 1 (only agent 0 is informed
+    then); otherwise walks may revisit clusters, which is why these are bounds only.
+    """
+    nodes = reduction.nodes
+    n_steps = arrays.n - 1
+    index = {a: q for q, a in enumerate(nodes)}
+    pts = np.array([arrays.points[a] for a in nodes])
+    dist0 = np.hypot(pts[:, 0], pts[:, 1])
+    dist = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    arc_ok = np.zeros((len(nodes), len(nodes)), dtype=bool)
+    for a, b in reduction.arcs:
+        arc_ok[index[a], index[b]] = True
+    leg = np.where(arc_ok, dist, np.inf)
+    prefix = np.full((n_steps, len(nodes)), np.inf)
+    prefix[0] = np.where(np.array([a[0] == 0 for a in nodes]), dist0, np.inf)
+    for k in range(1, n_steps):
+        prefix[k] = (prefix[k - 1][:, None] + leg).min(axis=0)
+    suffix = np.zeros((n_steps, len(nodes)))
+    for k in range(n_steps - 2, -1, -1):
+        suffix[k] = (leg + suffix[k + 1][None, :]).min(axis=1)
+    return LayerBounds(nodes, dist0, dist, arc_ok, prefix, suffix)
+
+
+class _LayeredModel:
+    """Position-indexed model: ``y[k, q]`` = "step k is meeting q", flows ``x[k, q, r]``.
+
+    See the module docstring (``formulation="layered"``).
+    """
+
+    def __init__(self, arrays: MeetingArrays, reduction: Reduction, upper: float | None,
+                 keep: Solution | None = None, deadline: Deadline | None = None,
+                 subtour_size: int = 4) -> None:
+        n = arrays.n
+        self.n = n
+        n_steps = n - 1
+        lb = layer_bounds(arrays, reduction)
+        self.bounds = lb
+        nodes = lb.nodes
+        self.nodes = nodes
+        limit = np.inf if upper is None else upper * (1 + 1e-7) + 1e-9
+        index = {a: q for q, a in enumerate(nodes)}
+        forced = ({(k, index[a]) for k, a in enumerate(keep.meetings)} if keep is not None else set())
+        node_ok = (lb.prefix + lb.suffix) <= limit
+        for k, q in forced:
+            node_ok[k, q] = True
+        self.prob = prob = pulp.LpProblem("propagation_layered", pulp.LpMinimize)
+        self.y: dict[tuple[int, int], pulp.LpVariable] = {}
+        for k in range(n_steps):
+            for q in np.nonzero(node_ok[k])[0].tolist():
+                self.y[k, q] = _var(prob, f"y_{k}_{q}", cat="Binary")
+        self.x: dict[tuple[int, int, int], pulp.LpVariable] = {}
+        out: dict[tuple[int, int], list] = {key: [] for key in self.y}
+        inc: dict[tuple[int, int], list] = {key: [] for key in self.y}
+        forced_arcs = ({(k, index[a], index[b]) for k, (a, b) in enumerate(itertools.pairwise(keep.meetings))}
+                       if keep is not None else set())
+        objective = [float(lb.dist0[q]) * v for (k, q), v in self.y.items() if k == 0]
+        for k in range(n_steps - 1):
+            if deadline is not None and deadline.expired():
+                raise TimeoutError("milp: the time limit ran out while building the model")
+            here = node_ok[k] & np.isfinite(lb.prefix[k])
+            there = node_ok[k + 1]
+            total = lb.prefix[k][:, None] + lb.dist + lb.suffix[k + 1][None, :]
+            ok = lb.arc_ok & here[:, None] & there[None, :] & (total <= limit)
+            for kk, q, r in forced_arcs:
+                if kk == k:
+                    ok[q, r] = True
+            for q, r in zip(*np.nonzero(ok)):
+                q, r = int(q), int(r)
+                v = _var(prob, f"x_{k}_{q}_{r}", lowBound=0, upBound=1)
+                self.x[k, q, r] = v
+                out[k, q].append(v)
+                inc[k + 1, r].append(v)
+                objective.append(float(lb.dist[q, r]) * v)
+        self.length = _var(prob, "length", 0)
+        prob += self.length
+        prob += self.length == pulp.lpSum(objective), "length"
+        for k in range(n_steps):
+            prob += pulp.lpSum(v for (kk, _), v in self.y.items() if kk == k) == 1, f"step_{k}"
+        for j in range(1, n):
+            prob += pulp.lpSum(v for (_, q), v in self.y.items() if nodes[q][1] == j) == 1, f"cluster_{j}"
+        for (k, q), v in self.y.items():
+            if k < n_steps - 1:
+                prob += pulp.lpSum(out[k, q]) == v, f"out_{k}_{q}"
+            if k > 0:
+                prob += pulp.lpSum(inc[k, q]) == v, f"in_{k}_{q}"
+        # Cluster-level transitions W_jm (summed over steps) and subtour rows on them: a
+        # path visits each cluster once, so it makes at most |S| - 1 moves inside a set S of
+        # clusters.  Without them the LP ping-pongs between nearby clusters with fractional
+        # flow (each cluster still totals one visit), which is where it loses most.
+        moves: dict[tuple[int, int], list] = {}
+        for (k, q, r), v in self.x.items():
+            moves.setdefault((nodes[q][1], nodes[r][1]), []).append(v)
+        W = {}
+        for (j, m), terms in moves.items():
+            W[j, m] = _var(prob, f"W_{j}_{m}", lowBound=0, upBound=1)
+            prob += W[j, m] == pulp.lpSum(terms), f"W_{j}_{m}"
+        for size in range(2, min(subtour_size, n - 2) + 1):
+            for subset in itertools.combinations(range(1, n), size):
+                inside = [W[j, m] for j in subset for m in subset if (j, m) in W]
+                if len(inside) >= size:
+                    prob += pulp.lpSum(inside) <= size - 1, f"sec_{'_'.join(map(str, subset))}"
+        # A meeting point u_ij = u_ji serves one informee: i informs j or j informs i.
+        uses: dict[tuple[int, int], list] = {}
+        for (k, q), v in self.y.items():
+            i, j = nodes[q]
+            if i > 0:
+                uses.setdefault((min(i, j), max(i, j)), []).append(v)
+        for (i, j), terms in uses.items():
+            prob += pulp.lpSum(terms) <= 1, f"pair_{i}_{j}"
+        # Informer before informee, cumulatively: if (i, j) is used by step k, cluster i was
+        # visited before step k.  The cumulative form is stronger in the LP than per step.
+        informed_by: dict[tuple[int, int], list] = {}  # (k, agent) -> y of cluster agent at k
+        for (k, q), v in self.y.items():
+            informed_by.setdefault((k, nodes[q][1]), []).append(v)
+        for q, (i, j) in enumerate(nodes):
+            if i == 0:
+                continue
+            used: list = []
+            earlier: list = []
+            for k in range(n_steps):
+                if (k, q) in self.y:
+                    used.append(self.y[k, q])
+                if used:
+                    prob += pulp.lpSum(used) <= pulp.lpSum(earlier), f"prec_{k}_{i}_{j}"
+                earlier.extend(informed_by.get((k, i), []))
+
+    def warm_start(self, solution: Solution) -> None:
+        """Set every variable's initial value from a valid meeting sequence."""
+        index = {a: q for q, a in enumerate(self.nodes)}
+        for v in [*self.y.values(), *self.x.values()]:
+            v.setInitialValue(0)
+        steps = [index[a] for a in solution.meetings]
+        for k, q in enumerate(steps):
+            self.y[k, q].setInitialValue(1)
+        for k, (q, r) in enumerate(itertools.pairwise(steps)):
+            self.x[k, q, r].setInitialValue(1)
+        cost = self.bounds.dist0[steps[0]] + sum(self.bounds.dist[q, r] for q, r in itertools.pairwise(steps))
+        self.length.setInitialValue(float(cost))
+
+    def extract(self) -> Solution | None:
+        """The meeting sequence of the current variable values (None if there are none)."""
+        chosen = sorted((k, q) for (k, q), v in self.y.items() if (v.value() or 0) > 0.5)
+        if [k for k, _ in chosen] != list(range(self.n - 1)):
+            return None
+        return Solution(tuple(self.nodes[q] for _, q in chosen))
+
+
+def _highs_with_start(warm: bool, **options) -> pulp.LpSolver:
+    """PuLP's HiGHS interface, handing HiGHS the variables' initial values as a MIP start
+    when ``warm`` (PuLP 3.3 passes HiGHS no start of its own)."""
+
+    class _HiGHSWithStart(pulp.HiGHS):
+        def actualSolve(self, lp):
+            self.createAndConfigureSolver(lp)
+            self.buildSolverModel(lp)
+            if warm:
+                import highspy
+
+                start = highspy.HighsSolution()
+                start.col_value = [float(v.varValue or 0.0) for v in lp.variables()]
+                start.value_valid = True
+                lp.solverModel.setSolution(start)
+            self.callSolver(lp)
+            status, sol_status = self.findSolutionValues(lp)
+            lp.assignStatus(status, sol_status)
+            return status
+
+    return _HiGHSWithStart(**options)
+
+
 def _cbc_bound(log_text: str) -> float | None:
     """The proven lower bound in a CBC log (None when it states none).
 
@@ -414,17 +613,35 @@ class PropagationMILP(BaseSolver):
                              sequence_cost(arrays, np.array(found.informers), np.array(found.informees)))
         reduction = reduce_by_bound(arrays, start.cost if self.reduce_by_bound else None,
                                     keep=start.to_solution())
-        model = _Model(arrays, self.formulation, reduction)
-        stats: dict = {"backend": backend, "meetings_kept": len(reduction.nodes),
-                       "arcs_kept": len(reduction.arcs), "variables": len(model.prob.variables()),
-                       "constraints": model.prob.numConstraints(),
-                       "build_s": deadline.elapsed()}
-        limit = max(1.0, deadline.remaining())
+        stats: dict = {"backend": backend, "formulation": self.formulation,
+                       "meetings_kept": len(reduction.nodes), "arcs_kept": len(reduction.arcs)}
+        # Valid whatever happens next: a sequence shorter than the warm start lies in the
+        # reduction, and no walk through the reduction is shorter than this.
+        fallback_bound = min(start.cost, layer_bounds(arrays, reduction).walk_lower_bound)
+        try:
+            if deadline.remaining() <= _MIN_BACKEND_S:
+                raise TimeoutError("milp: the time limit ran out before the model was built")
+            if self.formulation == "layered":
+                model = _LayeredModel(arrays, reduction, start.cost if self.reduce_by_bound else None,
+                                      keep=start.to_solution(), deadline=deadline)
+            else:
+                model = _Model(arrays, self.formulation, reduction)
+        except TimeoutError as exc:
+            stats["build_s"] = deadline.elapsed()
+            return self._stopped_early(start, fallback_bound, stats, str(exc))
+        stats.update({"variables": len(model.prob.variables()),
+                      "constraints": model.prob.numConstraints(), "build_s": deadline.elapsed()})
+        # PuLP writes the model to a file before CBC starts and reads the solution back after
+        # it stops; that time is taken from the backend's share (measured: ~30 us a variable).
+        limit = deadline.remaining() - 0.05 - 3e-5 * len(model.prob.variables())
+        if limit <= _MIN_BACKEND_S:
+            return self._stopped_early(start, fallback_bound, stats,
+                                       "milp: the time limit ran out while building the model")
         bound: float | None = None
         finished = False
+        if self.warm_start:
+            model.warm_start(start.to_solution())
         if backend == "cbc":
-            if self.warm_start:
-                model.warm_start(start.to_solution())
             fd, log_path = tempfile.mkstemp(prefix="orderbench-cbc-", suffix=".log")
             os.close(fd)
             try:
@@ -434,8 +651,18 @@ class PropagationMILP(BaseSolver):
                     solver = pulp.PULP_CBC_CMD(
                         msg=False, timeLimit=limit, threads=int(self.threads),
                         warmStart=bool(self.warm_start), logPath=log_path, gapRel=MIP_GAP_REL,
+                        timeMode="elapsed",  # wall clock: a CPU-time limit overruns on a loaded machine
                         options=[f"randomSeed {int(seed) + 1}"])
-                model.prob.solve(solver)
+                try:
+                    model.prob.solve(solver)
+                except pulp.PulpSolverError as exc:
+                    # CBC given a MIP start and a sub-second limit sometimes exits without
+                    # writing a solution file (seen at 0.2-0.6 s on n = 12); the warm start
+                    # and the cheap bound are still a valid answer.
+                    stats["runtime_s"] = deadline.elapsed()
+                    return self._stopped_early(start, fallback_bound, stats,
+                                               f"milp: CBC stopped without a solution ({exc}); "
+                                               "the warm start is returned")
                 with open(log_path, encoding="utf-8", errors="replace") as fh:
                     log_text = fh.read()
                 bound = _cbc_bound(log_text)
@@ -443,8 +670,9 @@ class PropagationMILP(BaseSolver):
             finally:
                 os.unlink(log_path)
         else:
-            solver = pulp.HiGHS(msg=False, timeLimit=limit, threads=int(self.threads),
-                                gapRel=MIP_GAP_REL, random_seed=int(seed))
+            solver = _highs_with_start(bool(self.warm_start), msg=False, timeLimit=limit,
+                                       threads=int(self.threads), gapRel=MIP_GAP_REL,
+                                       random_seed=int(seed))
             with _quiet_stdout():
                 model.prob.solve(solver)
             info = model.prob.solverModel.getInfo()
@@ -460,19 +688,32 @@ class PropagationMILP(BaseSolver):
         # The length recomputed from the meetings: solution files print few digits.
         objective = (sequence_cost(arrays, np.array(solution.informers), np.array(solution.informees))
                      if solution is not None else None)
+        if objective is not None and objective > start.cost:
+            # The backend stopped with an incumbent worse than the warm start (HiGHS may
+            # not keep a start it repaired): the warm start is the better answer.
+            solution, objective = start.to_solution(), start.cost
         if finished and objective is not None:
             bound = objective  # a finished search proves its incumbent optimal
         if solution is None:
             if status_text == "Infeasible":
                 return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
                                     "feasible instance (a modelling bug)", stats=stats)
-            return SolverResult(Status.FEASIBLE, start.to_solution(), bound=bound,
+            return SolverResult(Status.FEASIBLE, start.to_solution(),
+                                bound=fallback_bound if bound is None else max(bound, fallback_bound),
                                 objective=start.cost, stats=stats,
                                 message="milp found no solution in time; its warm-start solution is returned")
         if bound is not None and objective is not None:
-            bound = min(bound, objective)
+            bound = min(max(bound, fallback_bound), objective)
         proven = (bound is not None and objective is not None
                   and objective - bound <= 1e-6 * max(1.0, abs(objective)))
         stats["gap"] = None if bound is None or objective is None else objective - bound
         status = Status.OPTIMAL if proven else Status.FEASIBLE
         return SolverResult(status, solution, bound=bound, objective=objective, stats=stats)
+
+    @staticmethod
+    def _stopped_early(start: Sequence, bound: float, stats: dict, message: str) -> SolverResult:
+        """The warm start and the cheap bound, when no time is left for the backend."""
+        proven = start.cost - bound <= 1e-6 * max(1.0, abs(start.cost))
+        stats["gap"] = start.cost - bound
+        return SolverResult(Status.OPTIMAL if proven else Status.FEASIBLE, start.to_solution(),
+                            bound=bound, objective=start.cost, stats=stats, message=message)

@@ -195,3 +195,51 @@ def test_bound_reduction_keeps_every_optimal_meeting_and_arc(family):
     assert loose.first_lb[first] <= truth.cost * (1 + 1e-12)
     for arc in pairwise(truth.solution.meetings):
         assert loose.arc_lb[arc] <= truth.cost * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+@pytest.mark.parametrize("backend", ["cbc", "highs"])
+def test_milp_layered_matches_brute_force(family, backend):
+    """The position-indexed (layered) formulation proves the brute-force optimum at n = 5, 6."""
+    for n in (5, 6):
+        inst = small_instance(family, n, seed=30 + n)
+        truth = brute_force(inst, "propagation")
+        rec = solve_b(inst, "milp", formulation="layered", backend=backend)
+        assert rec.status == "optimal"
+        assert rec.cost == pytest.approx(truth.cost, rel=1e-7)
+        assert rec.bound <= rec.cost * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_milp_layered_without_bound_reduction_matches_exact_dp(family):
+    """layered with no upper-bound pruning (every step and arc kept) = exact-dp at n = 7."""
+    inst = small_instance(family, 7, seed=3)
+    dp = solve_b(inst, "exact-dp")
+    rec = solve_b(inst, "milp", formulation="layered", reduce_by_bound=False)
+    assert dp.status == rec.status == "optimal"
+    assert rec.cost == pytest.approx(dp.cost, rel=1e-7)
+
+
+def test_layer_bounds_are_valid_for_the_optimum():
+    """Prefix + suffix walk bounds never exceed the optimum at its own steps."""
+    from solvers.propagation.milp import layer_bounds, reduce_by_bound
+
+    inst = small_instance("uniform", 6, seed=5)
+    truth = brute_force(inst, "propagation")
+    arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
+    lb = layer_bounds(arrays, reduce_by_bound(arrays, None))
+    index = {a: q for q, a in enumerate(lb.nodes)}
+    for k, a in enumerate(truth.solution.meetings):
+        assert lb.prefix[k, index[a]] + lb.suffix[k, index[a]] <= truth.cost * (1 + 1e-12)
+    assert lb.walk_lower_bound <= truth.cost * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("formulation", ["mtz", "layered"])
+def test_milp_out_of_time_before_the_backend_returns_warm_start_and_bound(formulation):
+    """With no time left for the backend, milp returns its warm start and a valid bound."""
+    inst = generate("uniform", 12, 1)
+    rec = solve_b(inst, "milp", formulation=formulation, time_limit_s=0.01)
+    assert rec.status in ("feasible", "optimal")
+    assert rec.bound is not None and 0 < rec.bound <= rec.cost * (1 + 1e-9)
+    assert "time limit ran out" in rec.message
+
