@@ -46,6 +46,25 @@ Alternative order model, ``formulation="flow"``
     but flow from the origin reaches only clusters on the path, so every cluster is on it;
     and the unique origin-to-k path passes i exactly when i comes before k.
 
+Position-indexed model, ``formulation="layered"``
+    Binaries ``y[k, q]`` = "step k (0-based) is meeting q" and continuous flows ``x[k, q, r]``
+    = "step k is q and step k+1 is r" (a time-expanded network, as in a layered shortest
+    path): one meeting per step, one step per cluster, ``sum_r x[k, q, r] = y[k, q]``,
+    ``sum_q x[k-1, q, r] = y[k, r]``, the cost ``sum ||u_q|| y[0, q] + sum c_qr x[k, q, r]``.
+    The informer rule is cumulative, ``sum_{k' <= k} y[k', (i, j)] <= sum_{k' < k}
+    sum_{q in C_i} y[k', q]`` for ``i >= 1``; a meeting point serves one informee
+    (``sum_k y[k, (i, j)] + y[k, (j, i)] <= 1``); and the cluster-level moves ``W_jm``
+    (``x`` summed over steps) obey the subtour rows ``W(S) <= |S| - 1`` for every set of
+    2 to 4 clusters.  With integer ``y`` the flow is the unique path through the chosen
+    meetings, so the model is exact.  Steps and arcs are pruned by the warm-start bound with
+    shortest prefix and suffix walks of the time-expanded network (:func:`layer_bounds`).
+    Its root LP is tighter than MTZ's (0.55 vs 0.39 of the optimum on uniform n = 10 seed 1,
+    0.60 vs 0.57 on seed 3) but it has 5x the variables, and CBC and HiGHS reach weaker
+    bounds with it in 60 s (see the benchmark), so it is an option, not the default.  The
+    LP gap has a structural cause that none of these rows removes: a fractional solution
+    uses the same meeting point u_ij = u_ji half for i and half for j and ping-pongs
+    between two nearby clusters while every cluster still totals one visit.
+
 Both LP relaxations are weak on this problem (about half of the optimum at n = 10: a
 fractional solution mixes orders in which different informers come first), so the search
 tree, not the model size, limits the MILP; ``exact-dp`` is the exact solver to use beyond
@@ -58,9 +77,18 @@ cluster always before).  The reduced model still holds every solution at least a
 the warm start, so it stays exact; at n = 10 it keeps about 30-50 % of the arcs and lifts
 the bound CBC reaches in 60 s from about half of the optimum to about 75-90 %.
 
-The backend gets a warm start (a short local-search run) when it takes one (CBC) and the
+Time limit: the warm start, the reduction and the model build count against
+``time_limit_s``; the backend gets what is left (less an estimate of PuLP's file writing),
+as wall-clock time (CBC ``timeMode elapsed``; HiGHS counts wall time).  If nothing is left,
+or CBC exits without a solution (it sometimes does with a MIP start and a sub-second
+limit), the warm start is returned with the cheap bound ``min(warm start, shortest walk of
+the reduced network)``, which is valid because every better sequence lies in the reduction.
+
+The backend gets a warm start (a short local-search run; for HiGHS passed through
+``Highs.setSolution``, which PuLP's interface does not do) and the
 solver reports the backend's proven bound: the optimum when solved, the best bound on
-time-out (CBC's from its log, HiGHS's ``mip_dual_bound``).
+time-out (CBC's from its log, HiGHS's ``mip_dual_bound``).  A backend incumbent worse than
+the warm start is replaced by the warm start.
 """
 
 from __future__ import annotations
@@ -564,11 +592,12 @@ class PropagationMILP(BaseSolver):
     ----------
     backend : {"cbc", "highs"} or None
         MILP solver; None is CBC (bundled with PuLP); "highs" needs highspy.
-    formulation : {"mtz", "flow"}
-        How the order is modelled: step variables with lifted MTZ rows (default) or one
-        flow commodity per cluster (see the module docstring).
+    formulation : {"mtz", "flow", "layered"}
+        How the order is modelled: step variables with lifted MTZ rows (default), one
+        flow commodity per cluster, or position-indexed meetings with a time-expanded
+        flow (see the module docstring).
     warm_start : bool
-        Start from a short local-search run's solution (CBC only; PuLP passes HiGHS none).
+        Start from a short local-search run's solution (given to CBC and to HiGHS).
     warm_start_time_share : float
         Share of the time limit given to that local search.
     reduce_by_bound : bool
