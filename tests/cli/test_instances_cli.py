@@ -10,41 +10,7 @@ import pytest
 from orderbench.cli import main
 from orderbench.generate import generate
 from orderbench.instance_io import dumps_instance, read_instance, write_instance
-
-GOOD = '"positions": [[0, 0], [1, 0]], "orientations": [0.0, 1.0]'
-
-#: Every kind of bad instance file: (text, field the error names or None, words in it);
-#: the same table as tests/test_instance_io.py, here end to end through the CLI.
-BAD_INSTANCE_FILES = [
-    ("{", None, "invalid JSON"),
-    ("", None, "invalid JSON"),
-    ("[1, 2]", None, "top level"),
-    ('"instance"', None, "top level"),
-    ('{"positions": [[0, 0]]}', "orientations", "is missing"),
-    ('{"orientations": [0.0]}', "positions", "is missing"),
-    ('{"positions": [[0, 0]], "orientations": 0.5}', "orientations", "must be a list"),
-    ('{"positions": [[0, 0]], "orientations": [true]}', "orientations", "entry 0"),
-    ('{"positions": {"x": 0}, "orientations": [0.0]}', "positions", "must be a list"),
-    ('{"positions": [[0, 0, 1]], "orientations": [0.0]}', "positions", "row 0"),
-    ('{"positions": [[0, 0], [1, 1]], "orientations": [0.0]}', "positions", "has 2 rows"),
-    ('{"positions": [[0, "a"]], "orientations": [0.0]}', "positions", "row 0"),
-    ('{"positions": [[0, 0]], "orientations": [NaN]}', "orientations", "NaN"),
-    ('{"positions": [[0, Infinity]], "orientations": [0.0]}', "positions", "Infinity"),
-    ('{"positions": [[0, 0]], "orientations": [-Infinity]}', "orientations", "-Infinity"),
-    ('{"positions": [[0, 0]], "orientations": [1e999]}', "orientations", "not a finite number"),
-    ('{"positions": [[0, 0]], "orientations": [1' + "0" * 400 + "]}", "orientations",
-     "not a finite number"),
-    ('{"positions": [], "orientations": []}', "orientations", "n >= 1"),
-    ('{"format": "tsplib", ' + GOOD + "}", "format", "unknown format"),
-    ('{"version": 2, ' + GOOD + "}", "version", "unsupported version"),
-    ('{"version": "1", ' + GOOD + "}", "version", "unsupported version"),
-    ('{"version": true, ' + GOOD + "}", "version", "unsupported version"),
-    ('{"name": 5, ' + GOOD + "}", "name", "non-empty string"),
-    ('{"meta": [], ' + GOOD + "}", "meta", "JSON object"),
-    ('{"meta": {"x": NaN}, ' + GOOD + "}", "meta.x", "not a finite number"),
-    ('{"reference": {"propagation": {"value": Infinity}}, ' + GOOD + "}",
-     "reference.propagation.value", "not a finite number"),
-]
+from tests.bad_instance_files import BAD_FILES as BAD_INSTANCE_FILES
 
 
 def one_error_line(capsys) -> str:
