@@ -45,6 +45,10 @@ GENERATOR_VERSION = 2
 
 TWO_PI = 2.0 * math.pi
 
+#: Largest instance the generator makes (a 100,000-agent file is about 6 MB; its
+#: all-pairs meeting points would need 160 GB, so nothing larger is solvable here).
+MAX_AGENTS = 100_000
+
 
 def _orientations_uniform(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
     # pi - 2 pi U with U in [0, 1) lies in (-pi, pi].
@@ -150,7 +154,7 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
     Raises
     ------
     ValueError
-        Unknown family or option, n < 1, negative seed.
+        Unknown family or option, n < 1 or n > :data:`MAX_AGENTS`, negative seed.
     """
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; choose one of {', '.join(FAMILIES)}")
@@ -158,6 +162,11 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
     n = fam.default_n if n is None else int(n)
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
+    if n > MAX_AGENTS:
+        # The file alone would be gigabytes and every problem has ~n^2 meeting points;
+        # refusing here beats being killed by the OS half-way through writing.
+        raise ValueError(f"n must be <= {MAX_AGENTS:,} (n = {n:,} has about {n * n // 2:.2e} "
+                         "meeting points)")
     if int(seed) < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     _check_options(fam, options)

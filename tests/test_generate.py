@@ -189,3 +189,15 @@ def test_cli_generate_with_a_nan_option_is_one_line(tmp_path, capsys):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert "jitter" in err
     assert not out.exists()
+
+
+def test_generate_refuses_absurd_sizes_with_a_clear_error(capsys):
+    """n above MAX_AGENTS is a one-line error (exit 2), not an out-of-memory kill."""
+    from orderbench.cli import main
+    from orderbench.generate import MAX_AGENTS
+
+    with pytest.raises(ValueError, match="n must be <="):
+        generate("uniform", MAX_AGENTS + 1, 0)
+    assert main(["generate", "--family", "uniform", "--n", "100000000", "-o", "/nonexistent/x.json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "n must be <=" in err[0]
