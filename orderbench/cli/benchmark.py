@@ -172,9 +172,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_plot_solution(args: argparse.Namespace) -> int:
     """``orderbench plot-solution``: prints the image written."""
+    from orderbench.cli.figures import figure_path
     from orderbench.plots.solution import save_solution_figure
 
-    out = Path(args.out) if args.out else Path(args.result).with_suffix(".png")
+    out = figure_path(args.out) if args.out else Path(args.result).with_suffix(".png")
     path = save_solution_figure(args.instance, args.result, out, problem=args.problem)
     print(path)
     return 0

@@ -281,20 +281,15 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 # --- plot-instance --------------------------------------------------------------------
 
-PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-
-
 def cmd_plot_instance(args: argparse.Namespace) -> int:
     """Draw an instance (and optionally a solution) to an image file."""
+    from orderbench.cli.figures import figure_path
     from orderbench.instance_io import read_instance, read_solution_meetings
     from orderbench.plots.instance import save_instance_plot
     from orderbench.solution import Solution
     from orderbench.verify import InvalidSolutionError, verify
 
-    out = Path(args.output)
-    if out.suffix.lower() not in PLOT_SUFFIXES:
-        raise OrderbenchError(f"{out}: unknown image type {out.suffix or '(none)'!r}; "
-                              f"use one of {', '.join(PLOT_SUFFIXES)}")
+    out = figure_path(args.output)
     if args.dpi < 10:
         raise OrderbenchError(f"--dpi must be >= 10, got {args.dpi}")
     instance = read_instance(args.file)

@@ -8,9 +8,9 @@ import math
 from pathlib import Path
 from typing import Any
 
+from orderbench.cli.figures import figure_path
 from orderbench.errors import OrderbenchError
 
-FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 DEFAULT_FIGURE_DIR = "results/figures"
 
 
@@ -74,11 +74,7 @@ def _output_args(p: argparse.ArgumentParser) -> None:
 def _check_figure_path(path: str | None) -> Path | None:
     if path is None:
         return None
-    out = Path(path)
-    if out.suffix.lower() not in FIGURE_SUFFIXES:
-        raise OrderbenchError(f"{out}: unknown image type {out.suffix or '(none)'!r}; "
-                              f"use one of {', '.join(FIGURE_SUFFIXES)}")
-    return out
+    return figure_path(path)
 
 
 def _save(fig: Any, out: Path) -> None:
