@@ -83,7 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("result", help="solve-result JSON (SPEC 5) or a bare list of meetings")
     s.add_argument("--problem", choices=("no-propagation", "propagation"), default=None,
                    help="problem (default: the result file's 'problem')")
-    s.add_argument("--out", default=None, metavar="FILE", help="output image (default RESULT.png)")
+    s.add_argument("-o", "--out", default=None, metavar="FILE",
+                   help="output image: .png, .svg or .pdf (default RESULT.png)")
     s.set_defaults(func=cmd_plot_solution)
 
 

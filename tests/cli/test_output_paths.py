@@ -67,13 +67,13 @@ def test_plot_and_export_into_a_file_path_are_one_line(tmp_path, blocker, capsys
 
 @pytest.mark.parametrize("command", ["plot-instance", "plot-solution", "gather"])
 def test_every_figure_command_rejects_an_unknown_image_type(command, instance_file, tmp_path, capsys):
-    """plot-instance, plot-solution and gather accept the same image types (.jpg is refused)."""
+    """plot-instance, plot-solution and gather take -o and the same image types (.jpg refused)."""
     out = tmp_path / "figure.jpg"
     result = tmp_path / "sol.json"
     result.write_text(json.dumps({"problem": "no-propagation",
                                   "meetings": [[0, 1], [0, 2], [0, 3]]}))
     argv = {"plot-instance": ["plot-instance", str(instance_file), "-o", str(out)],
-            "plot-solution": ["plot-solution", str(instance_file), str(result), "--out", str(out)],
+            "plot-solution": ["plot-solution", str(instance_file), str(result), "-o", str(out)],
             "gather": ["gather", str(instance_file), "-o", str(out)]}[command]
     assert main(argv) == 2
     assert "unknown image type" in _one_error_line(capsys, str(out))
