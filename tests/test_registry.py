@@ -201,7 +201,7 @@ class _Options(BaseSolver):
         self.depth = depth
 
     def _solve(self, problem, *, time_limit_s, seed):  # pragma: no cover - never solved
-        raise NotImplementedError
+        raise AssertionError("this solver only carries options; the clone tests never solve")
 
 
 def test_clone_copies_options_deeply():
