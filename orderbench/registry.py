@@ -121,7 +121,7 @@ def is_file_spec(name: str) -> bool:
 
 
 def builtin_entries() -> list[SolverEntry]:
-    from solvers import BUILTIN_SOLVERS
+    from orderbench.solvers import BUILTIN_SOLVERS
 
     return [SolverEntry(name, target, "built-in") for name, targets in BUILTIN_SOLVERS.items()
             for target in targets]

@@ -30,7 +30,41 @@ class Status(str, Enum):
 
     @property
     def has_solution(self) -> bool:
+        """A verified solution comes with it: ``optimal`` or ``feasible``."""
         return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+    @property
+    def is_solved(self) -> bool:
+        """The solver answered the question: a solution, or a proof that none exists."""
+        return self in (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE)
+
+    @property
+    def is_proven(self) -> bool:
+        """The answer is proven: an optimum, or infeasibility."""
+        return self in (Status.OPTIMAL, Status.INFEASIBLE)
+
+    @property
+    def is_failure(self) -> bool:
+        """Something went wrong that is not a time-out: ``error`` or ``invalid``."""
+        return self in (Status.ERROR, Status.INVALID)
+
+    @property
+    def bound_is_trusted(self) -> bool:
+        """A bound reported with this status passed the verification gate.
+
+        ``invalid`` records are excluded (their bound may be why they are invalid); ``error``
+        records carry none.
+        """
+        return self in (Status.OPTIMAL, Status.FEASIBLE, Status.TIMEOUT)
+
+    @classmethod
+    def members_where(cls, predicate: str) -> tuple[str, ...]:
+        """The values of the statuses with a property, for pandas ``isin`` filters.
+
+        >>> Status.members_where("is_proven")
+        ('optimal', 'infeasible')
+        """
+        return tuple(s.value for s in cls if getattr(s, predicate))
 
 
 Meeting = tuple[int, int]

@@ -21,22 +21,22 @@ def _register(name: str, target: str) -> None:
 
 # Problem B (SPEC 3): solvers/propagation/.
 for _name, _target in (
-    ("milp", "solvers.propagation.milp:PropagationMILP"),
-    ("exact-dp", "solvers.propagation.exact_dp:PropagationExactDP"),
-    ("gtsp", "solvers.propagation.gtsp:PropagationGTSP"),
-    ("greedy", "solvers.propagation.greedy:PropagationGreedy"),
-    ("greedy-lookahead", "solvers.propagation.greedy:PropagationGreedyLookahead"),
-    ("local-search", "solvers.propagation.local_search:PropagationLocalSearch"),
+    ("milp", "orderbench.solvers.propagation.milp:PropagationMILP"),
+    ("exact-dp", "orderbench.solvers.propagation.exact_dp:PropagationExactDP"),
+    ("gtsp", "orderbench.solvers.propagation.gtsp:PropagationGTSP"),
+    ("greedy", "orderbench.solvers.propagation.greedy:PropagationGreedy"),
+    ("greedy-lookahead", "orderbench.solvers.propagation.greedy:PropagationGreedyLookahead"),
+    ("local-search", "orderbench.solvers.propagation.local_search:PropagationLocalSearch"),
 ):
     _register(_name, _target)
 
 # Problem A (SPEC 2): solvers/no_propagation/, on the TSP core in solvers/tsp/.
 for _name, _target in (
-    ("milp", "solvers.no_propagation.milp:MilpSolver"),
-    ("ortools", "solvers.no_propagation.routing:OrToolsSolver"),
-    ("greedy", "solvers.no_propagation.greedy:NearestNeighbourSolver"),
-    ("cheapest-insertion", "solvers.no_propagation.greedy:CheapestInsertionSolver"),
-    ("local-search", "solvers.no_propagation.local_search:LocalSearchSolver"),
-    ("held-karp", "solvers.no_propagation.held_karp:HeldKarpSolver"),
+    ("milp", "orderbench.solvers.no_propagation.milp:MilpSolver"),
+    ("ortools", "orderbench.solvers.no_propagation.routing:OrToolsSolver"),
+    ("greedy", "orderbench.solvers.no_propagation.greedy:NearestNeighbourSolver"),
+    ("cheapest-insertion", "orderbench.solvers.no_propagation.greedy:CheapestInsertionSolver"),
+    ("local-search", "orderbench.solvers.no_propagation.local_search:LocalSearchSolver"),
+    ("held-karp", "orderbench.solvers.no_propagation.held_karp:HeldKarpSolver"),
 ):
     _register(_name, _target)

@@ -75,7 +75,7 @@ def fake_plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def test_builtins_are_entries_of_solvers_package():
     """Every BUILTIN_SOLVERS target is a built-in entry (possibly none yet)."""
-    from solvers import BUILTIN_SOLVERS
+    from orderbench.solvers import BUILTIN_SOLVERS
 
     entries = builtin_entries()
     assert len(entries) == sum(len(v) for v in BUILTIN_SOLVERS.values())

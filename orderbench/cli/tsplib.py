@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int | None:
-    from solvers.tsp.tsplib import read_optima
+    from orderbench.solvers.tsp.tsplib import read_optima
 
     if optima_arg is not None:
         table = read_optima(optima_arg)
@@ -51,8 +51,8 @@ def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int
 def cmd_tsplib(args: argparse.Namespace) -> int:
     from orderbench.cli.solving import parse_options
     from orderbench.registry import find_solver_class
-    from solvers.tsp.tours import is_permutation, tour_length
-    from solvers.tsp.tsplib import read_tsplib
+    from orderbench.solvers.tsp.tours import is_permutation, tour_length
+    from orderbench.solvers.tsp.tsplib import read_tsplib
 
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")

@@ -1,7 +1,7 @@
 """Problem A solvers (SPEC 2): agent 0 meets every agent, a shortest open TSP path from 0.
 
 Every solver here is a thin :class:`~orderbench.solver_api.BaseSolver` over the TSP core
-(:mod:`solvers.tsp`): it passes the problem's symmetric distance matrix with the fixed start
+(:mod:`orderbench.solvers.tsp`): it passes the problem's symmetric distance matrix with the fixed start
 0 (the open path; equivalent to the closed tour on ``cost_matrix``, whose ``c_i0 = 0``) and
 turns the core's answer into a :class:`~orderbench.solution.SolverResult`.  The same classes
 solve closed tours on a plain matrix through :meth:`TspCoreSolver.solve_matrix`, which the

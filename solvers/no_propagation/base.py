@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from orderbench.problems import NoPropagationProblem, ProblemKind
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.tsp.tours import TspResult
 
 NO_PROPAGATION = frozenset({str(ProblemKind.NO_PROPAGATION)})
 

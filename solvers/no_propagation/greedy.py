@@ -6,9 +6,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
-from solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
-from solvers.tsp.construct import cheapest_insertion, nearest_neighbour
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
+from orderbench.solvers.tsp.construct import cheapest_insertion, nearest_neighbour
+from orderbench.solvers.tsp.tours import TspResult
 
 
 class NearestNeighbourSolver(TspCoreSolver):

@@ -7,9 +7,9 @@ from numpy.typing import NDArray
 
 from orderbench.errors import InstanceTooLargeError
 from orderbench.solver_api import SolverTags
-from solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
-from solvers.tsp.held_karp import MAX_HELD_KARP_N, held_karp
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
+from orderbench.solvers.tsp.held_karp import MAX_HELD_KARP_N, held_karp
+from orderbench.solvers.tsp.tours import TspResult
 
 
 class HeldKarpSolver(TspCoreSolver):

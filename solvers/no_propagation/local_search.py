@@ -6,13 +6,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
-from solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, rng_from_seed
-from solvers.tsp.local_search import iterated_local_search
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, rng_from_seed
+from orderbench.solvers.tsp.local_search import iterated_local_search
+from orderbench.solvers.tsp.tours import TspResult
 
 
 class LocalSearchSolver(TspCoreSolver):
-    """Iterated local search (see :mod:`solvers.tsp.local_search`), anytime.
+    """Iterated local search (see :mod:`orderbench.solvers.tsp.local_search`), anytime.
 
     Parameters
     ----------

@@ -6,15 +6,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
-from solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, rng_from_seed
-from solvers.tsp.milp import BACKENDS, highs_available, solve_tsp_milp
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, rng_from_seed
+from orderbench.solvers.tsp.milp import BACKENDS, highs_available, solve_tsp_milp
+from orderbench.solvers.tsp.tours import TspResult
 
 
 class MilpSolver(TspCoreSolver):
     """Proves optimality by LP cutting planes, reduced-cost fixing and MILP branching.
 
-    See :mod:`solvers.tsp.milp` for the algorithm.  On timeout the best tour found is
+    See :mod:`orderbench.solvers.tsp.milp` for the algorithm.  On timeout the best tour found is
     returned as ``feasible`` with the proven lower bound.
 
     Parameters

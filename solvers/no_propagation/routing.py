@@ -6,16 +6,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
-from solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
-from solvers.tsp.routing import solve_tsp_routing
-from solvers.tsp.tours import TspResult
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
+from orderbench.solvers.tsp.routing import solve_tsp_routing
+from orderbench.solvers.tsp.tours import TspResult
 
 
 class OrToolsSolver(TspCoreSolver):
     """OR-Tools' routing solver; the open path ends at a free dummy end node.
 
     Costs are scaled to integers with a whole-path rounding error below 5e-8 relative
-    (bound derived in :mod:`solvers.tsp.routing`); the reported cost is the verifier's.
+    (bound derived in :mod:`orderbench.solvers.tsp.routing`); the reported cost is the verifier's.
     OR-Tools' search has no seed: ``seed`` is accepted and recorded but does not change
     the search, and results depend on how far the search gets in the time limit.
 

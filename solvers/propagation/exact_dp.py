@@ -43,8 +43,8 @@ import numpy as np
 from orderbench.errors import InstanceTooLargeError
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import Deadline, MeetingArrays, sequence_cost
-from solvers.propagation.local_search import PropagationLocalSearch
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays, sequence_cost
+from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
 log = logging.getLogger(__name__)
 

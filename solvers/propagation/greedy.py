@@ -22,8 +22,8 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
-from solvers.propagation.layered import best_informers
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
+from orderbench.solvers.propagation.layered import best_informers
 
 
 @numba.njit(cache=True)

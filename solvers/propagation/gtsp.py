@@ -41,9 +41,9 @@ from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import Deadline, MeetingArrays, Sequence, is_valid_sequence
-from solvers.propagation.greedy import greedy_sequence
-from solvers.propagation.layered import best_informers
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, is_valid_sequence
+from orderbench.solvers.propagation.greedy import greedy_sequence
+from orderbench.solvers.propagation.layered import best_informers
 
 log = logging.getLogger(__name__)
 

@@ -25,7 +25,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from solvers.propagation.common import MeetingArrays, Sequence
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence
 
 
 @numba.njit(cache=True)

@@ -43,9 +43,9 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
-from solvers.propagation.greedy import greedy_sequence
-from solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
+from orderbench.solvers.propagation.greedy import greedy_sequence
+from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
 
 #: Relative improvement a move must bring to be accepted (guards against float ties).
 IMPROVEMENT_TOL_REL = 1e-12

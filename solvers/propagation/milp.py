@@ -110,9 +110,9 @@ import pulp
 
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
-from solvers.propagation.greedy import greedy_sequence
-from solvers.propagation.local_search import PropagationLocalSearch
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
+from orderbench.solvers.propagation.greedy import greedy_sequence
+from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
 log = logging.getLogger(__name__)
 

@@ -11,7 +11,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
+from orderbench.solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
 
 
 @nb.njit("int64[:](float64[:, ::1], int64)", cache=True, nogil=True)

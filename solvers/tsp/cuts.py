@@ -107,7 +107,7 @@ def separate_blossoms(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
     1 leaving a handle.  A handle with an odd number (>= 3) of disjoint teeth whose
     inequality is violated gives a cut.
     """
-    from solvers.tsp.separation import components
+    from orderbench.solvers.tsp.separation import components
 
     frac = (x > tol) & (x < 1 - tol)
     if not frac.any():

@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
+from orderbench.solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
 
 #: 2^15 * 16 float64 states = 4 MiB; n = 20 would need 160 MiB and minutes.
 MAX_HELD_KARP_N = 16

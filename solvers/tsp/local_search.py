@@ -7,7 +7,7 @@ searched between a node and its ``neighbours`` nearest nodes, and nodes whose su
 did not change are skipped ("don't-look bits", a FIFO queue of active nodes).  The outer
 loop is an iterated local search: a segment-local double-bridge kick (swap two adjacent
 short segments), local search from the kicked nodes, and acceptance unless the tour got
-longer.  Open paths run on the dummy-node matrix of :mod:`solvers.tsp.tours`.
+longer.  Open paths run on the dummy-node matrix of :mod:`orderbench.solvers.tsp.tours`.
 
 Why numba: the inner loops are branchy scalar code (neighbour scans, early exits, array
 reversals) that numpy cannot vectorise.  Measured on 1000 uniform points (open path, shared
@@ -32,9 +32,9 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from solvers.tsp.construct import _nearest_neighbour
-from solvers.tsp.held_karp import held_karp
-from solvers.tsp.tours import (
+from orderbench.solvers.tsp.construct import _nearest_neighbour
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.tours import (
     TspResult,
     check_distance_matrix,
     check_start,

@@ -3,7 +3,7 @@
 The formulation has one variable ``x_e in {0, 1}`` per undirected edge, degree constraints
 ``x(delta(v)) = 2`` and subtour-elimination constraints ``x(delta(S)) >= 2`` added lazily
 (Dantzig, Fulkerson and Johnson).  An open path from a fixed start is the closed tour on
-the dummy-node matrix of :mod:`solvers.tsp.tours` with the edge (dummy, start) forced.
+the dummy-node matrix of :mod:`orderbench.solvers.tsp.tours` with the edge (dummy, start) forced.
 
 The algorithm, in the order it runs:
 
@@ -12,7 +12,7 @@ The algorithm, in the order it runs:
 2. **Cutting planes on the LP relaxation** over a sparse edge set (nearest neighbours and the
    incumbent's edges): solve the LP (HiGHS dual simplex through ``scipy.optimize.linprog``),
    separate violated subtour constraints (components on the support graph, Stoer-Wagner
-   phase cuts on fractional points, :mod:`solvers.tsp.separation`), add them to a pool that is
+   phase cuts on fractional points, :mod:`orderbench.solvers.tsp.separation`), add them to a pool that is
    never emptied, and re-solve; when no cut is violated, price every edge of the complete
    graph with the LP duals and add those with negative reduced cost (column generation).
 3. **Bound and fixing.** For any duals (``pi`` free on degree rows, ``y >= 0`` on cuts) the
@@ -52,15 +52,15 @@ from numpy.typing import NDArray
 from scipy.optimize import linprog
 from scipy.sparse import csr_matrix
 
-from solvers.tsp.cuts import CutPool, separate_blossoms
-from solvers.tsp.local_search import iterated_local_search, neighbour_lists
-from solvers.tsp.separation import (
+from orderbench.solvers.tsp.cuts import CutPool, separate_blossoms
+from orderbench.solvers.tsp.local_search import iterated_local_search, neighbour_lists
+from orderbench.solvers.tsp.separation import (
     components,
     min_cut_seconds,
     normalise,
     separate_fractional,
 )
-from solvers.tsp.tours import (
+from orderbench.solvers.tsp.tours import (
     TspResult,
     check_distance_matrix,
     check_start,

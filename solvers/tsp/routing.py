@@ -21,8 +21,8 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from solvers.tsp.construct import nearest_neighbour
-from solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
+from orderbench.solvers.tsp.construct import nearest_neighbour
+from orderbench.solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
 
 #: Integer units per largest distance, per node (see the module docstring for the bound).
 ROUNDING_UNITS = 1e7

@@ -138,7 +138,7 @@ class PublishedOptimum:
 
 
 def read_optima(path: str | Path) -> dict[str, PublishedOptimum]:
-    """Read ``name,optimal_tour_length,...`` rows (the table in ``shared/tsplib``).
+    """Read ``name,optimal_tour_length,...`` rows (the table in ``instances/tsplib``).
 
     Raises
     ------

@@ -12,10 +12,7 @@ from orderbench.generate import generate
 from orderbench.instance_io import write_instance
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-TSPLIB_DIR = REPO_ROOT.parent / "shared" / "tsplib"
-needs_tsplib = pytest.mark.skipif(
-    not (TSPLIB_DIR / "eil51.tsp").is_file(),
-    reason=f"TSPLIB sample not found at {TSPLIB_DIR} (the shared/ folder next to the clone)")
+TSPLIB_DIR = REPO_ROOT / "instances" / "tsplib"
 
 SQUARE = ("NAME : square\nTYPE : TSP\nDIMENSION : 4\nEDGE_WEIGHT_TYPE : EUC_2D\n"
           "NODE_COORD_SECTION\n1 0 0\n2 10 0\n3 10 10\n4 0 10\nEOF\n")
@@ -28,16 +25,14 @@ def square(tmp_path):
     return p
 
 
-@needs_tsplib
 def test_tsplib_json_reports_the_published_optimum_and_zero_gap(capsys):
-    """milp on eil51: optimal, length 426 = optimum from shared optima.csv, gap 0."""
+    """milp on eil51: optimal, length 426 = optimum from the shipped optima.csv, gap 0."""
     assert main(["tsplib", str(TSPLIB_DIR / "eil51.tsp"), "--solver", "milp", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec["status"] == "optimal" and rec["length"] == 426 == rec["optimum"]
     assert rec["gap"] == 0.0 and sorted(rec["tour"]) == list(range(51))
 
 
-@needs_tsplib
 def test_tsplib_human_summary(capsys):
     """Without --json: one line with length, optimum and gap."""
     assert main(["tsplib", str(TSPLIB_DIR / "berlin52.tsp"), "--solver", "local-search",

@@ -32,7 +32,7 @@ def run(inst, name, seed=0, time_limit_s=None, **options):
 def test_registered_for_no_propagation(name):
     """Each name resolves to this package's class for problem A."""
     _, cls = find_solver_class(name, KIND)
-    assert cls.__module__.startswith("solvers.no_propagation.")
+    assert cls.__module__.startswith("orderbench.solvers.no_propagation.")
     assert cls.name == name
 
 

@@ -13,10 +13,10 @@ from orderbench.brute_force import brute_force
 from orderbench.errors import InstanceTooLargeError
 from orderbench.generate import generate
 from orderbench.problems import make_problem
-from solvers.propagation.common import MeetingArrays
-from solvers.propagation.exact_dp import PropagationExactDP, table_bytes
-from solvers.propagation.layered import best_informers
-from solvers.propagation.milp import PropagationMILP, _cbc_bound
+from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.exact_dp import PropagationExactDP, table_bytes
+from orderbench.solvers.propagation.layered import best_informers
+from orderbench.solvers.propagation.milp import PropagationMILP, _cbc_bound
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import solve_b
 
@@ -179,7 +179,7 @@ def test_bound_reduction_keeps_every_optimal_meeting_and_arc(family):
     """reduce_by_bound with the optimum as bound keeps the optimal sequence and drops others."""
     from itertools import pairwise
 
-    from solvers.propagation.milp import reduce_by_bound
+    from orderbench.solvers.propagation.milp import reduce_by_bound
 
     inst = small_instance(family, 6, seed=21)
     truth = brute_force(inst, "propagation")
@@ -222,7 +222,7 @@ def test_milp_layered_without_bound_reduction_matches_exact_dp(family):
 
 def test_layer_bounds_are_valid_for_the_optimum():
     """Prefix + suffix walk bounds never exceed the optimum at its own steps."""
-    from solvers.propagation.milp import layer_bounds, reduce_by_bound
+    from orderbench.solvers.propagation.milp import layer_bounds, reduce_by_bound
 
     inst = small_instance("uniform", 6, seed=5)
     truth = brute_force(inst, "propagation")

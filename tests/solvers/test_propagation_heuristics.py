@@ -15,9 +15,9 @@ from orderbench.instance_io import write_instance
 from orderbench.problems import make_problem
 from orderbench.registry import find_solver_class
 from orderbench.solve import solve
-from solvers.propagation.common import MeetingArrays
-from solvers.propagation.layered import best_informers, repair_order
-from solvers.propagation.local_search import double_bridge
+from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.layered import best_informers, repair_order
+from orderbench.solvers.propagation.local_search import double_bridge
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import (
     ALL_SOLVERS,
@@ -55,10 +55,10 @@ def test_heuristics_never_below_optimum_and_local_search_finds_it(family):
 
 
 def test_registry_resolves_every_name_to_the_propagation_class():
-    """Each of the six names finds the class in solvers.propagation for problem B."""
+    """Each of the six names finds the class in orderbench.solvers.propagation for problem B."""
     for name in ALL_SOLVERS:
         _, cls = find_solver_class(name, "propagation")
-        assert cls.__module__.startswith("solvers.propagation."), (name, cls)
+        assert cls.__module__.startswith("orderbench.solvers.propagation."), (name, cls)
         assert "propagation" in cls.tags.problems and cls.name == name
 
 
@@ -155,7 +155,7 @@ def test_cli_solve_reaches_each_solver(name, tmp_path, capsys):
 
 def test_reinsertion_engine_keeps_informers_valid():
     """The large-n engine (forced on small instances) returns verified, improved sequences."""
-    from solvers.propagation.local_search import PropagationLocalSearch
+    from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
     forced = PropagationLocalSearch(exact_scoring_max_n=1)
     for inst in (partly_parallel_instance(), only_via_relay_instance(), generate("clustered", 40, 2)):

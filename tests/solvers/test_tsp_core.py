@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers.tsp.construct import cheapest_insertion, nearest_neighbour
-from solvers.tsp.held_karp import MAX_HELD_KARP_N, held_karp
-from solvers.tsp.local_search import neighbour_lists
-from solvers.tsp.tours import (
+from orderbench.solvers.tsp.construct import cheapest_insertion, nearest_neighbour
+from orderbench.solvers.tsp.held_karp import MAX_HELD_KARP_N, held_karp
+from orderbench.solvers.tsp.local_search import neighbour_lists
+from orderbench.solvers.tsp.tours import (
     check_distance_matrix,
     dummy_matrix,
     dummy_penalty,

@@ -7,9 +7,9 @@ import time
 import numpy as np
 import pytest
 
-from solvers.tsp.held_karp import held_karp
-from solvers.tsp.local_search import iterated_local_search
-from solvers.tsp.tours import dummy_matrix, dummy_penalty, is_permutation, path_length
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.local_search import iterated_local_search
+from orderbench.solvers.tsp.tours import dummy_matrix, dummy_penalty, is_permutation, path_length
 from tests.solvers._tsp_helpers import euclidean
 
 
@@ -27,7 +27,7 @@ def test_ils_finds_the_optimum_of_small_instances(n, seed, start):
 
 def test_ils_improves_on_its_start_and_keeps_the_start_node():
     """On 300 points the result is a path from the start, shorter than nearest neighbour."""
-    from solvers.tsp.construct import nearest_neighbour
+    from orderbench.solvers.tsp.construct import nearest_neighbour
 
     d = euclidean(300, 5)
     res = iterated_local_search(d, 17, time_limit_s=30, rng=np.random.default_rng(0),

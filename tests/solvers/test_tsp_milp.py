@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from solvers.tsp.held_karp import held_karp
-from solvers.tsp.milp import highs_available, solve_tsp_milp
-from solvers.tsp.separation import _phase_cuts, separate_fractional
-from solvers.tsp.tours import is_permutation
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.milp import highs_available, solve_tsp_milp
+from orderbench.solvers.tsp.separation import _phase_cuts, separate_fractional
+from orderbench.solvers.tsp.tours import is_permutation
 from tests.solvers._tsp_helpers import euclidean
 
 BACKENDS = ["cbc"] + (["highs"] if highs_available() else [])
@@ -93,7 +93,7 @@ def test_separate_fractional_reports_components_and_only_violated_cuts():
 
 def test_cut_pool_dual_term_matches_each_cuts_coefficients():
     """The dense dual term equals sum_k lam_k a_k(ij) computed cut by cut, for every pair."""
-    from solvers.tsp.cuts import Blossom, CutPool
+    from orderbench.solvers.tsp.cuts import Blossom, CutPool
 
     rng = np.random.default_rng(0)
     m = 9
@@ -110,8 +110,8 @@ def test_cut_pool_dual_term_matches_each_cuts_coefficients():
 
 def test_separated_cuts_are_valid_for_the_optimal_tour():
     """Every subtour and blossom cut the MILP generates holds at a known optimal tour."""
-    import solvers.tsp.milp as milp_module
-    from solvers.tsp.cuts import CutPool
+    import orderbench.solvers.tsp.milp as milp_module
+    from orderbench.solvers.tsp.cuts import CutPool
 
     d = euclidean(70, 21)
     pools: list[CutPool] = []
@@ -139,7 +139,7 @@ def test_milp_is_never_beaten_by_a_long_local_search(seed):
     """Proven optima and raw Lagrangian bounds never exceed the best tour ILS finds."""
     from orderbench.generate import generate
     from orderbench.problems import make_problem
-    from solvers.tsp.local_search import iterated_local_search
+    from orderbench.solvers.tsp.local_search import iterated_local_search
 
     d = np.array(make_problem(generate("uniform", 80, seed), "no-propagation").distance_matrix)
     res = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(seed),

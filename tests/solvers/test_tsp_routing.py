@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers.tsp.held_karp import held_karp
-from solvers.tsp.routing import ROUNDING_UNITS, integer_costs, solve_tsp_routing
-from solvers.tsp.tours import is_permutation, path_length
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.routing import ROUNDING_UNITS, integer_costs, solve_tsp_routing
+from orderbench.solvers.tsp.tours import is_permutation, path_length
 from tests.solvers._tsp_helpers import euclidean
 
 

@@ -2,27 +2,39 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from solvers.tsp.local_search import iterated_local_search
-from solvers.tsp.milp import solve_tsp_milp
-from solvers.tsp.tours import is_permutation, tour_length
-from solvers.tsp.tsplib import TsplibFileError, euc_2d_matrix, read_optima, read_tsplib
+from orderbench.solvers.tsp.local_search import iterated_local_search
+from orderbench.solvers.tsp.milp import solve_tsp_milp
+from orderbench.solvers.tsp.tours import is_permutation, tour_length
+from orderbench.solvers.tsp.tsplib import TsplibFileError, euc_2d_matrix, read_optima, read_tsplib
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-TSPLIB_DIR = REPO_ROOT.parent / "shared" / "tsplib"
-needs_tsplib = pytest.mark.skipif(
-    not (TSPLIB_DIR / "optima.csv").is_file(),
-    reason=f"TSPLIB sample not found at {TSPLIB_DIR} (the shared/ folder next to the clone)")
+TSPLIB_DIR = REPO_ROOT / "instances" / "tsplib"
+
+
+#: The instances the tests prove on every run; the larger ones (200 to 1002 cities) are
+#: measured by the benchmark scripts, where a proof may take minutes.
+TESTED_MAX_CITIES = 130
 
 
 def _optima() -> list[tuple[str, int]]:
-    if not (TSPLIB_DIR / "optima.csv").is_file():
-        return []
-    return sorted((k, v.length) for k, v in read_optima(TSPLIB_DIR / "optima.csv").items())
+    """(name, published optimum) of the shipped TSPLIB instances with at most 130 cities."""
+    optima = read_optima(TSPLIB_DIR / "optima.csv")
+    return sorted((k, v.length) for k, v in optima.items()
+                  if int(re.sub(r"\D", "", k)) <= TESTED_MAX_CITIES)
+
+
+def test_the_shipped_sample_is_complete():
+    """Every instance of optima.csv is shipped, and the tested subset is the six small ones."""
+    optima = read_optima(TSPLIB_DIR / "optima.csv")
+    assert len(optima) == 12 and all((TSPLIB_DIR / f"{k}.tsp").is_file() for k in optima)
+    assert [k for k, _ in _optima()] == sorted(
+        ["eil51", "berlin52", "st70", "eil76", "kroA100", "ch130"])
 
 
 def test_euc_2d_rounds_to_nearest_integer():
@@ -87,7 +99,6 @@ def test_read_optima_rejects_a_file_without_the_columns(tmp_path, text):
         read_optima(p)
 
 
-@needs_tsplib
 @pytest.mark.parametrize("name, optimum", _optima())
 def test_published_optimal_tour_has_the_published_length(name, optimum):
     """Our EUC_2D distances give each .opt.tour exactly its published length."""
@@ -100,7 +111,6 @@ def test_published_optimal_tour_has_the_published_length(name, optimum):
     assert tour_length(d, tour) == optimum
 
 
-@needs_tsplib
 @pytest.mark.parametrize("name, optimum", _optima())
 def test_milp_reproduces_the_published_optimum(name, optimum):
     """The MILP proves each TSPLIB optimum exactly (integer length, proven)."""
@@ -111,7 +121,6 @@ def test_milp_reproduces_the_published_optimum(name, optimum):
     assert optimum - 1 < res.lower_bound <= optimum
 
 
-@needs_tsplib
 @pytest.mark.parametrize("name, optimum", _optima())
 def test_local_search_is_within_one_percent(name, optimum):
     """1.5 s of ILS gets within 1 % of each published optimum."""
