@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench import instance as instance_module
 from orderbench.instance import Instance
 
 #: Bumped whenever a family's output changes; recorded in every generated file.
@@ -45,9 +46,8 @@ GENERATOR_VERSION = 2
 
 TWO_PI = 2.0 * math.pi
 
-#: Largest instance the generator makes (a 100,000-agent file is about 6 MB; its
-#: all-pairs meeting points would need 160 GB, so nothing larger is solvable here).
-MAX_AGENTS = 100_000
+#: Largest instance the generator makes: the model's own limit, which the reader applies too.
+MAX_AGENTS = instance_module.MAX_AGENTS
 
 
 def _orientations_uniform(rng: np.random.Generator, n: int) -> NDArray[np.float64]:

@@ -128,6 +128,20 @@ def _meeting_inputs(
     return ux, uy, parallel
 
 
+def pair_meeting_inputs(
+    x_i: NDArray[np.float64], theta_i: NDArray[np.float64],
+    x_j: NDArray[np.float64], theta_j: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """``u_ij`` componentwise for m pairs given as rows (``x`` shape (m, 2), ``theta`` (m,)).
+
+    Returns ``(ux, uy, parallel)``; entries of parallel pairs are meaningless (the caller
+    masks them).  Evaluate with the lower agent index as ``i`` to get the bits of
+    :func:`all_meeting_points`.
+    """
+    return _meeting_inputs(x_i[:, 0], x_i[:, 1], theta_i, x_j[:, 0], x_j[:, 1], theta_j,
+                           np.cos(theta_j), np.sin(theta_j))
+
+
 def meeting_point(x_i: ArrayLike, theta_i: float, x_j: ArrayLike, theta_j: float) -> NDArray[np.float64]:
     """The input ``u_ij`` at which agents i and j are at the same place (SPEC 1).
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -12,6 +13,26 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from orderbench import geometry
+
+#: Largest instance accepted anywhere (generator, files, constructor).  A file of 100,000
+#: agents is about 6 MB; its all-pairs meeting points would need 160 GB, so larger is not
+#: solvable here.
+MAX_AGENTS = 100_000
+
+#: Orientations are compared modulo 2 pi with a double-length 2 pi whose absolute error
+#: grows with the number of turns (about 1e-31 rad a turn): up to 1e9 rad (160 million
+#: turns) the reduction stays below 1e-22 rad, far under the 1e-12 rad that decides whether
+#: two agents can meet.  Beyond that the value says nothing about the direction.
+MAX_ABS_ORIENTATION_RAD = 1e9
+
+#: Start positions are bounded so that every meeting point (at most about 1e12 times a
+#: start distance away, see :data:`geometry.ORIENTATION_TOLERANCE_RAD`) and every path
+#: length over up to MAX_AGENTS legs stays finite in float64 with a wide margin.
+MAX_ABS_COORDINATE = 1e100
+
+#: ``conditioning()`` measures every pair up to this n (about 2e8 pairs, ten seconds);
+#: above it the pair measures are ``None`` (not measured) so ``orderbench info`` returns.
+CONDITIONING_MAX_N = 20_000
 
 
 def _readonly(a: NDArray) -> NDArray:
@@ -40,8 +61,9 @@ class Instance:
     Raises
     ------
     ValueError
-        If the arrays have the wrong shape, contain NaN or inf, or n < 1, or the name is
-        empty.
+        If the arrays have the wrong shape, contain NaN or inf or values beyond
+        :data:`MAX_ABS_COORDINATE` / :data:`MAX_ABS_ORIENTATION_RAD`, n < 1 or
+        n > :data:`MAX_AGENTS`, or the name is empty or not valid Unicode.
     TypeError
         If the name is not a string or meta / reference are not dicts.
     """
@@ -53,6 +75,12 @@ class Instance:
     reference: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if isinstance(self.name, str):
+            try:
+                self.name.encode("utf-8")
+            except UnicodeEncodeError:
+                raise ValueError(f"name {self.name!r} is not valid Unicode text "
+                                 "(it holds a lone surrogate)") from None
         try:
             pos = np.asarray(self.positions, dtype=np.float64)
             ori = np.asarray(self.orientations, dtype=np.float64)
@@ -65,10 +93,20 @@ class Instance:
             raise ValueError("an instance needs at least one agent (n >= 1)")
         if pos.shape != (n, 2):
             raise ValueError(f"positions must have shape (n, 2) = ({n}, 2), got {pos.shape}")
+        if n > MAX_AGENTS:
+            raise ValueError(f"n = {n} agents is more than the {MAX_AGENTS} supported")
         if not np.all(np.isfinite(pos)):
             raise ValueError("positions contain NaN or inf")
         if not np.all(np.isfinite(ori)):
             raise ValueError("orientations contain NaN or inf")
+        big = np.flatnonzero(np.abs(pos).max(axis=1) > MAX_ABS_COORDINATE)
+        if big.size:
+            raise ValueError(f"positions row {int(big[0])} is {pos[big[0]].tolist()}: coordinates "
+                             f"must lie within +-{MAX_ABS_COORDINATE:g}")
+        big = np.flatnonzero(np.abs(ori) > MAX_ABS_ORIENTATION_RAD)
+        if big.size:
+            raise ValueError(f"orientations entry {int(big[0])} is {float(ori[big[0]])!r}: "
+                             f"must lie within +-{MAX_ABS_ORIENTATION_RAD:g} rad")
         if not isinstance(self.name, str):
             raise TypeError(f"name must be a string, got {type(self.name).__name__}")
         if not self.name:
@@ -126,10 +164,45 @@ class Instance:
         return geometry.meeting_place(self.positions[i], self.orientations[i], self.meeting_point(i, j))
 
     def cannot_meet_pairs(self) -> list[tuple[int, int]]:
-        """Pairs ``(i, j)``, ``i < j``, that have no meeting point."""
-        iu, ju = np.triu_indices(self.n, k=1)
-        mask = ~self.can_meet[iu, ju]
-        return [(int(i), int(j)) for i, j in zip(iu[mask], ju[mask])]
+        """Pairs ``(i, j)``, ``i < j``, that have no meeting point, in sorted order.
+
+        Found without the all-pairs arrays, in O(n log n + pairs): only agents whose
+        orientations are equal within the tolerance can fail to meet, and those lie next to
+        each other once the orientations are sorted modulo 2 pi.  Each candidate is then
+        decided by the exact orientation gap, as :func:`geometry.all_meeting_points` does.
+        """
+        if "_pairs" in self.__dict__:
+            iu, ju = np.triu_indices(self.n, k=1)
+            mask = ~self.can_meet[iu, ju]
+            return [(int(i), int(j)) for i, j in zip(iu[mask], ju[mask])]
+        return [p for p in self._near_parallel_pairs()
+                if not np.array_equal(self.positions[p[0]], self.positions[p[1]])]
+
+    def _near_parallel_pairs(self) -> list[tuple[int, int]]:
+        """Pairs whose orientation gap (exact, modulo 2 pi) is within the tolerance."""
+        n = self.n
+        if n < 2:
+            return []
+        wrapped = geometry.wrap_angle(self.orientations)
+        order = np.argsort(wrapped, kind="stable")
+        # Append the first agents once more, a full turn up, for pairs across +-pi.
+        angles = np.concatenate([wrapped[order], wrapped[order] + 2.0 * np.pi])
+        agents = np.concatenate([order, order])
+        # wrap_angle is accurate to a few ulps of pi; the slack keeps every true pair.
+        reach = geometry.ORIENTATION_TOLERANCE_RAD + 1e-14
+        found: set[tuple[int, int]] = set()
+        for a in range(n):
+            b = a + 1
+            while b < a + n and angles[b] - angles[a] <= reach:
+                i, j = sorted((int(agents[a]), int(agents[b])))
+                found.add((i, j))
+                b += 1
+        pairs = sorted(found)
+        if not pairs:
+            return []
+        iu, ju = np.array(pairs).T
+        gap = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
+        return [p for p, g in zip(pairs, gap) if g <= geometry.ORIENTATION_TOLERANCE_RAD]
 
     def positions_at(self, u: ArrayLike) -> NDArray[np.float64]:
         """Agent positions for one input (n, 2) or many inputs (m, n, 2)."""
@@ -160,7 +233,10 @@ class Instance:
             ``|u_ij|`` over pairs that can meet) and ``largest_meeting_norm_pair``;
             ``cannot_meet``, the pairs ``(i, j)`` (``i < j``) without a meeting point;
             ``colocated``, the pairs that start at the same place (degenerate: they meet
-            at ``u = 0``).  Values are ``None`` where there is no pair to measure.
+            at ``u = 0``); ``pairs_measured``, False when n > :data:`CONDITIONING_MAX_N`
+            and the all-pairs arrays are not computed: then the largest ``|u_ij|`` is not
+            measured (``None``) and the smallest gap is only reported if it is within the
+            meeting tolerance.  Values are ``None`` where there is no pair to measure.
         """
         n = self.n
         out: dict[str, Any] = {
@@ -174,21 +250,90 @@ class Instance:
         }
         if n < 2:
             return out
-        iu, ju = np.triu_indices(n, k=1)
-        gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
-        norms = np.hypot(self.meeting_points[iu, ju, 0], self.meeting_points[iu, ju, 1])
-        meet = self.can_meet[iu, ju]
-        k = int(np.argmin(gaps))
-        out["smallest_orientation_gap_rad"] = float(gaps[k])
-        out["smallest_orientation_gap_pair"] = [int(iu[k]), int(ju[k])]
-        if meet.any():
-            k = int(np.argmax(np.where(meet, norms, -1.0)))
-            out["largest_meeting_norm"] = float(norms[k])
-            out["largest_meeting_norm_pair"] = [int(iu[k]), int(ju[k])]
-        out["cannot_meet"] = self.cannot_meet_pairs()
-        same = np.all(self.positions[iu] == self.positions[ju], axis=1)
-        out["colocated"] = [(int(i), int(j)) for i, j in zip(iu[same], ju[same])]
+        if n > CONDITIONING_MAX_N and "_pairs" not in self.__dict__:
+            # Too many pairs to measure them all: what needs no pair scan is still exact.
+            near = self._near_parallel_pairs()
+            if near:
+                iu, ju = np.array(near).T
+                gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
+                k = int(np.argmin(gaps))
+                out["smallest_orientation_gap_rad"] = float(gaps[k])
+                out["smallest_orientation_gap_pair"] = [int(iu[k]), int(ju[k])]
+            out["cannot_meet"] = self.cannot_meet_pairs()
+            out["colocated"] = self._colocated_pairs()
+            out["pairs_measured"] = False
+            return out
+        best_gap = (math.inf, None)
+        best_norm = (-1.0, None)
+        cannot: list[tuple[int, int]] = []
+        colocated: list[tuple[int, int]] = []
+        # Row blocks of the upper triangle, so memory stays O(block * n) at any n.
+        for r0 in range(0, n - 1, _CONDITIONING_BLOCK_ROWS):
+            r1 = min(n - 1, r0 + _CONDITIONING_BLOCK_ROWS)
+            iu, ju = _upper_pairs(r0, r1, n)
+            gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
+            k = int(np.argmin(gaps))
+            if gaps[k] < best_gap[0]:
+                best_gap = (float(gaps[k]), [int(iu[k]), int(ju[k])])
+            points, meet = self._pair_points(iu, ju)
+            norms = np.where(meet, np.hypot(points[:, 0], points[:, 1]), -1.0)
+            k = int(np.argmax(norms))
+            if meet[k] and norms[k] > best_norm[0]:
+                best_norm = (float(norms[k]), [int(iu[k]), int(ju[k])])
+            cannot += [(int(i), int(j)) for i, j in zip(iu[~meet], ju[~meet])]
+            same = np.all(self.positions[iu] == self.positions[ju], axis=1)
+            colocated += [(int(i), int(j)) for i, j in zip(iu[same], ju[same])]
+        out["smallest_orientation_gap_rad"], out["smallest_orientation_gap_pair"] = best_gap
+        if best_norm[1] is not None:
+            out["largest_meeting_norm"], out["largest_meeting_norm_pair"] = best_norm
+        out["cannot_meet"] = cannot
+        out["colocated"] = colocated
+        out["pairs_measured"] = True
         return out
+
+    def _colocated_pairs(self) -> list[tuple[int, int]]:
+        """Pairs ``(i, j)``, ``i < j``, with identical start positions (by sorting)."""
+        order = np.lexsort((self.positions[:, 1], self.positions[:, 0]))
+        pos = self.positions[order]
+        same = np.all(pos[1:] == pos[:-1], axis=1)
+        pairs: set[tuple[int, int]] = set()
+        start = 0
+        for k in range(1, self.n + 1):
+            if k == self.n or not same[k - 1]:
+                group = sorted(int(a) for a in order[start:k])
+                pairs.update((a, b) for x, a in enumerate(group) for b in group[x + 1:])
+                start = k
+        return sorted(pairs)
+
+    def _pair_points(self, iu: NDArray[np.intp], ju: NDArray[np.intp]
+                     ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """``u_ij`` and can-meet of the pairs ``(iu[k], ju[k])``, ``iu < ju``.
+
+        Taken from the all-pairs arrays when they are already computed, else evaluated
+        for these pairs only, lower index first, as the all-pairs function does (same bits).
+        """
+        if "_pairs" in self.__dict__:
+            return self.meeting_points[iu, ju], self.can_meet[iu, ju]
+        pos, ori = self.positions, self.orientations
+        ux, uy, parallel = geometry.pair_meeting_inputs(pos[iu], ori[iu], pos[ju], ori[ju])
+        colocated = np.all(pos[iu] == pos[ju], axis=1)
+        meet = ~parallel | colocated
+        points = np.where(parallel[:, None], 0.0, np.stack([ux, uy], axis=1))
+        return points, meet
 
     def __repr__(self) -> str:
         return f"Instance(name={self.name!r}, n={self.n})"
+
+
+#: Rows of the upper triangle per block in :meth:`Instance.conditioning`.
+_CONDITIONING_BLOCK_ROWS = 256
+
+
+def _upper_pairs(r0: int, r1: int, n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The pairs ``(i, j)``, ``r0 <= i < r1``, ``i < j < n``, row by row."""
+    rows = np.arange(r0, r1)
+    counts = n - 1 - rows
+    iu = np.repeat(rows, counts)
+    starts = np.repeat(np.cumsum(counts) - counts, counts)
+    ju = np.arange(iu.size) - starts + np.repeat(rows + 1, counts)
+    return iu, ju

@@ -10,12 +10,17 @@ import hashlib
 import json
 import math
 import os
+import stat
 import uuid
 from pathlib import Path
 from typing import Any
 
 from orderbench.errors import InstanceFileError
-from orderbench.instance import Instance
+from orderbench.instance import MAX_AGENTS, Instance
+
+#: Largest file read: a 100,000-agent instance is about 6 MB; solution and result files
+#: are smaller.  Anything bigger is refused before it is read into memory.
+MAX_FILE_BYTES = 64 * 1024 * 1024
 
 FORMAT = "orderbench.instance"
 VERSION = 1
@@ -53,14 +58,45 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
+    atomic_write_bytes(target, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write bytes so that neither a crash nor a power cut leaves the file half-written.
+
+    The data goes to a temporary file in the same folder, is flushed to disk (``fsync``),
+    then renamed over the target, and the folder is synced so the rename itself is
+    durable: afterwards the file holds either the old bytes or the new ones, never a mix.
+    A symlink at the target is replaced, not followed.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
         with os.fdopen(fd, "wb") as fh:
-            fh.write(text.encode("utf-8"))
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    _fsync_directory(target.parent)
+
+
+def _fsync_directory(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (a no-op where directories cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_instance(instance: Instance, path: str | os.PathLike[str]) -> Path:
@@ -74,25 +110,94 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _load_json(path: Path) -> Any:
+def _read_regular_file(path: Path) -> bytes:
+    """The bytes of a regular file of at most :data:`MAX_FILE_BYTES`.
+
+    Checked before opening: a FIFO would block the open forever and a device such as
+    ``/dev/zero`` never ends, so only regular files (through symlinks) are read.
+    """
+    where = str(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        info = path.stat()
     except FileNotFoundError:
-        raise InstanceFileError(str(path), None, "no such file") from None
-    except IsADirectoryError:
-        raise InstanceFileError(str(path), None, "is a directory, not a file") from None
+        raise InstanceFileError(where, None, "no such file") from None
+    except OSError as exc:
+        raise InstanceFileError(where, None, f"cannot be read ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InstanceFileError(where, None, "is a directory, not a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InstanceFileError(where, None, "is not a regular file (a pipe, socket or device)")
+    if info.st_size > MAX_FILE_BYTES:
+        raise InstanceFileError(where, None, f"is {info.st_size} bytes, more than the "
+                                f"{MAX_FILE_BYTES} bytes an instance or solution file may have")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InstanceFileError(where, None, f"cannot be read ({exc.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:  # grew since the check
+        raise InstanceFileError(where, None, f"is more than {MAX_FILE_BYTES} bytes")
+    return data
+
+
+def _load_json(path: Path) -> Any:
+    data = _read_regular_file(path)
+    try:
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InstanceFileError(str(path), None, "not UTF-8 text") from None
-    except OSError as exc:
-        raise InstanceFileError(str(path), None, f"cannot be read ({exc.strerror})") from None
     try:
         # NaN / Infinity / -Infinity (which Python's json accepts) become markers, so the
         # field check below can name the field and entry that holds them.
-        return json.loads(text, parse_constant=_NonFiniteToken)
+        doc = json.loads(text, parse_constant=_NonFiniteToken, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise InstanceFileError(str(path), None, f"invalid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
         raise InstanceFileError(str(path), None, "invalid JSON (nested too deeply)") from None
+    bad = _unencodable_path(doc, "")
+    if bad is not None:
+        raise InstanceFileError(str(path), bad or None,
+                                "holds text that is not valid Unicode (a lone surrogate escape)")
+    return doc
+
+
+#: Integer literals longer than this are not numbers any field could use (float range ends
+#: at 309 digits); Python refuses to convert more than 4300 digits at all.
+_MAX_INT_DIGITS = 400
+
+
+def _parse_int(literal: str) -> int | _NonFiniteToken:
+    if len(literal.lstrip("-")) > _MAX_INT_DIGITS:
+        return _NonFiniteToken(f"{literal[:12]}... ({len(literal)} digits)")
+    return int(literal)
+
+
+def _unencodable_path(value: Any, where: str) -> str | None:
+    """Dotted path of the first string (key or value) that UTF-8 cannot encode, or None.
+
+    ``json`` turns an escape such as ``"\\ud800"`` into a lone surrogate, which cannot be
+    printed, hashed or stored; the empty path means the top level.
+    """
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return where
+        return None
+    if isinstance(value, dict):
+        for key, item in value.items():
+            inner = f"{where}.{key}" if where else str(key)
+            if _unencodable_path(key, inner) is not None:
+                return where or inner.encode("utf-8", "replace").decode()
+            found = _unencodable_path(item, inner)
+            if found is not None:
+                return found
+    elif isinstance(value, list):
+        for k, item in enumerate(value):
+            found = _unencodable_path(item, f"{where}.{k}" if where else str(k))
+            if found is not None:
+                return found
+    return None
 
 
 class _NonFiniteToken:
@@ -148,6 +253,13 @@ def _parse_orientations(path: Path, raw: Any) -> list[float]:
     return out
 
 
+def _check_size(path: Path, raw: Any) -> None:
+    """Refuse more agents than :data:`MAX_AGENTS` before any array is built."""
+    if isinstance(raw, list) and len(raw) > MAX_AGENTS:
+        raise InstanceFileError(str(path), "orientations", f"has {len(raw)} agents, more than "
+                                f"the {MAX_AGENTS} supported")
+
+
 def _parse_positions(path: Path, raw: Any, n: int) -> list[list[float]]:
     if not isinstance(raw, list):
         raise InstanceFileError(str(path), "positions", f"must be a list of [x, y] pairs, got {type(raw).__name__}")
@@ -178,6 +290,7 @@ def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> I
     for required in ("orientations", "positions"):
         if required not in doc:
             raise InstanceFileError(str(p), required, "is missing")
+    _check_size(p, doc["orientations"])
     orientations = _parse_orientations(p, doc["orientations"])
     positions = _parse_positions(p, doc["positions"], len(orientations))
     name = doc.get("name", p.stem)
@@ -195,8 +308,11 @@ def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> I
             raise InstanceFileError(str(p), bad, "is not a finite number (NaN and Infinity are not JSON)")
     try:
         return Instance.from_arrays(positions, orientations, name=name, meta=meta, reference=reference)
-    except ValueError as exc:  # should be unreachable after the checks above
-        raise InstanceFileError(str(p), None, str(exc)) from None
+    except ValueError as exc:  # magnitudes beyond the model's range; the message names the field
+        text = str(exc)
+        field = next((f for f in ("positions", "orientations", "name") if text.startswith(f)),
+                     None)
+        raise InstanceFileError(str(p), field, text[len(field):].lstrip() if field else text) from None
 
 
 def read_instance(path: str | os.PathLike[str]) -> Instance:

@@ -72,7 +72,7 @@ class NoPropagationProblem:
 
     def unreachable_agents(self) -> list[int]:
         """Agents that can never meet agent 0 (same orientation, other position)."""
-        return [j for j in range(1, self.n) if not self.instance.can_meet[0, j]]
+        return [j for i, j in self.instance.cannot_meet_pairs() if i == 0]
 
     def is_feasible(self) -> bool:
         return not self.unreachable_agents()
@@ -132,9 +132,24 @@ class PropagationProblem:
         return g
 
     def unreachable_agents(self) -> list[int]:
-        """Agents not connected to agent 0 in the can-meet graph."""
-        reach = nx.node_connected_component(self.can_meet_graph(), 0)
-        return [j for j in range(self.n) if j not in reach]
+        """Agents not connected to agent 0 in the can-meet graph.
+
+        Searched on the complement: the pairs that cannot meet are few (near-parallel
+        orientations only) and found without the all-pairs arrays, so this stays O(n + pairs)
+        at any size instead of building a graph of n^2 / 2 edges.
+        """
+        blocked: dict[int, set[int]] = {}
+        for i, j in self.instance.cannot_meet_pairs():
+            blocked.setdefault(i, set()).add(j)
+            blocked.setdefault(j, set()).add(i)
+        unvisited = set(range(1, self.n))
+        frontier = [0]
+        while frontier and unvisited:
+            v = frontier.pop()
+            reached = unvisited - blocked.get(v, set())
+            unvisited -= reached
+            frontier.extend(reached)
+        return sorted(unvisited)
 
     def is_feasible(self) -> bool:
         return not self.unreachable_agents()

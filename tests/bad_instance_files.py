@@ -33,4 +33,16 @@ BAD_FILES = [
     ('{"meta": {"x": NaN}, ' + GOOD + "}", "meta.x", "not a finite number"),
     ('{"reference": {"propagation": {"value": Infinity}}, ' + GOOD + "}",
      "reference.propagation.value", "not a finite number"),
+    # Python refuses to convert integer literals of more than 4300 digits at all.
+    ('{"positions": [[0, 0]], "orientations": [' + "7" * 5000 + "]}", "orientations",
+     "not a finite number"),
+    ('{"meta": {"seed": ' + "9" * 5000 + "}, " + GOOD + "}", "meta.seed", "not a finite number"),
+    # A lone surrogate escape cannot be printed, hashed or stored.
+    ('{"name": "\\ud800", ' + GOOD + "}", "name", "not valid Unicode"),
+    ('{"meta": {"family": ["\\udfff"]}, ' + GOOD + "}", "meta.family.0", "not valid Unicode"),
+    # Magnitudes whose meeting points or angle reduction leave float64's range.
+    ('{"positions": [[0, 0], [1e300, 0]], "orientations": [0.0, 1.0]}', "positions",
+     "must lie within"),
+    ('{"positions": [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]], '
+     '"orientations": [1e308, -1e308, 1e300, 7e307, 3.0]}', "orientations", "must lie within"),
 ]

@@ -119,3 +119,80 @@ def test_repr_and_n():
     inst = generate("uniform", 7, 1)
     assert inst.n == 7
     assert repr(inst) == "Instance(name='uniform-n7-s1', n=7)"
+
+
+def _all_pairs_twin(instance: Instance) -> Instance:
+    """The same agents with the all-pairs arrays computed (the reference path)."""
+    twin = Instance(instance.positions, instance.orientations, name=instance.name)
+    twin.meeting_points  # noqa: B018 - computes and caches the all-pairs arrays
+    return twin
+
+
+@pytest.mark.parametrize("family, n", [("uniform", 9), ("clustered", 12), ("near-parallel", 12),
+                                       ("ring", 10), ("paper", 4), ("near-parallel", 60)])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pair_scans_without_the_all_pairs_arrays_agree(family, n, seed):
+    """Conditioning and cannot-meet pairs found blockwise / by sorting equal the all-pairs ones."""
+    from orderbench.generate import generate
+
+    inst = generate(family, n, seed=seed)
+    twin = _all_pairs_twin(inst)
+    assert inst.cannot_meet_pairs() == twin.cannot_meet_pairs()
+    assert inst.conditioning() == twin.conditioning()
+
+
+def test_parallel_groups_across_plus_minus_pi_are_found():
+    """Orientations equal modulo 2 pi, written as pi and -pi or a turn apart, cannot meet."""
+    ori = [np.pi, -np.pi, 0.5, 0.5 + 2 * np.pi, 0.5 + 1e-13, 3.0, -1.0]
+    pos = [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0], [5, 0]]
+    inst = Instance(pos, ori)
+    assert inst.cannot_meet_pairs() == _all_pairs_twin(inst).cannot_meet_pairs()
+    assert {(0, 1), (2, 3), (2, 4), (3, 4)} <= set(inst.cannot_meet_pairs())
+    assert inst.conditioning() == _all_pairs_twin(inst).conditioning()
+
+
+def test_feasibility_needs_no_all_pairs_arrays():
+    """Both problems decide feasibility from the cannot-meet pairs alone (info at large n)."""
+    from orderbench.problems import make_problem
+
+    ori = [0.0, 0.0, 1.0, 1.0, 2.0]
+    inst = Instance([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]], ori)
+    assert make_problem(inst, "no-propagation").unreachable_agents() == [1]
+    assert make_problem(inst, "propagation").unreachable_agents() == []
+    assert "_pairs" not in inst.__dict__
+    # All three move in formation from different places: nobody ever meets agent 0.
+    inst2 = Instance([[0, 0], [1, 0], [2, 0]], [0.0, 0.0, 0.0])
+    assert make_problem(inst2, "propagation").unreachable_agents() == [1, 2]
+
+
+def test_large_instances_are_described_without_the_pair_arrays(monkeypatch):
+    """Above CONDITIONING_MAX_N, conditioning returns at once with what needs no pair scan."""
+    from orderbench import instance as instance_module
+
+    monkeypatch.setattr(instance_module, "CONDITIONING_MAX_N", 3)
+    inst = Instance([[0, 0], [1, 0], [1, 0], [2, 2], [3, 1]], [0.0, 0.0, 1.0, 2.0, 3.0])
+    c = inst.conditioning()
+    assert c["pairs_measured"] is False and c["largest_meeting_norm"] is None
+    assert c["cannot_meet"] == [(0, 1)] and c["colocated"] == [(1, 2)]
+    assert c["smallest_orientation_gap_rad"] == 0.0
+    assert "_pairs" not in inst.__dict__
+
+
+@pytest.mark.parametrize("positions, orientations, words", [
+    ([[0, 0], [1e101, 0]], [0.0, 1.0], "positions row 1"),
+    ([[0, 0], [1, 0]], [0.0, -2e9], "orientations entry 1"),
+    ([[0, 0], [1, 0]], [0.0, 1.0], None),
+])
+def test_magnitudes_beyond_the_model_are_refused(positions, orientations, words):
+    """Coordinates beyond 1e100 and orientations beyond 1e9 rad are a ValueError naming them."""
+    if words is None:
+        Instance(positions, orientations)
+        return
+    with pytest.raises(ValueError, match=words):
+        Instance(positions, orientations)
+
+
+def test_a_name_with_a_lone_surrogate_is_refused():
+    """A name that cannot be encoded (a lone surrogate) cannot be printed or stored."""
+    with pytest.raises(ValueError, match="not valid Unicode"):
+        Instance([[0, 0]], [0.0], name="\ud800")

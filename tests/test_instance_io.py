@@ -11,6 +11,7 @@ import stat
 import numpy as np
 import pytest
 
+from orderbench import instance_io
 from orderbench.errors import InstanceFileError
 from orderbench.generate import generate
 from orderbench.instance import Instance
@@ -104,6 +105,58 @@ def test_unreadable_paths(tmp_path):
     binary.write_bytes(b"\xff\xfe\x00\x01")
     with pytest.raises(InstanceFileError, match="not UTF-8"):
         read_instance(binary)
+
+
+def test_special_files_are_refused_without_blocking(tmp_path):
+    """A FIFO named x.json and a link to /dev/zero are refused at once, not read forever."""
+    fifo = tmp_path / "x.json"
+    os.mkfifo(fifo)
+    with pytest.raises(InstanceFileError, match="not a regular file"):
+        read_instance(fifo)
+    with pytest.raises(InstanceFileError, match="not a regular file"):
+        read_solution_document(fifo)
+    zero = tmp_path / "zero.json"
+    zero.symlink_to("/dev/zero")
+    with pytest.raises(InstanceFileError, match="not a regular file"):
+        read_instance(zero)
+
+
+def test_oversized_file_is_refused_before_reading(tmp_path, monkeypatch):
+    """A file over the size cap is refused from its size alone."""
+    monkeypatch.setattr(instance_io, "MAX_FILE_BYTES", 100)
+    big = tmp_path / "big.json"
+    big.write_text("{" + " " * 200 + "}")
+    with pytest.raises(InstanceFileError, match="more than the 100 bytes"):
+        read_instance(big)
+
+
+def test_more_agents_than_supported_is_a_field_error(tmp_path, monkeypatch):
+    """n above MAX_AGENTS names the field before any array is built (info used to crash)."""
+    monkeypatch.setattr(instance_io, "MAX_AGENTS", 3)
+    p = tmp_path / "many.json"
+    p.write_text('{"positions": [[0,0],[1,0],[2,0],[3,0]], "orientations": [0,1,2,3]}')
+    with pytest.raises(InstanceFileError, match="field 'orientations': has 4 agents, more than"):
+        read_instance(p)
+
+
+def test_writes_are_synced_to_disk(tmp_path, monkeypatch):
+    """The data is fsync'ed before the rename and the folder after it."""
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(instance_io.os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd)))
+    instance_io.atomic_write_text(tmp_path / "a.json", "{}\n")
+    assert len(synced) == 2 and (tmp_path / "a.json").read_text() == "{}\n"
+
+
+def test_a_symlink_at_the_target_is_replaced_not_followed(tmp_path):
+    """Writing over a planted symlink leaves the file it pointed to untouched."""
+    outside = tmp_path / "outside.txt"
+    outside.write_text("keep")
+    link = tmp_path / "out" / "a.json"
+    link.parent.mkdir()
+    link.symlink_to(outside)
+    instance_io.atomic_write_text(link, "new")
+    assert outside.read_text() == "keep" and not link.is_symlink() and link.read_text() == "new"
 
 
 def test_instance_from_dict_in_memory():

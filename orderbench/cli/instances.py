@@ -196,6 +196,8 @@ def _pair_list(pairs: list[list[int]], shown: int = 10) -> str:
 
 
 def _format_summary(s: dict[str, Any]) -> str:
+    from orderbench.instance import CONDITIONING_MAX_N
+
     c = s["conditioning"]
     meta = s["meta"]
     lines = [f"{s['name']}  ({s['file']})"]
@@ -212,8 +214,13 @@ def _format_summary(s: dict[str, Any]) -> str:
     rows.append(("smallest orientation gap",
                  "-" if gap is None else f"{gap:.6g} rad{_pair(c['smallest_orientation_gap_pair'])}"))
     norm = c["largest_meeting_norm"]
-    rows.append(("largest |u_ij|",
-                 "-" if norm is None else f"{norm:.6g}{_pair(c['largest_meeting_norm_pair'])}"))
+    if not c.get("pairs_measured", True):
+        rows[-1] = ("smallest orientation gap", rows[-1][1] if gap is not None
+                    else f"not measured (n > {CONDITIONING_MAX_N}; no pair within the tolerance)")
+        rows.append(("largest |u_ij|", f"not measured (n > {CONDITIONING_MAX_N} agents)"))
+    else:
+        rows.append(("largest |u_ij|",
+                     "-" if norm is None else f"{norm:.6g}{_pair(c['largest_meeting_norm_pair'])}"))
     rows.append(("pairs that cannot meet", _pair_list(c["cannot_meet"])))
     if c["colocated"]:
         rows.append(("co-located pairs", _pair_list(c["colocated"]) + " (degenerate: meet at u = 0)"))
