@@ -17,8 +17,8 @@ Columns: median wall-clock seconds over the seeds (whole ``gather`` call: r0, mo
 solve, exact radius at the returned input), iterations, mean r / r0, and the largest
 relative difference in r between the two methods.
 
-Run: ``.venv/bin/python benchmarks/bench_gathering.py`` (writes
-results/benchmarks/gathering.md and prints it).
+Run: ``.venv/bin/python benchmarks/bench_gathering.py`` (prints the table and writes it to a new file in results/benchmarks/runs/;
+``--replace`` regenerates the shipped results/benchmarks/gathering.md).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ import numpy as np
 from orderbench.generate import generate
 from orderbench.systems.enclosing_circle import smallest_enclosing_circle
 from orderbench.systems.gathering import build_socp, gather
+from _output import add_output_arguments, output_paths, write_table
 
 TARGET_N = 10_000
 TARGET_S = 5.0  # "a few seconds"
@@ -111,12 +112,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10_000, 30_000])
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--out", default="results/benchmarks/gathering.md")
+    add_output_arguments(parser, "gathering.md")
     args = parser.parse_args()
     text = run(args.sizes, args.seeds)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    write_table(output_paths(args), text)
     print(text)
 
 

@@ -12,7 +12,8 @@ minus the solver's own runtime.  The fixed costs of a run (worker start, metadat
 are paid once, not per job, and reported apart.  Throughput runs K busy-loop jobs of 1 s
 each with 1 and with 2 workers (warm-up off: it would only add one busy job to each run).
 
-Run: ``.venv/bin/python benchmarks/bench_harness.py`` (writes results/benchmarks/harness.md).
+Run: ``.venv/bin/python benchmarks/bench_harness.py`` (prints the table and writes it to
+a new file in results/benchmarks/runs/; ``--replace`` regenerates results/benchmarks/harness.md).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
+from _output import add_output_arguments, output_paths, write_table
 
 BOTH = frozenset({"no-propagation", "propagation"})
 
@@ -171,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--busy-jobs", type=int, default=10)
     parser.add_argument("--busy-seconds", type=float, default=1.0)
-    parser.add_argument("--out", default="results/benchmarks/harness.md")
+    add_output_arguments(parser, "harness.md")
     args = parser.parse_args(argv)
     from orderbench.harness.metadata import cpu_model
 
@@ -218,9 +220,7 @@ def main(argv: list[str] | None = None) -> int:
              "| measure | value | target | met |", "|---|---:|---:|---|",
              *(f"| {m} | {v} | {t} | {ok} |" for m, v, t, ok in rows), "", note]
     text = "\n".join(lines) + "\n"
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table(output_paths(args), text)
     print(text)
     return 0 if over_ok and thr_ok else 1
 

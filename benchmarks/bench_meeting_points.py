@@ -10,8 +10,8 @@ near-parallel pairs: the last column is the largest relative difference between 
 (orderbench's formula is checked against 60-digit arithmetic in tests/test_geometry.py, so
 this difference is the textbook formula's error).
 
-Run: ``.venv/bin/python benchmarks/bench_meeting_points.py`` (writes
-results/benchmarks/meeting_points.md and prints it).
+Run: ``.venv/bin/python benchmarks/bench_meeting_points.py`` (prints the table and writes it to a new file in results/benchmarks/runs/;
+``--replace`` regenerates the shipped results/benchmarks/meeting_points.md).
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ import numpy as np
 
 from orderbench.generate import generate
 from orderbench.geometry import all_meeting_points
+from _output import add_output_arguments, output_paths, write_table
 
 TARGET_N = 2000
 TARGET_S = 1.0
-OUT = Path(__file__).resolve().parents[1] / "results" / "benchmarks" / "meeting_points.md"
 
 
 def textbook_meeting_points(positions: np.ndarray, orientations: np.ndarray) -> np.ndarray:
@@ -94,11 +94,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 1000, 2000, 4000])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--out", type=Path, default=OUT)
+    add_output_arguments(parser, "meeting_points.md")
     args = parser.parse_args()
     table = run(args.sizes, args.repeats)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(table, encoding="utf-8")
+    write_table(output_paths(args), table)
     print(table)
 
 

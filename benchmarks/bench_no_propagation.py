@@ -14,11 +14,12 @@ prove an instance, the reference is the best verified tour known (``milp``'s inc
 LKH-3's) and the table says so.  LKH-3 (PyPI ``elkai``, a benchmark-only dependency, extra
 ``bench``) gets problem A's asymmetric cost matrix (``c_i0 = 0``) rounded to integers with
 the largest entry at 10^6 (LKH multiplies costs by its precision 100 in 32-bit ints), one
-run; its tour is then verified in float64.  Results are flushed after every run to
-``results/benchmarks/no_propagation.jsonl`` with instance hashes and the machine data.
+run; its tour is then verified in float64.  Results are flushed after every run to a
+``.jsonl`` file beside the table, with instance hashes and the machine data.
 
 Run: ``.venv/bin/python benchmarks/bench_no_propagation.py [--seeds 5]`` (about 8 min;
-writes results/benchmarks/no_propagation.md and prints it).
+prints the table and writes it to a new file in results/benchmarks/runs/; ``--replace``
+regenerates the shipped results/benchmarks/no_propagation.md and .jsonl).
 """
 
 from __future__ import annotations
@@ -41,9 +42,9 @@ from orderbench.problems import make_problem
 from orderbench.solution import Solution
 from orderbench.solve import solve
 from orderbench.verify import verify
+from _output import add_output_arguments, output_paths, require_modules, write_table
 
 KIND = "no-propagation"
-OUT_DIR = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
 LKH_INTEGER_TOP = 1e6
 
 
@@ -139,9 +140,13 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("--lkh-seeds", type=int, default=3,
                         help="n = 1000 instances compared with LKH-3 (default 3)")
     parser.add_argument("--milp-limit", type=float, default=60.0)
+    add_output_arguments(parser, "no_propagation.md")
     args = parser.parse_args(argv)
+    # LKH-3 is the reference at n = 1000: check for it before minutes of solving.
+    require_modules({"elkai": "elkai>=2.0"})
+    paths = output_paths(args)
     meta = machine()
-    rec = Recorder(OUT_DIR / "no_propagation.jsonl", meta)
+    rec = Recorder(paths.sibling(".jsonl"), meta)
     seeds = list(range(args.seeds))
 
     # Warm-up: imports, numba cache, CBC start-up, OR-Tools.
@@ -183,7 +188,7 @@ def main(argv: list[str] | None = None) -> str:
 
     text = report(meta, seeds, milp, ref200, ls200, ort200, greedy200, ls1000, ort1000,
                   lkh1000, limit_runs, hk, rec.runs)
-    (OUT_DIR / "no_propagation.md").write_text(text)
+    write_table(paths, text)
     print(text)
     return text
 

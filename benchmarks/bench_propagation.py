@@ -11,9 +11,10 @@ Measures, on seeded instances (``orderbench.generate``), with every cost from th
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_propagation.py [--quick] [--out results/benchmarks/propagation.md]
+    .venv/bin/python benchmarks/bench_propagation.py [--quick] [--replace | --out PATH]
 
-The table is printed and written to ``--out``.
+The table is printed and written to a new file in ``results/benchmarks/runs/`` (``--replace``
+regenerates the shipped ``results/benchmarks/propagation.md``; ``--out PATH`` names the file).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import numpy as np
 from orderbench.generate import generate
 from orderbench.solution import SolveRecord
 from orderbench.solve import solve
+from _output import add_output_arguments, output_paths, write_table
 
 HEURISTICS = ("greedy", "greedy-lookahead", "local-search", "gtsp")
 
@@ -134,7 +136,7 @@ def part_large(limit_s: float, families: tuple[str, ...], lines: list[str]) -> N
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer seeds and shorter limits")
-    ap.add_argument("--out", default="results/benchmarks/propagation.md")
+    add_output_arguments(ap, "propagation.md")
     ap.add_argument("--parts", default="1234", help="which parts to run (default 1234)")
     args = ap.parse_args(argv)
     seeds = range(2) if args.quick else range(5)
@@ -162,8 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                   "(opt(A) by held-karp, no-propagation)."), ""]
         lines += [f"- {c}" for c in checks] + [""]
     text = "\n".join(lines)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text, encoding="utf-8")
+    write_table(output_paths(args), text)
     print(text)
     return 0
 

@@ -2,9 +2,10 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/conformance_kit.py [--quick] [--solvers a,b] [--out PATH]
+    .venv/bin/python benchmarks/conformance_kit.py [--quick] [--solvers a,b] [--replace | --out PATH]
 
-Writes ``results/benchmarks/conformance_kit[_quick].md`` (one row per solver class: checks
+Writes a new file in ``results/benchmarks/runs/`` (``--replace``: the shipped
+``results/benchmarks/conformance_kit[_quick].md``) with one row per solver class: checks
 passed / failed / skipped, kit wall time, and the reason of every failure) and prints it.
 The kit runs solvers in this process one after another, so the times are those of a
 single core; on a shared machine they vary with the load.
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from orderbench.registry import available_solvers
 from orderbench.testing import CheckStatus, check_solver
+from _output import add_output_arguments, output_paths, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,12 +32,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the quick kit")
     parser.add_argument("--solvers", help="comma-separated names (default: all)")
-    parser.add_argument("--out", type=Path, help="markdown output path")
+    add_output_arguments(parser, "conformance_kit.md")
     args = parser.parse_args(argv)
+    if args.quick:
+        parser.set_defaults(_default_output_name="conformance_kit_quick.md")
+        args = parser.parse_args(argv)
     wanted = set(args.solvers.split(",")) if args.solvers else None
     mode = "quick" if args.quick else "full"
-    out = args.out or ROOT / "results" / "benchmarks" / (
-        "conformance_kit_quick.md" if args.quick else "conformance_kit.md")
+    paths = output_paths(args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # PuLP 3 talks about PuLP 4
         rows, failures = [], []
@@ -61,8 +65,7 @@ def main(argv: list[str] | None = None) -> int:
              "| --- | --- | --- | ---: | ---: | ---: | ---: | --- |", *rows, ""]
     lines += ["## Failures", "", *(failures or ["none"]), ""]
     text = "\n".join(lines)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table(paths, text)
     print(text)
     return 0 if not failures else 1
 

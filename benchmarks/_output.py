@@ -1,0 +1,78 @@
+"""Where benchmark scripts write, and what they need before they start.
+
+A benchmark run must never overwrite the tables shipped in ``results/benchmarks/`` unless
+asked to: by default each run writes new files ``results/benchmarks/runs/NAME-YYYYmmddTHHMMSSZ.EXT``
+and says where; ``--replace`` writes the shipped ``results/benchmarks/NAME.EXT`` instead (to
+regenerate them), and ``--out PATH`` names the file explicitly.  Optional dependencies are
+checked before any work, so a missing package fails in a second with the install command,
+not after minutes of solving.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+RESULTS_DIR = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, default_name: str) -> None:
+    """Add ``--out`` and ``--replace`` for a table shipped as ``results/benchmarks/NAME``."""
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"write the table here (default: a new file "
+                             f"results/benchmarks/runs/{Path(default_name).stem}-TIMESTAMP"
+                             f"{Path(default_name).suffix})")
+    parser.add_argument("--replace", action="store_true",
+                        help=f"replace the shipped results/benchmarks/{default_name}")
+    parser.set_defaults(_default_output_name=default_name)
+
+
+@dataclass(frozen=True)
+class OutputPaths:
+    """The files of one benchmark run: the table and, for scripts that keep one, a log."""
+
+    table: Path
+
+    def sibling(self, suffix: str) -> Path:
+        """A companion file next to the table (e.g. the ``.jsonl`` run log)."""
+        return self.table.with_suffix(suffix)
+
+
+def output_paths(args: argparse.Namespace) -> OutputPaths:
+    """Resolve ``--out`` / ``--replace`` into the run's file paths (folders created)."""
+    name = Path(args._default_output_name)
+    if args.out is not None and args.replace:
+        raise SystemExit("error: give --out or --replace, not both")
+    if args.out is not None:
+        table = Path(args.out)
+    elif args.replace:
+        table = RESULTS_DIR / name
+    else:
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        table = RESULTS_DIR / "runs" / f"{name.stem}-{stamp}{name.suffix}"
+    table.parent.mkdir(parents=True, exist_ok=True)
+    return OutputPaths(table)
+
+
+def require_modules(modules: dict[str, str]) -> None:
+    """Exit at once, naming the install command, when an import the run needs is missing.
+
+    ``modules`` maps an import name to the pip requirement that provides it.
+    """
+    missing = {m: req for m, req in modules.items() if importlib.util.find_spec(m) is None}
+    if missing:
+        reqs = " ".join(f"'{r}'" for r in sorted(set(missing.values())))
+        sys.exit(f"error: this benchmark needs {', '.join(sorted(missing))}: "
+                 f".venv/bin/pip install {reqs}")
+
+
+def write_table(paths: OutputPaths, text: str) -> None:
+    """Write the table atomically and say where it went (on stderr; stdout is the table)."""
+    from orderbench.instance_io import atomic_write_text
+
+    atomic_write_text(paths.table, text)
+    print(f"table written to {paths.table}", file=sys.stderr)
