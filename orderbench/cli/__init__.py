@@ -19,6 +19,7 @@ from orderbench.errors import OrderbenchError
 #: Sub-command modules, in the order their commands are listed by ``--help``.
 COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.instances",
+    "orderbench.cli.library",
     "orderbench.cli.solving",
     "orderbench.cli.reference",
     "orderbench.cli.check",
