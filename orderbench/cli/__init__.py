@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "orderbench.cli.benchmark",
     "orderbench.cli.tsplib",
     "orderbench.cli.systems",
+    "orderbench.cli.machine",
 )
 
 
