@@ -1,7 +1,7 @@
 """Reference values of an instance file: what is known about each problem's optimum.
 
 An instance file's ``reference`` block holds, per problem, one :class:`ReferenceEntry`
-(docs/spec.md §4.3)::
+(docs/spec.md §4.4)::
 
     "reference": {
       "no-propagation": {"status": "optimal", "value": 5.79, "bound": 5.79,
