@@ -1,0 +1,392 @@
+"""Every ``orderbench`` command shown in README.md and docs/*.md is one the CLI accepts.
+
+The commands are taken from the fenced code blocks of the pages.  A block tagged ``text``
+holds usage synopses (``[--json]``, ``A|B``, placeholders), which cannot be parsed as they
+stand: for those, and for inline code that starts with ``orderbench``, only the sub-command
+and every option named are checked.  Every other
+block holds commands to type: each ``orderbench ...`` line (also ``.venv/bin/orderbench``
+and ``$ ``-prompted lines, with ``&&``, ``|``, redirections and ``#`` comments handled as
+a shell would) must parse with :func:`orderbench.cli.build_parser` (nothing is executed),
+every repository path it names must exist, and every ``--option`` must name an option the
+solver's (or family's) constructor takes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import re
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from orderbench.cli import build_parser
+from orderbench.generate import family_options
+from orderbench.harness.jobs import parse_solver_options
+from orderbench.registry import all_entries, find_solver_classes, is_file_spec
+from orderbench.solver_api import constructor_params
+
+REPO = Path(__file__).resolve().parents[1]
+PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+
+#: Top-level folders of the repository: a command argument starting with one of them is a
+#: path that must exist (``results/`` is left out: commands write there).
+REPO_FOLDERS = ("instances", "examples", "benchmarks", "docs", "tests", "orderbench", "solvers")
+
+#: Solver names the pages use for the reader's own plug-in (not registered here).
+READERS_SOLVERS = {"my-solver"}
+
+_FENCE = re.compile(r"^(\s*)(```+|~~~+)\s*([\w+-]*)")
+_SHELL_OPERATORS = {"&&", "||", "|", ";", "&"}
+_REDIRECTIONS = {">", ">>", "<", "2>", "2>>", "&>"}
+#: Output lines such as ``orderbench: error: ...`` or ``orderbench run: ran 240 jobs``.
+_OUTPUT_LINE = re.compile(r"^orderbench(\s+[\w-]+)?:")
+_MENTIONS = re.compile(r"(^|[\s/])orderbench(\s|$)")
+
+
+@dataclass(frozen=True)
+class DocCommand:
+    """One documented command: where it is and its arguments after ``orderbench``."""
+
+    page: str
+    line: int
+    text: str
+    argv: tuple[str, ...]
+    synopsis: bool
+
+    def __str__(self) -> str:
+        return f"{self.page}:{self.line}: {self.text}"
+
+
+def _code_blocks(path: Path) -> tuple[list[tuple[str, list[tuple[int, str]]]], list[tuple[int, str]]]:
+    """The fenced blocks of a page, ``(info string, [(line number, text), ...])``, and the
+    page's other lines (the prose, for its inline code)."""
+    blocks = []
+    prose = []
+    fence = None
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        m = _FENCE.match(line)
+        if fence is None:
+            if m:
+                fence, info, body = m.group(2), m.group(3).lower(), []
+            else:
+                prose.append((number, line))
+            continue
+        if m and m.group(2).startswith(fence) and not m.group(3):
+            blocks.append((info, body))
+            fence = None
+            continue
+        body.append((number, line))
+    return blocks, prose
+
+
+def _inline_commands(prose: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """Inline code spans that start with ``orderbench `` (a span may wrap a line)."""
+    text = "\n".join(line for _, line in prose)
+    starts = [0]
+    for _, line in prose:
+        starts.append(starts[-1] + len(line) + 1)
+    out = []
+    for m in re.finditer(r"`([^`]+)`", text):
+        span = " ".join(m.group(1).split())
+        if span.startswith("orderbench "):
+            row = max(k for k, start in enumerate(starts) if start <= m.start())
+            out.append((prose[row][0], span))
+    return out
+
+
+def _synopsis_lines(body: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """Synopsis lines with their indented continuation lines joined."""
+    out: list[tuple[int, str]] = []
+    for number, line in body:
+        if out and line[:1].isspace() and line.strip():
+            out[-1] = (out[-1][0], out[-1][1] + " " + line.strip())
+        else:
+            out.append((number, line))
+    return out
+
+
+def _logical_lines(body: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """Lines with backslash continuations joined, numbered by their first line."""
+    out: list[tuple[int, str]] = []
+    pending: tuple[int, str] | None = None
+    for number, line in body:
+        if pending is not None:
+            number, line = pending[0], pending[1] + " " + line.strip()
+        if line.rstrip().endswith("\\"):
+            pending = (number, line.rstrip()[:-1])
+            continue
+        pending = None
+        out.append((number, line))
+    return out
+
+
+def _simple_commands(line: str) -> list[list[str]]:
+    """The simple commands of a shell line: split at operators, redirections removed."""
+    lexer = shlex.shlex(line, posix=True, punctuation_chars=True)
+    lexer.whitespace_split = True
+    lexer.commenters = "#"
+    commands: list[list[str]] = [[]]
+    skip_next = False
+    for token in lexer:
+        if skip_next:
+            skip_next = False
+        elif token in _SHELL_OPERATORS:
+            commands.append([])
+        elif token in _REDIRECTIONS:
+            skip_next = True  # the redirection's target
+        else:
+            commands[-1].append(token)
+    return [c for c in commands if c]
+
+
+def _is_orderbench(word: str) -> bool:
+    return word == "orderbench" or word.endswith("/orderbench")
+
+
+def _synopsis_argv(line: str) -> list[str]:
+    """The words of a usage synopsis, metasyntax (``[ ] ( ) | ...``) turned into spaces."""
+    return re.sub(r"[\[\]()|]|\.\.\.", " ", line).split()
+
+
+def documented_commands() -> list[DocCommand]:
+    """Every ``orderbench`` command in the fenced code blocks of README.md and docs/*.md."""
+    found = []
+    for page in PAGES:
+        rel = str(page.relative_to(REPO))
+        blocks, prose = _code_blocks(page)
+        for number, span in _inline_commands(prose):
+            found.append(DocCommand(rel, number, span, tuple(_synopsis_argv(span)[1:]), True))
+        for info, body in blocks:
+            if info in ("python", "toml", "json", "math"):
+                continue
+            synopsis = info == "text"
+            lines = _synopsis_lines(body) if synopsis else _logical_lines(body)
+            for number, line in lines:
+                text = line.strip()
+                prompted = text.startswith("$ ")
+                if prompted:
+                    text = text[2:]
+                elif info == "console":
+                    continue  # a console block's unprompted lines are output
+                if _OUTPUT_LINE.match(text):
+                    continue
+                if synopsis:
+                    words = _synopsis_argv(text)
+                    if words and _is_orderbench(words[0]):
+                        found.append(DocCommand(rel, number, text, tuple(words[1:]), True))
+                    continue
+                if not _MENTIONS.search(text):
+                    continue
+                try:
+                    simple = _simple_commands(text)
+                except ValueError as exc:  # unbalanced quotes: shown as a parse failure
+                    simple = [["orderbench", f"<{exc}>"]]
+                for words in simple:
+                    if _is_orderbench(words[0]):
+                        found.append(DocCommand(rel, number, text, tuple(words[1:]), False))
+    return found
+
+
+COMMANDS = documented_commands()
+RUNNABLE = [c for c in COMMANDS if not c.synopsis]
+SYNOPSES = [c for c in COMMANDS if c.synopsis]
+
+
+class _ParseFailed(Exception):
+    pass
+
+
+class _QuietParser(argparse.ArgumentParser):
+    """Raises instead of printing usage and exiting, so the test can name the command."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _ParseFailed(message)
+
+
+def _quiet(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Make ``parser`` and all its sub-parsers raise :class:`_ParseFailed` on bad input."""
+    parser.__class__ = _QuietParser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _quiet(sub)
+    return parser
+
+
+@pytest.fixture(scope="module")
+def parser() -> argparse.ArgumentParser:
+    return _quiet(build_parser())
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser | None:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices.get(command)
+    return None
+
+
+def test_the_pages_show_commands():
+    """The extraction finds the commands of every page that has some (guards the parser
+    of this test: a broken extraction would make every other test pass vacuously)."""
+    pages = {c.page for c in COMMANDS}
+    assert {"README.md", "docs/foundation.md", "docs/harness.md", "docs/systems.md",
+            "docs/plugins.md", "docs/no-propagation-solvers.md",
+            "docs/propagation-solvers.md"} <= pages
+    assert len(RUNNABLE) >= 30 and len(SYNOPSES) >= 20
+
+
+def test_extraction_of_shell_lines():
+    """Prompts, paths to the executable, ``&&``, ``>`` and comments are handled."""
+    assert _simple_commands("python3 -m venv .venv && .venv/bin/orderbench run") == [
+        ["python3", "-m", "venv", ".venv"], [".venv/bin/orderbench", "run"]]
+    assert _simple_commands("orderbench solve a.json --json > opt.json   # keep it") == [
+        ["orderbench", "solve", "a.json", "--json"]]
+    assert _simple_commands("orderbench run --instances 'my set/*.json'") == [
+        ["orderbench", "run", "--instances", "my set/*.json"]]
+    assert _synopsis_argv("orderbench info FILE [FILE ...] [--json]") == [
+        "orderbench", "info", "FILE", "FILE", "--json"]
+
+
+@pytest.mark.parametrize("command", RUNNABLE, ids=str)
+def test_documented_command_parses(parser, command):
+    """The command parses with the CLI's own parser (it is not run)."""
+    try:
+        parser.parse_args(list(command.argv))
+    except _ParseFailed as exc:
+        pytest.fail(f"{command}\n  does not parse: {exc}")
+
+
+def _repo_path_problem(word: str) -> str | None:
+    """Why a word that names a repository path is wrong, or None."""
+    value = word.split("=", 1)[1] if word.startswith("-") and "=" in word else word
+    if is_file_spec(value):
+        value = value.rpartition(":")[0]
+    if value.split("/", 1)[0] not in REPO_FOLDERS:
+        return None
+    if any(ch in value for ch in "*?["):
+        return None if glob.glob(str(REPO / value)) else f"{value} matches no file"
+    return None if (REPO / value).exists() else f"{value} does not exist"
+
+
+@pytest.mark.parametrize("command", RUNNABLE, ids=str)
+def test_documented_paths_exist(command):
+    """Every repository path the command names (instances/..., examples/...) exists."""
+    problems = [p for w in command.argv if (p := _repo_path_problem(w))]
+    assert not problems, f"{command}\n  {'; '.join(problems)}"
+
+
+def _options_of(argv: tuple[str, ...], flag: str) -> list[str]:
+    return [argv[k + 1] for k, w in enumerate(argv[:-1]) if w == flag]
+
+
+def _solver_params(name: str, problems: list[str] | None) -> set[str]:
+    """Options that every class registered as ``name`` (for the given problems) takes: the
+    harness and ``check-solver`` build each of those classes with the same options."""
+    classes = [cls for _, cls in find_solver_classes(name)
+               if problems is None or set(problems) & set(cls.tags.problems)]
+    params = [set(constructor_params(cls)) for cls in classes]
+    return set.intersection(*params) if params else set()
+
+
+def _option_problems(parser, command: DocCommand) -> list[str]:
+    """The options a command passes that the solver or family does not take."""
+    args = parser.parse_args(list(command.argv))
+    cmd = command.argv[0]
+    given = _options_of(command.argv, "--option")
+    if not given:
+        return []
+    if cmd == "generate":
+        known = set(family_options(args.family))
+        keys = [item.partition("=")[0] for item in given]
+        return [f"family {args.family} has no option {k!r}" for k in keys if k not in known]
+    if cmd == "run":
+        bad = []
+        problems = args.problems or None
+        for solver, options in parse_solver_options(given).items():
+            known = _solver_params(solver, problems)
+            bad += [f"solver {solver} has no option {k!r} (it takes {sorted(known)})"
+                    for k in options if k not in known]
+        return bad
+    name = args.solver
+    if is_file_spec(name) or name in READERS_SOLVERS:
+        return []
+    problem = getattr(args, "problem", None)
+    if cmd == "tsplib":
+        problem = "no-propagation"
+    known = _solver_params(name, [problem] if problem else None)
+    keys = [item.partition("=")[0] for item in given]
+    return [f"solver {name} has no option {k!r} (it takes {sorted(known)})"
+            for k in keys if k not in known]
+
+
+@pytest.mark.parametrize("command", [c for c in RUNNABLE if "--option" in c.argv], ids=str)
+def test_documented_options_exist(parser, command):
+    """Every ``--option KEY=VALUE`` names an option of the solver or family, with a JSON
+    value where the command requires one."""
+    problems = _option_problems(parser, command)
+    assert not problems, f"{command}\n  {'; '.join(problems)}"
+    if command.argv[0] == "generate":
+        for item in _options_of(command.argv, "--option"):
+            json.loads(item.partition("=")[2])
+
+
+def _named_solvers(parser, command: DocCommand) -> list[str]:
+    args = parser.parse_args(list(command.argv))
+    if command.argv[0] == "run":
+        return [s.strip() for s in (args.solvers or "").split(",") if s.strip()]
+    if command.argv[0] == "check-solver":
+        return [args.solver]
+    name = getattr(args, "solver", None)
+    return [name] if isinstance(name, str) else []
+
+
+@pytest.mark.parametrize("command", [c for c in RUNNABLE if c.argv and c.argv[0] in
+                                     ("solve", "run", "check-solver", "tsplib")], ids=str)
+def test_documented_solvers_exist(parser, command):
+    """Every solver a command names is registered (or a file spec, or the reader's own)."""
+    known = {e.name for e in all_entries()}
+    unknown = [s for s in _named_solvers(parser, command)
+               if s not in known and s not in READERS_SOLVERS and not is_file_spec(s)]
+    assert not unknown, f"{command}\n  no solver named {unknown}"
+
+
+@pytest.mark.parametrize("command", SYNOPSES, ids=str)
+def test_documented_synopsis_names_real_options(parser, command):
+    """A usage synopsis names a real sub-command and only options it has."""
+    sub = _subparser(parser, command.argv[0])
+    assert sub is not None, f"{command}\n  no sub-command {command.argv[0]!r}"
+    flags = {s for a in sub._actions for s in a.option_strings}
+    unknown = [w for w in command.argv[1:] if w.startswith("-") and w.split("=")[0] not in flags]
+    assert not unknown, f"{command}\n  unknown options {unknown}"
+
+
+def _doc(text: str, synopsis: bool = False) -> DocCommand:
+    words = _synopsis_argv(text) if synopsis else _simple_commands(text)[0]
+    return DocCommand("test", 0, text, tuple(words[1:]), synopsis)
+
+
+def test_the_checks_catch_wrong_commands(parser):
+    """Each check rejects the kind of mistake it exists for (an option the solver does not
+    take, a missing repository file, an unknown flag in a synopsis, a bad parse)."""
+    run = _doc("orderbench run --option local-search:restarts=20")
+    assert "has no option 'restarts'" in _option_problems(parser, run)[0]
+    # max_kicks is an option of the no-propagation local search only.
+    both = _doc("orderbench run --solvers local-search --option local-search:max_kicks=9")
+    assert "has no option 'max_kicks'" in _option_problems(parser, both)[0]
+    one = _doc("orderbench run --problem no-propagation --option local-search:max_kicks=9")
+    assert _option_problems(parser, one) == []
+    solve = _doc("orderbench solve a.json --problem propagation --solver milp --option nope=1")
+    assert "has no option 'nope'" in _option_problems(parser, solve)[0]
+    gen = _doc("orderbench generate --family ring -o r.json --option band_rad=0.1")
+    assert "family ring has no option 'band_rad'" in _option_problems(parser, gen)[0]
+    assert _repo_path_problem("instances/quick/no-such-file.json") is not None
+    assert _repo_path_problem("examples/broken_solver.py:BrokenSolver") is None
+    assert _repo_path_problem("--instances=instances/nowhere/*.json") is not None
+    with pytest.raises(_ParseFailed):
+        parser.parse_args(list(_doc("orderbench solve a.json --solver milp").argv))
+    with pytest.raises(AssertionError, match="unknown options"):
+        test_documented_synopsis_names_real_options(parser, _doc("orderbench info F [--nope]", True))
