@@ -20,10 +20,20 @@ What is exact, precisely:
 * each leg is the exact shortest path from its start pose to its point (CS/CC closed
   forms);
 * ``method="exact"`` enumerates every order (depth-first with shared prefixes and a
-  cost-so-far bound) and returns a minimum over orders **of the shortest-leg cost**;
-* this is an upper bound on the true optimum over all curvature-bounded inputs, which
-  may drive a leg longer than necessary to arrive with a better heading; the Euclidean
-  (point-agent) optimum of the same points is a lower bound on both.
+  cost-so-far bound) and returns a minimum over orders **of the shortest-leg cost**: it
+  is optimal in the shortest-leg model, and in that model only;
+* that minimum is an upper bound on the true optimum over all curvature-bounded inputs,
+  which may drive a leg longer than necessary to arrive with a better heading;
+* the Euclidean (point-agent) optimum over all orders, problem A's optimum, is a lower
+  bound on both.  The straight-line length of the *returned* order
+  (``euclidean_length``) is a lower bound on that tour's length only, not on the optimum:
+  another order may be longer for point agents and still shorter for unicycles.
+
+The JSON record (:meth:`UnicycleTour.to_dict`) therefore names the model (``"model":
+"shortest-leg"``), says with ``exact`` whether the order is optimal in it, and keeps the
+status words of solve results for the unicycle problem itself: ``optimal`` only for a tour
+of at most one leg found by the exact method (one shortest forward path to one point is
+the true optimum), ``feasible`` otherwise (a verified input, optimality not proven).
 
 ``method="heuristic"``: nearest neighbour by leg length, then 2-opt and or-opt moves,
 each move re-evaluating the whole fold (headings change downstream of a move).
@@ -51,6 +61,10 @@ logger = logging.getLogger(__name__)
 MAX_EXACT_N = 9
 
 UnicycleMethod = Literal["auto", "exact", "heuristic"]
+
+#: The cost model the orders are optimised in (each leg the shortest forward path from the
+#: pose the previous legs left); named in every JSON record.
+SHORTEST_LEG_MODEL = "shortest-leg"
 
 
 @dataclass(frozen=True)
@@ -114,9 +128,11 @@ class UnicycleTour:
         ``legs[k]`` drives from the previous meeting point to ``u_0,order[k]``.
     method : str
     exact : bool
-        True when the order is a proven minimum of the shortest-leg cost.
+        True when the order is a proven minimum of the shortest-leg cost (optimal in the
+        shortest-leg model; an upper bound on the true unicycle optimum).
     euclidean_length : float
-        Length of the straight-line polyline through the same points (point agents).
+        Length of the straight-line polyline through the same points in the same order
+        (point agents): a lower bound on this tour's length, not on the optimum.
     meeting_error : float
         Largest distance, over the legs, between agent 0, agent ``order[k]`` and the
         meeting place ``xhat_0j`` after simulating the agents (:func:`simulate_agents`).
@@ -148,13 +164,24 @@ class UnicycleTour:
             return np.zeros((1, 2))
         return np.concatenate([parts[0]] + [p[1:] for p in parts[1:]], axis=0)
 
+    @property
+    def status(self) -> str:
+        """``optimal`` or ``feasible`` for the unicycle problem itself (not for the model).
+
+        Only a single leg of the exact method is proven optimal: the shortest forward path
+        from the start pose to one point.  With two or more legs the shortest-leg optimum
+        is an upper bound on the true optimum, so the tour is only ``feasible``.
+        """
+        return "optimal" if self.exact and len(self.legs) <= 1 else "feasible"
+
     def to_dict(self) -> dict[str, object]:
         """Numbers for ``orderbench unicycle --json``."""
         return {
             "instance": self.instance.name,
             "n": self.instance.n,
             "turning_radius": self.turning_radius,
-            "status": "optimal" if self.exact else "feasible",
+            "model": SHORTEST_LEG_MODEL,
+            "status": self.status,
             "method": self.method,
             "exact": self.exact,
             "order": list(self.order),

@@ -79,7 +79,10 @@ def test_unicycle_json(capsys, paper_file):
     """unicycle --json: order, legs, length >= the straight-line length, meeting error."""
     status, doc = _run_json(capsys, ["unicycle", paper_file, "--turning-radius", "0.05",
                                      "--json"])
-    assert status == 0 and doc["exact"] and doc["status"] == "optimal"
+    # Optimal in the shortest-leg model only: three legs, so for the unicycle problem the
+    # tour is a verified input without proof of optimality.
+    assert status == 0 and doc["exact"] and doc["model"] == "shortest-leg"
+    assert doc["status"] == "feasible"
     assert sorted(doc["order"]) == [1, 2, 3]
     assert doc["length"] >= doc["euclidean_length"] - 1e-12
     assert doc["meeting_error"] < 1e-6

@@ -206,6 +206,21 @@ def test_heuristic_is_feasible_and_not_better_than_exact():
     assert heur.meeting_error < 1e-6 and not heur.exact
 
 
+def test_status_is_optimal_only_where_the_model_is_exact():
+    """``optimal`` only for one exact leg (the true optimum); several legs optimal in the
+    shortest-leg model are ``feasible`` for the unicycle problem, and the model is named."""
+    one_leg = order_without_propagation(generate("uniform", 2, 1), 0.2, "exact")
+    assert one_leg.to_dict()["status"] == "optimal"
+    no_leg = order_without_propagation(generate("uniform", 1, 1), 0.2)
+    assert no_leg.to_dict()["status"] == "optimal" and no_leg.length == 0.0
+    legs = order_without_propagation(generate("uniform", 5, 2), 0.2, "exact")
+    doc = legs.to_dict()
+    assert legs.exact and doc["exact"] and doc["model"] == "shortest-leg"
+    assert doc["status"] == "feasible"
+    heuristic = order_without_propagation(generate("uniform", 2, 1), 0.2, "heuristic")
+    assert heuristic.to_dict()["status"] == "feasible"
+
+
 def test_small_turning_radius_approaches_point_agents():
     """As rho -> 0 the unicycle tour length approaches the straight-line length."""
     inst = generate("paper", 4, 0)
