@@ -21,8 +21,10 @@ near-parallel
 ring
     Positions on a circle of radius 1/2 around (1/2, 1/2), orientations uniform.
 paper
-    A 4-agent example shaped like the paper's Figs. 3-6 (seed 0 is the example itself,
-    other seeds jitter it).
+    Four agents whose optima have the structure of the paper's Figs. 3-4.  The paper gives
+    its example only as figures, with no coordinates; these four agents were found by a
+    seeded search for that structure (:data:`PAPER_POSITIONS`).  Seed 0 is that instance,
+    other seeds jitter it by ``jitter``.  It is not the paper's data.
 """
 
 from __future__ import annotations
@@ -113,7 +115,7 @@ PAPER_ORIENTATIONS = (-2.84, -1.22, 1.29, -0.99)
 
 def _paper(rng: np.random.Generator, n: int, jitter: float = 0.05) -> tuple[NDArray, NDArray]:
     if n != 4:
-        raise ValueError(f"paper: the paper's example has n = 4 agents, got n = {n}")
+        raise ValueError(f"paper: the paper-like example has n = 4 agents, got n = {n}")
     positions = np.array(PAPER_POSITIONS, dtype=np.float64)
     orientations = np.array(PAPER_ORIENTATIONS, dtype=np.float64)
     return positions, orientations
@@ -133,7 +135,8 @@ FAMILIES: dict[str, Family] = {
     "near-parallel": Family("near-parallel", _near_parallel, 10,
                             "orientations in a narrow band: far meeting points"),
     "ring": Family("ring", _ring, 10, "positions on a circle"),
-    "paper": Family("paper", _paper, 4, "the 4-agent example of the paper's Figs. 3-6"),
+    "paper": Family("paper", _paper, 4, "4 agents found by a seeded search to have the structure of the paper's Figs. 3-4 "
+                    "(the paper gives no coordinates)"),
 }
 
 
