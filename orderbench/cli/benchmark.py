@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from orderbench.errors import OrderbenchError
+
+if TYPE_CHECKING:  # the report package is imported by the commands that use it
+    from orderbench.report.analysis import Analysis
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -131,16 +135,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-def _report(results_dir: str, fmt: str) -> int:
-    from orderbench.report import render, report_from_store, write_report
+def _analyse_store(results_dir: str) -> Analysis:
+    """Load the store of ``results_dir`` and analyse it: the one step report, export and
+    plot share (a missing store is a one-line error from the loader)."""
+    from orderbench.report import analyse, load_results
 
-    report = report_from_store(results_dir)
+    return analyse(load_results(results_dir))
+
+
+def _report(results_dir: str, fmt: str) -> int:
+    from orderbench.report import build_report, render, write_report
+
+    report = build_report(_analyse_store(results_dir))
     paths = write_report(report, results_dir, fmt)
     print(render(report, fmt))
     print(f"report written to {', '.join(str(p) for p in paths)}")
     if report.has_bugs:
-        print(f"orderbench: BUG: {len(report.bound_violations)} verified cost(s) and "
-              f"{len(report.reference_conflicts)} reference value(s) below a proven bound; see "
+        analysis = report.analysis
+        print(f"orderbench: BUG: {len(analysis.bound_violations)} verified cost(s) and "
+              f"{len(analysis.reference_conflicts)} reference value(s) below a proven bound; see "
               "the report's first section", file=sys.stderr)
         return 3
     return 0
@@ -153,10 +166,11 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``orderbench export``: prints the files written."""
-    from orderbench.report.export import EXPORT_FORMATS, export_results
+    from orderbench.report.export import EXPORT_FORMATS, export_analysis
 
     formats = EXPORT_FORMATS if args.fmt == "both" else (args.fmt,)
-    for path in export_results(args.results_dir, args.out, formats):
+    out = args.out if args.out is not None else args.results_dir
+    for path in export_analysis(_analyse_store(args.results_dir), out, formats):
         print(path)
     return 0
 
@@ -166,7 +180,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from orderbench.plots.benchmark_figures import write_benchmark_figures
 
     out = Path(args.out) if args.out else Path(args.results_dir) / "plots"
-    for path in write_benchmark_figures(args.results_dir, out, fmt=args.fmt):
+    for path in write_benchmark_figures(_analyse_store(args.results_dir), out, fmt=args.fmt):
         print(path)
     return 0
 

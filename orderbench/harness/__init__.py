@@ -6,7 +6,6 @@
 - :mod:`~orderbench.harness.dask_executor`: the same jobs as tasks on a Dask cluster;
 - :mod:`~orderbench.harness.store`: the SQLite results store;
 - :mod:`~orderbench.harness.metadata`: what a run records about itself;
-- :mod:`~orderbench.harness.reference`: best known values and bounds, gaps, bound violations;
 - :mod:`~orderbench.harness.run`: :func:`run_benchmark`, what ``orderbench run`` calls.
 """
 

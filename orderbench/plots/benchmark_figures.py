@@ -1,4 +1,4 @@
-"""All figures of a results store, written to files (what ``orderbench plot`` does)."""
+"""All figures of an analysed results store, written to files (what ``orderbench plot`` does)."""
 
 from __future__ import annotations
 
@@ -7,28 +7,37 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from orderbench.harness.reference import reference_table, with_references
 from orderbench.plots.gap_vs_n import plot_gap_vs_n
 from orderbench.plots.profiles import plot_performance_profile
 from orderbench.plots.runtime_vs_n import plot_runtime_vs_n
-from orderbench.report.load import load_results
+from orderbench.report.analysis import Analysis
 from orderbench.report.profiles import performance_profile
-from orderbench.report.tables import label_configurations
 
 
-def write_benchmark_figures(results_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
+def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
                             fmt: str = "png") -> list[Path]:
     """Per problem kind: runtime and cost performance profiles, gap vs n, runtime vs n.
 
-    Files: ``profile_runtime_<problem>``, ``profile_cost_<problem>``, ``gap_vs_n_<problem>``,
-    ``runtime_vs_n_<problem>`` with the given extension.
+    Parameters
+    ----------
+    analysis : Analysis
+        The analysed store; the figures draw its ``labelled_jobs`` (one curve per solver
+        configuration).
+    out_dir : path
+        Created if missing.
+    fmt : str
+        Image format and file extension (``png``, ``pdf``, ``svg``).
+
+    Returns
+    -------
+    list of Path
+        The files written: ``profile_runtime_<problem>``, ``profile_cost_<problem>``,
+        ``gap_vs_n_<problem>``, ``runtime_vs_n_<problem>`` with the given extension.
     """
-    data = load_results(results_dir)
-    jobs = label_configurations(with_references(data.jobs, reference_table(data.jobs, data.instances)))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for problem, g in jobs.groupby("problem", sort=True):
+    for problem, g in analysis.labelled_jobs.groupby("problem", sort=True):
         figures = {}
         for measure in ("runtime", "cost"):
             fig = Figure(figsize=(6, 4), layout="constrained")

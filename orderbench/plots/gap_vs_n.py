@@ -13,8 +13,8 @@ def plot_gap_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *, title: str | No
     Parameters
     ----------
     jobs : DataFrame
-        Jobs of one problem kind with columns ``solver, n, gap``
-        (:func:`orderbench.harness.reference.with_references`).
+        Jobs of one problem kind with columns ``solver, n, gap`` (a fraction), e.g. a
+        slice of :attr:`orderbench.report.analysis.Analysis.labelled_jobs`.
     """
     import matplotlib.pyplot as plt
 

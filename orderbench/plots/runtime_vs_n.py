@@ -9,7 +9,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.ticker import NullFormatter
 
-from orderbench.harness.reference import SOLVED_STATUSES
+from orderbench.solution import Status
 
 #: Runtimes below this are timer noise and would distort the fit.
 FIT_FLOOR_S = 1e-3
@@ -43,13 +43,14 @@ def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
     Parameters
     ----------
     jobs : DataFrame
-        Jobs of one problem kind with columns ``solver, n, status, wall_s``.
+        Jobs of one problem kind with columns ``solver, n, status, wall_s`` (seconds),
+        e.g. a slice of :attr:`orderbench.report.analysis.Analysis.labelled_jobs`.
     """
     import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4))
-    solved = jobs[jobs["status"].isin(SOLVED_STATUSES)]
+    solved = jobs[jobs["status"].isin(Status.members_where("is_solved"))]
     for solver, g in solved.groupby("solver", sort=True):
         med = g.groupby("n")["wall_s"].median().clip(lower=FIT_FLOOR_S)
         fit = fit_growth_exponent(g["n"].to_numpy(), g["wall_s"].to_numpy())

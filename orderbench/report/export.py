@@ -7,34 +7,45 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from orderbench.harness.jobs import HarnessError
-from orderbench.harness.reference import reference_table, with_references
 from orderbench.instance_io import atomic_write_text
-from orderbench.report.load import load_results
+from orderbench.report.analysis import Analysis
 
 EXPORT_FORMATS = ("csv", "parquet")
 
 
-def export_results(results_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None,
-                   formats: Sequence[str] = EXPORT_FORMATS) -> list[Path]:
-    """Write ``jobs.csv`` / ``jobs.parquet`` (one row per job, plus best_known, best_bound
-    and gap) and ``references.csv`` / ``references.parquet``.
+def export_analysis(analysis: Analysis, out_dir: str | os.PathLike[str],
+                    formats: Sequence[str] = EXPORT_FORMATS) -> list[Path]:
+    """Write ``jobs.csv`` / ``jobs.parquet`` and ``references.csv`` / ``references.parquet``.
+
+    Parameters
+    ----------
+    analysis : Analysis
+        The analysed store: ``jobs`` is :attr:`Analysis.jobs` (one row per job, registered
+        solver names, plus best_known, best_bound and gap), ``references`` is
+        :attr:`Analysis.references`.
+    out_dir : path
+        Created if missing (``orderbench export`` uses the results directory).
+    formats : sequence of str
+        Some of :data:`EXPORT_FORMATS`.
+
+    Returns
+    -------
+    list of Path
+        The files written, per format jobs then references.
 
     Raises
     ------
     HarnessError
-        Unknown format, no store, or Parquet asked for without pyarrow installed.
+        Unknown format, or Parquet asked for without pyarrow installed.
     """
     for fmt in formats:
         if fmt not in EXPORT_FORMATS:
             raise HarnessError(f"unknown export format {fmt!r}; choose from {', '.join(EXPORT_FORMATS)}")
-    data = load_results(results_dir)
-    refs = reference_table(data.jobs, data.instances)
-    jobs = with_references(data.jobs, refs)
-    target = Path(out_dir) if out_dir is not None else Path(results_dir)
+    target = Path(out_dir)
     target.mkdir(parents=True, exist_ok=True)
     written = []
     for fmt in formats:
-        for name, table in (("jobs", jobs), ("references", refs)):
+        for name, table in (("jobs", analysis.jobs), ("references", analysis.references)):
             path = target / f"{name}.{fmt}"
             if fmt == "csv":
                 atomic_write_text(path, table.to_csv(index=False))

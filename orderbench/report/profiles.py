@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from orderbench.harness.reference import SOLUTION_STATUSES, SOLVED_STATUSES
+from orderbench.solution import Status
 
 RUNTIME_FLOOR_S = 1e-3
 #: Added to numerator and denominator of cost ratios so a zero optimum (n = 1) gives 1.
@@ -35,13 +35,13 @@ def _values(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
     """Cases x solvers matrix of the measure (inf where the solver failed)."""
     df = jobs.copy()
     if measure == "runtime":
-        ok = df["status"].isin(SOLVED_STATUSES)
+        ok = df["status"].isin(Status.members_where("is_solved"))
         df["value"] = np.where(ok, np.maximum(df["wall_s"].astype(float), RUNTIME_FLOOR_S), np.inf)
     elif measure == "cost":
-        infeasible = df.loc[df["status"] == "infeasible", ["instance", "instance_sha256"]]
+        infeasible = df.loc[df["status"] == Status.INFEASIBLE.value, ["instance", "instance_sha256"]]
         proven = set(map(tuple, infeasible.to_numpy()))
         df = df[[(a, b) not in proven for a, b in zip(df["instance"], df["instance_sha256"])]]
-        ok = df["status"].isin(SOLUTION_STATUSES) & df["cost"].notna()
+        ok = df["status"].isin(Status.members_where("has_solution")) & df["cost"].notna()
         df = df.assign(value=np.where(ok, df["cost"].astype(float), np.inf))
     else:
         raise ValueError(f"measure must be 'runtime' or 'cost', got {measure!r}")

@@ -1,103 +1,96 @@
-"""The benchmark report: build the tables from a store, render them, write them to results/."""
+"""The benchmark report: its tables from an :class:`~orderbench.report.analysis.Analysis`,
+rendered as Markdown, LaTeX or CSV and written next to the store."""
 
 from __future__ import annotations
 
 import datetime as dt
 import logging
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from orderbench.harness.reference import (
-    bound_violations,
-    reference_conflicts,
-    reference_table,
-    with_references,
-)
 from orderbench.instance_io import atomic_write_text
+from orderbench.report.analysis import Analysis
 from orderbench.report.formatting import latex_escape, to_latex, to_markdown
-from orderbench.report.load import ResultsData, load_results
-from orderbench.report.tables import (
-    SGM_SHIFT_S,
-    by_size_table,
-    label_configurations,
-    skipped_table,
-    summary_table,
-)
+from orderbench.report.tables import SGM_SHIFT_S, by_size_table, skipped_table, summary_table
+from orderbench.solution import Status
 
 log = logging.getLogger(__name__)
 
 FORMATS = ("md", "latex", "csv")
 _EXTENSIONS = {"md": "md", "latex": "tex"}
+#: Columns of the report's lists of invalid and failed jobs.
+_PROBLEM_COLUMNS = ["problem", "solver", "instance", "seed", "message"]
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Report:
-    """Every table of a report, as DataFrames."""
+    """The report's own tables, over the analysis they summarise.
 
-    results_dir: str
-    jobs: pd.DataFrame
-    references: pd.DataFrame
+    Attributes
+    ----------
+    analysis : Analysis
+        The analysed store (jobs with gaps, references, bug flags, skips, runs).
+    summary : DataFrame
+        Per (problem, solver configuration): :data:`~orderbench.report.tables.SUMMARY_COLUMNS`.
+    by_size : DataFrame
+        Per (problem, solver configuration, n): :data:`~orderbench.report.tables.BY_SIZE_COLUMNS`.
+    skipped : DataFrame
+        Skipped cells per (problem, solver, reason): cells and the n range.
+    invalid : DataFrame
+        Jobs the verifier rejected: problem, solver, instance, seed, message.
+    errors : DataFrame
+        Jobs that ended in an error, per (problem, solver): jobs and the first message.
+    """
+
+    analysis: Analysis
     summary: pd.DataFrame
     by_size: pd.DataFrame
     skipped: pd.DataFrame
-    bound_violations: pd.DataFrame
     invalid: pd.DataFrame
     errors: pd.DataFrame
-    runs: pd.DataFrame
-    notes: list[str] = field(default_factory=list)
-    reference_conflicts: pd.DataFrame = field(default_factory=pd.DataFrame)
 
     @property
     def has_bugs(self) -> bool:
         """A verified cost, or an instance file's reference value, lies below a proven bound."""
-        return len(self.bound_violations) > 0 or len(self.reference_conflicts) > 0
+        return self.analysis.has_bugs
 
 
-def build_report(data: ResultsData, results_dir: str = "") -> Report:
-    """All report tables of the loaded store."""
-    refs = reference_table(data.jobs, data.instances)
-    jobs = label_configurations(with_references(data.jobs, refs))
-    violations = bound_violations(data.jobs, refs)
-    if len(violations):
+def build_report(analysis: Analysis) -> Report:
+    """All report tables of an analysed store (the bugs it flags are logged as errors)."""
+    if len(analysis.bound_violations):
         log.error("%d verified cost(s) below a proven bound: a solver claims a bound it does "
-                  "not have, or an instance file's reference is wrong", len(violations))
-    conflicts = reference_conflicts(refs)
-    if len(conflicts):
+                  "not have, or an instance file's reference is wrong", len(analysis.bound_violations))
+    if len(analysis.reference_conflicts):
         log.error("%d instance-file reference value(s) below a proven bound: the file or the "
-                  "bound is wrong, and those gaps are measured against it", len(conflicts))
-    bad_cols = ["problem", "solver", "instance", "seed", "message"]
-    invalid = jobs.loc[jobs["status"] == "invalid", bad_cols].reset_index(drop=True)
-    errors = (jobs.loc[jobs["status"] == "error", bad_cols]
+                  "bound is wrong, and those gaps are measured against it",
+                  len(analysis.reference_conflicts))
+    jobs = analysis.labelled_jobs
+    invalid = jobs.loc[jobs["status"] == Status.INVALID.value, _PROBLEM_COLUMNS].reset_index(drop=True)
+    errors = (jobs.loc[jobs["status"] == Status.ERROR.value, _PROBLEM_COLUMNS]
               .groupby(["problem", "solver"], sort=True)
               .agg(jobs=("instance", "size"), first_message=("message", "first"))
               .reset_index())
     return Report(
-        results_dir=str(results_dir), jobs=jobs, references=refs,
-        summary=summary_table(jobs, data.skips), by_size=by_size_table(jobs),
-        skipped=skipped_table(data.skips), bound_violations=violations, invalid=invalid,
-        errors=errors, runs=data.runs, reference_conflicts=conflicts,
+        analysis=analysis, summary=summary_table(jobs, analysis.skips), by_size=by_size_table(jobs),
+        skipped=skipped_table(analysis.skips), invalid=invalid, errors=errors,
     )
 
 
-def report_from_store(results_dir: str | os.PathLike[str]) -> Report:
-    """Load the store of ``results_dir`` and build its report."""
-    return build_report(load_results(results_dir), str(results_dir))
-
-
 def _run_lines(report: Report) -> list[str]:
-    if report.runs is None or not len(report.runs):
+    runs = report.analysis.runs
+    if runs is None or not len(runs):
         return []
-    last = report.runs.iloc[-1]
+    last = runs.iloc[-1]
     meta = last["metadata"] or {}
     git = meta.get("git", {}) or {}
     commit = (git.get("commit") or "unknown")[:12] + (" (dirty)" if git.get("dirty") else "")
     started = dt.datetime.fromtimestamp(float(last["started_at"]), dt.UTC)
     settings = meta.get("settings", {})
     return [
-        (f"{len(report.jobs)} stored jobs from {len(report.runs)} run(s); latest run "
+        (f"{len(report.analysis.jobs)} stored jobs from {len(runs)} run(s); latest run "
          f"{int(last['run_id'])} started {started:%Y-%m-%d %H:%M} UTC."),
         (f"Machine: {meta.get('cpu_model', '?')}, {meta.get('cpu_count', '?')} CPUs; Python "
          f"{meta.get('python', '?')}; orderbench {meta.get('orderbench_version', '?')} at git "
@@ -112,13 +105,14 @@ def _run_lines(report: Report) -> list[str]:
 def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
     """(title, table, text before it) in report order."""
     out: list[tuple[str, pd.DataFrame, str]] = []
-    if len(report.reference_conflicts):
-        out.append(("BUG: reference value below a proven bound", report.reference_conflicts,
+    analysis = report.analysis
+    if len(analysis.reference_conflicts):
+        out.append(("BUG: reference value below a proven bound", analysis.reference_conflicts,
                     ("An instance file gives a best known value below a lower bound that a "
                      "solver or the file claims as proven. One of the two is wrong; the gaps of "
                      "these cases are measured against that value.")))
-    if len(report.bound_violations):
-        out.append(("BUG: verified cost below a proven bound", report.bound_violations,
+    if len(analysis.bound_violations):
+        out.append(("BUG: verified cost below a proven bound", analysis.bound_violations,
                     ("These costs were recomputed by the verifier and lie below a lower bound "
                      "that a solver or an instance file claimed as proven. One of the two is "
                      "wrong.")))
@@ -176,7 +170,8 @@ def write_report(report: Report, results_dir: str | os.PathLike[str], fmt: str =
     if fmt == "csv":
         paths = [out_dir / "report_summary.csv", out_dir / "report_by_size.csv",
                  out_dir / "report_flags.csv"]
-        for path, table in zip(paths, (report.summary, report.by_size, report.bound_violations)):
+        tables = (report.summary, report.by_size, report.analysis.bound_violations)
+        for path, table in zip(paths, tables):
             atomic_write_text(path, table.to_csv(index=False))
         return paths
     path = out_dir / f"report.{_EXTENSIONS[fmt]}"

@@ -5,7 +5,7 @@ Definitions (also in docs/harness.md):
 - **solved**: status ``optimal``, ``feasible`` or ``infeasible`` (the solver gave a verified
   answer); **proven**: ``optimal`` or ``infeasible``.
 - **gap**: ``cost / best_known - 1`` over the jobs with a verified cost
-  (:mod:`orderbench.harness.reference`); mean and max in percent.
+  (:mod:`orderbench.report.references`); mean and max in percent.
 - **sgm runtime**: shifted geometric mean of the wall time, ``exp(mean(log(t + s))) - s``
   with shift ``s = 1 s``; an unsolved job (timeout, error, invalid) counts at its time limit.
 - **wins**: per (instance, problem), the solver with the lowest cost wins (costs within the
@@ -15,18 +15,19 @@ Definitions (also in docs/harness.md):
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 import pandas as pd
 
-from orderbench.harness.reference import (
-    ABS_TOL,
-    PROVEN_STATUSES,
-    REL_TOL,
-    SOLVED_STATUSES,
-)
+from orderbench.report.references import ABS_TOL, REL_TOL
+from orderbench.solution import Status
+
+_SOLVED = Status.members_where("is_solved")
+_PROVEN = Status.members_where("is_proven")
+_WITH_SOLUTION = Status.members_where("has_solution")
+#: Statuses counted in a column of their own in the summary.
+_COUNTED = (Status.TIMEOUT, Status.ERROR, Status.INVALID)
 
 #: Shift of the shifted geometric mean, in seconds.
 SGM_SHIFT_S = 1.0
@@ -35,26 +36,6 @@ SUMMARY_COLUMNS = ["problem", "solver", "jobs", "solved", "proven", "timeout", "
                    "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
 BY_SIZE_COLUMNS = ["problem", "solver", "n", "jobs", "solved", "proven", "mean_gap_pct",
                    "max_gap_pct", "sgm_runtime_s"]
-
-
-def label_configurations(jobs: pd.DataFrame) -> pd.DataFrame:
-    """Jobs with ``solver`` naming the whole configuration, so variants are not pooled.
-
-    A solver run with options becomes ``name{key=value,...}``; when the store holds jobs
-    with different time limits, every label gets ``@<limit>s``.
-    """
-    out = jobs.copy()
-    labels = []
-    for solver, options in zip(out["solver"], out.get("options", pd.Series(["{}"] * len(out)))):
-        opts = json.loads(options) if isinstance(options, str) and options else options
-        opts = opts if isinstance(opts, dict) else {}  # NaN / None: no options
-        if opts:
-            solver = f"{solver}{{{','.join(f'{k}={v}' for k, v in sorted(opts.items()))}}}"
-        labels.append(solver)
-    out["solver"] = labels
-    if "time_limit_s" in out and out["time_limit_s"].nunique() > 1:
-        out["solver"] = [f"{s}@{t:g}s" for s, t in zip(out["solver"], out["time_limit_s"])]
-    return out
 
 
 def shifted_geometric_mean(values: np.ndarray | list[float], shift: float = SGM_SHIFT_S) -> float:
@@ -67,7 +48,7 @@ def shifted_geometric_mean(values: np.ndarray | list[float], shift: float = SGM_
 
 def charged_runtime(jobs: pd.DataFrame) -> pd.Series:
     """Wall time of solved jobs; the time limit for the others (what the sgm averages)."""
-    solved = jobs["status"].isin(SOLVED_STATUSES)
+    solved = jobs["status"].isin(_SOLVED)
     return jobs["wall_s"].where(solved, jobs["time_limit_s"]).astype(float)
 
 
@@ -78,8 +59,8 @@ def win_counts(jobs: pd.DataFrame) -> pd.Series:
         problem = case["problem"].iloc[0]
         per_solver = []
         for solver, g in case.groupby("solver", sort=True):
-            costs = g.loc[g["status"].isin(("optimal", "feasible")), "cost"].dropna()
-            infeasible = bool((g["status"] == "infeasible").any())
+            costs = g.loc[g["status"].isin(_WITH_SOLUTION), "cost"].dropna()
+            infeasible = bool((g["status"] == Status.INFEASIBLE.value).any())
             per_solver.append((solver, float(costs.min()) if len(costs) else math.inf,
                                infeasible, float(g["wall_s"].median())))
         contenders = [p for p in per_solver if math.isfinite(p[1])]
@@ -100,8 +81,8 @@ def _group_stats(g: pd.DataFrame) -> dict[str, float | int]:
     finite = gaps[np.isfinite(gaps)]
     return {
         "jobs": len(g),
-        "solved": int(g["status"].isin(SOLVED_STATUSES).sum()),
-        "proven": int(g["status"].isin(PROVEN_STATUSES).sum()),
+        "solved": int(g["status"].isin(_SOLVED).sum()),
+        "proven": int(g["status"].isin(_PROVEN).sum()),
         "mean_gap_pct": float(100 * gaps.mean()) if len(gaps) and len(finite) == len(gaps) else
         (math.inf if len(gaps) else math.nan),
         "max_gap_pct": float(100 * gaps.max()) if len(gaps) else math.nan,
@@ -112,14 +93,14 @@ def _group_stats(g: pd.DataFrame) -> dict[str, float | int]:
 def summary_table(jobs: pd.DataFrame, skips: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per (problem, solver): the numbers of :data:`SUMMARY_COLUMNS`.
 
-    ``jobs`` must carry a ``gap`` column (:func:`orderbench.harness.reference.with_references`).
+    ``jobs`` must carry a ``gap`` column: :attr:`orderbench.report.analysis.Analysis.labelled_jobs`.
     """
     wins = win_counts(jobs)
     rows = []
     for (problem, solver), g in jobs.groupby(["problem", "solver"], sort=True):
         row = {"problem": problem, "solver": solver, **_group_stats(g)}
-        for status in ("timeout", "error", "invalid"):
-            row[status] = int((g["status"] == status).sum())
+        for status in _COUNTED:
+            row[status.value] = int((g["status"] == status.value).sum())
         row["wins"] = int(wins.get((problem, solver), 0))
         row["skipped"] = 0
         rows.append(row)

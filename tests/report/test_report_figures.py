@@ -8,9 +8,9 @@ import math
 import pandas as pd
 import pytest
 
-from orderbench.harness.reference import bound_violations, reference_table, with_references
 from orderbench.report.load import frame_from_records
 from orderbench.report.profiles import performance_profile, performance_ratios, profile_at
+from orderbench.report.references import bound_violations, reference_table, with_references
 from orderbench.report.tables import (
     by_size_table,
     shifted_geometric_mean,
@@ -154,7 +154,7 @@ def test_costs_at_the_bound_are_not_flagged(hand_jobs, hand_instances):
 
 def test_solver_variants_and_time_limits_are_not_pooled():
     """Options and (when several) time limits become part of the solver's label."""
-    from orderbench.report.tables import label_configurations
+    from orderbench.report.analysis import label_configurations
 
     jobs = frame_from_records([job("x", "ls", "feasible", 1.0, 1.0),
                                job("x", "ls", "feasible", 1.0, 1.0, limit=60.0),
@@ -182,8 +182,9 @@ def test_no_bound_anywhere_gives_no_numpy_warning():
 
 def test_file_reference_below_a_proven_bound_is_flagged():
     """A file's best known value under a solver's proven optimum is a BUG, not a silent 115 % gap."""
-    from orderbench.harness.reference import reference_conflicts
+    from orderbench.report.analysis import analyse
     from orderbench.report.load import ResultsData
+    from orderbench.report.references import reference_conflicts
     from orderbench.report.report import build_report, render
 
     jobs = frame_from_records([job("c", "exact", "optimal", 1.0, 0.1, bound=1.0)])
@@ -196,14 +197,14 @@ def test_file_reference_below_a_proven_bound_is_flagged():
     assert bound_violations(jobs, refs).empty  # the verified cost itself is fine
     empty = pd.DataFrame(columns=["instance", "instance_sha256", "n", "problem", "solver",
                                   "reason", "run_id"])
-    report = build_report(ResultsData(jobs, instances, empty, pd.DataFrame()))
+    report = build_report(analyse(ResultsData(jobs, instances, empty, pd.DataFrame())))
     assert report.has_bugs
     assert "BUG: reference value below a proven bound" in render(report, "md")
 
 
 def test_consistent_file_references_are_not_flagged(hand_jobs, hand_instances):
     """A file value at or above every proven bound (the hand-made store) raises no flag."""
-    from orderbench.harness.reference import reference_conflicts
+    from orderbench.report.references import reference_conflicts
 
     assert reference_conflicts(reference_table(hand_jobs, hand_instances)).empty
 

@@ -10,13 +10,17 @@ import pytest
 from report_helpers import write_store
 
 from orderbench.cli import main
-from orderbench.report import render, report_from_store, write_report
-from orderbench.report.export import export_results
+from orderbench.report import analyse, build_report, export_analysis, load_results, render, write_report
 
 
 @pytest.fixture
 def store_dir(tmp_path) -> Path:
     return write_store(tmp_path / "results")
+
+
+def report_from_store(results_dir: Path):
+    """What ``orderbench report`` builds: load, analyse once, tabulate."""
+    return build_report(analyse(load_results(results_dir)))
 
 
 def test_markdown_report_has_the_tables_and_the_skip(store_dir):
@@ -54,7 +58,7 @@ def test_cli_report_writes_and_prints(store_dir, capsys):
 
 def test_export_csv_and_parquet_round_trip(store_dir, tmp_path):
     """Every stored job comes out in CSV and Parquet, with best_known and gap columns."""
-    paths = export_results(store_dir, tmp_path / "out")
+    paths = export_analysis(analyse(load_results(store_dir)), tmp_path / "out")
     names = sorted(p.name for p in paths)
     assert names == ["jobs.csv", "jobs.parquet", "references.csv", "references.parquet"]
     from_csv = pd.read_csv(tmp_path / "out" / "jobs.csv")
