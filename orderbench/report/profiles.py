@@ -38,7 +38,8 @@ def _values(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
         ok = df["status"].isin(Status.members_where("is_solved"))
         df["value"] = np.where(ok, np.maximum(df["wall_s"].astype(float), RUNTIME_FLOOR_S), np.inf)
     elif measure == "cost":
-        infeasible = df.loc[df["status"] == Status.INFEASIBLE.value, ["instance", "instance_sha256"]]
+        proofs = df["status"] == Status.INFEASIBLE.value
+        infeasible = df.loc[proofs, ["instance", "instance_sha256"]]
         proven = set(map(tuple, infeasible.to_numpy()))
         df = df[[(a, b) not in proven for a, b in zip(df["instance"], df["instance_sha256"])]]
         ok = df["status"].isin(Status.members_where("has_solution")) & df["cost"].notna()

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from enum import Enum
 
 import numpy as np
 import pandas as pd
@@ -43,8 +44,17 @@ VIOLATION_COLUMNS = KEY + ["solver", "seed", "status", "cost", "best_bound", "be
 #: Columns of :func:`reference_conflicts`.
 CONFLICT_COLUMNS = KEY + ["best_known", "best_known_source", "best_bound", "best_bound_source"]
 
-#: Columns of the candidate frame: one claimed value, bound or infeasibility proof each.
+#: Columns of the candidate frame: one claim about a case each.
 _CANDIDATE_COLUMNS = KEY + ["kind", "value", "source"]
+
+
+class _Claim(str, Enum):
+    """What a candidate row claims about its case (the frame stores the values)."""
+
+    CASE = "case"  # the case exists (an instance file's block), nothing more
+    VALUE = "value"  # a cost is achievable: a verified cost or a file's best known value
+    BOUND = "bound"  # a proven lower bound
+    INFEASIBLE = "infeasible"  # a job proved that no solution exists
 
 
 def _finite(x: object) -> float | None:
@@ -56,7 +66,7 @@ def _finite(x: object) -> float | None:
 def _file_candidates(instances: pd.DataFrame | None) -> pd.DataFrame:
     """The values and bounds of the instance files' ``reference`` blocks, as candidates.
 
-    Every block names its case (kind ``"case"``, no value), so a case the file mentions is
+    Every block names its case (a ``CASE`` claim, no value), so a case the file mentions is
     in the reference table even without a number (a proof of infeasibility stores none).
     Text that is not valid JSON, or a block that is not an object, contributes nothing;
     so does a value or bound that is not a finite number.
@@ -64,18 +74,19 @@ def _file_candidates(instances: pd.DataFrame | None) -> pd.DataFrame:
     rows = []
     for rec in (instances.itertuples(index=False) if instances is not None else ()):
         try:
-            ref = json.loads(rec.reference) if isinstance(rec.reference, str) else (rec.reference or {})
+            text = rec.reference
+            ref = json.loads(text) if isinstance(text, str) else (text or {})
         except json.JSONDecodeError:
             ref = {}
         for problem, block in (ref if isinstance(ref, dict) else {}).items():
             if not isinstance(block, dict):
                 continue
             source = f"instance file ({block.get('source', 'reference')})"
-            rows.append((rec.name, rec.sha256, problem, "case", math.nan, source))
-            for kind in ("value", "bound"):
-                number = _finite(block.get(kind))
+            rows.append((rec.name, rec.sha256, problem, _Claim.CASE.value, math.nan, source))
+            for claim in (_Claim.VALUE, _Claim.BOUND):
+                number = _finite(block.get(claim.value))
                 if number is not None:
-                    rows.append((rec.name, rec.sha256, problem, kind, number, source))
+                    rows.append((rec.name, rec.sha256, problem, claim.value, number, source))
     return pd.DataFrame(rows, columns=_CANDIDATE_COLUMNS).astype({"value": float})
 
 
@@ -86,23 +97,24 @@ def _job_candidates(jobs: pd.DataFrame) -> pd.DataFrame:
     bound = pd.to_numeric(jobs["bound"], errors="coerce").astype(float)
     source = jobs["solver"].astype(str) + " (seed " + jobs["seed"].astype(str) + ")"
     parts = []
-    for kind, mask, value in (
-        ("value", status.isin(Status.members_where("has_solution")) & np.isfinite(cost), cost),
-        ("bound", status.isin(Status.members_where("bound_is_trusted")) & np.isfinite(bound), bound),
-        ("infeasible", status == Status.INFEASIBLE.value, pd.Series(0.0, index=jobs.index)),
+    for claim, mask, value in (
+        (_Claim.VALUE, status.isin(Status.members_where("has_solution")) & np.isfinite(cost), cost),
+        (_Claim.BOUND, status.isin(Status.members_where("bound_is_trusted")) & np.isfinite(bound),
+         bound),
+        (_Claim.INFEASIBLE, status == Status.INFEASIBLE.value, pd.Series(0.0, index=jobs.index)),
     ):
-        part = jobs.loc[mask, KEY].assign(kind=kind, value=value[mask], source=source[mask])
+        part = jobs.loc[mask, KEY].assign(kind=claim.value, value=value[mask], source=source[mask])
         parts.append(part[_CANDIDATE_COLUMNS])
     return pd.concat(parts, ignore_index=True)
 
 
-def _best(candidates: pd.DataFrame, kind: str, *, smallest: bool) -> pd.DataFrame:
-    """Per case, the smallest (or largest) candidate of one kind and its source.
+def _best(candidates: pd.DataFrame, claim: _Claim, *, smallest: bool) -> pd.DataFrame:
+    """Per case, the smallest (or largest) candidate of one claim and its source.
 
     The sort is stable, so among equal values the first candidate wins: instance files
     before jobs, jobs in store order.
     """
-    of_kind = candidates[candidates["kind"] == kind]
+    of_kind = candidates[candidates["kind"] == claim.value]
     best = (of_kind.sort_values("value", ascending=smallest, kind="stable")
             .drop_duplicates(KEY, keep="first"))
     return best[KEY + ["value", "source"]]
@@ -135,11 +147,12 @@ def reference_table(jobs: pd.DataFrame, instances: pd.DataFrame | None = None) -
     # the key columns' dtype in every output.
     candidates = pd.concat([files, runs], ignore_index=True) if len(files) else runs
     keys = pd.concat([jobs[KEY], candidates[KEY]], ignore_index=True).drop_duplicates()
-    values = _best(candidates, "value", smallest=True).rename(
+    values = _best(candidates, _Claim.VALUE, smallest=True).rename(
         columns={"value": "best_known", "source": "best_known_source"})
-    bounds = _best(candidates, "bound", smallest=False).rename(
+    bounds = _best(candidates, _Claim.BOUND, smallest=False).rename(
         columns={"value": "best_bound", "source": "best_bound_source"})
-    infeasible = candidates.loc[candidates["kind"] == "infeasible", KEY].drop_duplicates()
+    proofs = candidates["kind"] == _Claim.INFEASIBLE.value
+    infeasible = candidates.loc[proofs, KEY].drop_duplicates()
     table = (keys.merge(values, on=KEY, how="left").merge(bounds, on=KEY, how="left")
              .merge(infeasible.assign(proven_infeasible=True), on=KEY, how="left"))
     best = table["best_known"].astype(float)
@@ -207,6 +220,7 @@ def reference_conflicts(references: pd.DataFrame) -> pd.DataFrame:
     DataFrame
         Columns :data:`CONFLICT_COLUMNS`.
     """
-    from_file = references["best_known_source"].fillna("").astype(str).str.startswith("instance file")
+    source = references["best_known_source"].fillna("").astype(str)
+    from_file = source.str.startswith("instance file")
     below = from_file & _below(references["best_known"], references["best_bound"])
     return references.loc[below, CONFLICT_COLUMNS].reset_index(drop=True)

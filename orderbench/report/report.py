@@ -62,13 +62,15 @@ def build_report(analysis: Analysis) -> Report:
     """All report tables of an analysed store (the bugs it flags are logged as errors)."""
     if len(analysis.bound_violations):
         log.error("%d verified cost(s) below a proven bound: a solver claims a bound it does "
-                  "not have, or an instance file's reference is wrong", len(analysis.bound_violations))
+                  "not have, or an instance file's reference is wrong",
+                  len(analysis.bound_violations))
     if len(analysis.reference_conflicts):
         log.error("%d instance-file reference value(s) below a proven bound: the file or the "
                   "bound is wrong, and those gaps are measured against it",
                   len(analysis.reference_conflicts))
     jobs = analysis.labelled_jobs
-    invalid = jobs.loc[jobs["status"] == Status.INVALID.value, _PROBLEM_COLUMNS].reset_index(drop=True)
+    invalid = (jobs.loc[jobs["status"] == Status.INVALID.value, _PROBLEM_COLUMNS]
+               .reset_index(drop=True))
     errors = (jobs.loc[jobs["status"] == Status.ERROR.value, _PROBLEM_COLUMNS]
               .groupby(["problem", "solver"], sort=True)
               .agg(jobs=("instance", "size"), first_message=("message", "first"))

@@ -56,7 +56,7 @@ def hand_analysis() -> Analysis:
 
 
 def test_references_are_the_best_of_files_and_jobs(hand_analysis):
-    """best_known = smallest cost or file value, best_bound = largest trusted bound, with sources."""
+    """best_known = least cost or file value, best_bound = largest trusted bound, and sources."""
     refs = hand_analysis.references.set_index("instance")
     assert refs.loc["a", ["best_known", "best_known_source", "best_bound", "best_bound_source"]
                     ].tolist() == [4.0, "exact (seed 0)", 4.0, "exact (seed 0)"]
@@ -172,7 +172,7 @@ ANALYSIS_READERS = ["report/analysis.py", "report/references.py", "report/report
 
 @pytest.mark.parametrize("module", ANALYSIS_READERS)
 def test_analysis_and_its_readers_never_load_a_store(module):
-    """Only report/load.py reads the store; the analysis and everything drawn from it take frames."""
+    """Only report/load.py reads the store; the analysis and all drawn from it take frames."""
     imports = _runtime_imports(PACKAGE / module)
     forbidden = {"orderbench.report.load", "orderbench.harness.store", "sqlite3"}
     assert not imports & forbidden, f"{module} imports {sorted(imports & forbidden)}"

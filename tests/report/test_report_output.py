@@ -10,7 +10,14 @@ import pytest
 from report_helpers import write_store
 
 from orderbench.cli import main
-from orderbench.report import analyse, build_report, export_analysis, load_results, render, write_report
+from orderbench.report import (
+    analyse,
+    build_report,
+    export_analysis,
+    load_results,
+    render,
+    write_report,
+)
 
 
 @pytest.fixture
