@@ -18,21 +18,56 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
 from orderbench.instance import Instance
 from orderbench.instance_io import read_instance, write_instance
 from orderbench.problems import ProblemKind
+from orderbench.registry import builtin_entries, load_entry
+from orderbench.solution import Status
 from orderbench.solve import solve
 
 log = logging.getLogger(__name__)
 
-#: Exact solvers tried in turn, with the largest n each is asked to prove.
-EXACT_SOLVERS: dict[str, tuple[tuple[str, int], ...]] = {
-    "no-propagation": (("held-karp", 12), ("milp", 400)),
-    "propagation": (("exact-dp", 16), ("milp", 10)),
-}
+
+@dataclass(frozen=True)
+class ExactSolver:
+    """An exact solver a reference is proven with, and the largest n it is asked to prove."""
+
+    name: str
+    max_n: int | None
+
+
+def exact_solvers(problem: str | ProblemKind) -> list[ExactSolver]:
+    """The built-in exact solvers of ``problem``, in the order they are tried.
+
+    Taken from the registry's tags: every built-in tagged ``exact``, capped at its
+    ``max_n``.  A size cap marks a solver built for small instances (a dynamic program,
+    exponential in n), which proves them fastest where it applies: capped solvers are
+    tried first, the one reaching furthest first, and uncapped ones (MILP) last.  Plug-ins
+    are left out, so that a reference value always names an orderbench solver.
+    """
+    kind = str(ProblemKind(problem))
+    found = []
+    for entry in builtin_entries():
+        cls = load_entry(entry)
+        if cls is not None and cls.tags.exact and cls.tags.supports(kind):
+            found.append(ExactSolver(entry.name, cls.tags.max_n))
+    return sorted(found, key=lambda s: (s.max_n is None, -(s.max_n or 0)))
+
+
+class ReferenceStatus(str, Enum):
+    """What :func:`update_reference_file` did for one problem of a file."""
+
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    UNPROVEN = "unproven"
+    KEPT = "kept"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass(frozen=True)
@@ -40,7 +75,7 @@ class ReferenceOutcome:
     """What ``compute_reference`` found for one (instance, problem)."""
 
     problem: str
-    status: str  # "optimal", "infeasible", or "unproven"
+    status: ReferenceStatus
     block: dict[str, Any] | None
     solver: str | None
     runtime_s: float
@@ -53,21 +88,23 @@ def compute_reference(instance: Instance, problem: str, *, time_limit_s: float =
 
     kind = str(ProblemKind(problem))
     total = 0.0
-    for solver, max_n in EXACT_SOLVERS[kind]:
-        if instance.n > max_n:
+    for exact in exact_solvers(kind):
+        if exact.max_n is not None and instance.n > exact.max_n:
             continue
+        solver = exact.name
         record = solve(instance, kind, solver, time_limit_s=time_limit_s, seed=0)
         total += record.runtime_s
         source = f"{solver} (orderbench {__version__})"
-        if record.status == "optimal":
-            block = {"value": record.cost, "bound": record.bound, "status": "optimal",
+        if record.status is Status.OPTIMAL:
+            block = {"value": record.cost, "bound": record.bound, "status": Status.OPTIMAL.value,
                      "source": source, "meetings": record.meetings}
-            return ReferenceOutcome(kind, "optimal", block, solver, total)
-        if record.status == "infeasible":
-            block = {"value": None, "bound": None, "status": "infeasible", "source": source}
-            return ReferenceOutcome(kind, "infeasible", block, solver, total)
+            return ReferenceOutcome(kind, ReferenceStatus.OPTIMAL, block, solver, total)
+        if record.status is Status.INFEASIBLE:
+            block = {"value": None, "bound": None, "status": Status.INFEASIBLE.value,
+                     "source": source}
+            return ReferenceOutcome(kind, ReferenceStatus.INFEASIBLE, block, solver, total)
         log.info("%s %s: %s gave %s (%s)", instance.name, kind, solver, record.status, record.message)
-    return ReferenceOutcome(kind, "unproven", None, None, total)
+    return ReferenceOutcome(kind, ReferenceStatus.UNPROVEN, None, None, total)
 
 
 def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_limit_s: float = 60.0,
@@ -81,8 +118,9 @@ def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_l
     outcomes = []
     for kind in problems:
         old = reference.get(kind)
-        if not recompute and isinstance(old, dict) and old.get("status") in ("optimal", "infeasible"):
-            outcomes.append(ReferenceOutcome(kind, "kept", old, None, 0.0))
+        proven = isinstance(old, dict) and old.get("status") in Status.members_where("is_proven")
+        if proven and not recompute:
+            outcomes.append(ReferenceOutcome(kind, ReferenceStatus.KEPT, old, None, 0.0))
             continue
         outcome = compute_reference(instance, kind, time_limit_s=time_limit_s)
         outcomes.append(outcome)

@@ -15,7 +15,9 @@ import importlib.util
 import logging
 import sys
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
+from enum import Enum
 from importlib.metadata import entry_points
 from pathlib import Path
 from types import ModuleType
@@ -28,37 +30,52 @@ log = logging.getLogger(__name__)
 ENTRY_POINT_GROUP = "orderbench.solvers"
 
 
-#: The three places a solver can come from (:attr:`SolverEntry.source`).
-SOURCES = ("built-in", "entry point", "file")
+class SolverSource(str, Enum):
+    """Where a registered solver comes from (:attr:`SolverEntry.source`)."""
+
+    BUILT_IN = "built-in"
+    ENTRY_POINT = "entry point"
+    FILE = "file"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: The values of :class:`SolverSource`, in its order.
+SOURCES: tuple[str, ...] = tuple(s.value for s in SolverSource)
 
 
 @dataclass(frozen=True)
 class SolverEntry:
-    """A solver known by name; ``target`` is ``module:Class``, ``origin`` where it came from.
+    """A solver known by name: ``target`` is ``module:Class`` (or, for a file,
+    ``path/to/file.py:Class``), ``source`` where it came from.
 
-    ``origin`` is a readable summary (``built-in``, ``entry point (dist 1.0)``,
-    ``file path/to/x.py``); ``distribution`` and ``distribution_version`` name the installed
-    package that declared an entry point.
+    ``distribution`` and ``distribution_version`` name the installed package that
+    declared an entry point.  ``source`` may be given as its string value.
     """
 
     name: str
     target: str
-    origin: str
+    source: SolverSource
     distribution: str | None = None
     distribution_version: str | None = None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "source", SolverSource(self.source))
+
     @property
-    def source(self) -> str:
-        """One of :data:`SOURCES`."""
-        if self.origin.startswith("file"):
-            return "file"
-        if self.origin.startswith("entry point"):
-            return "entry point"
-        return "built-in"
+    def origin(self) -> str:
+        """Where the solver came from, for people: ``built-in``, ``entry point (dist 1.0)``
+        or ``file path/to/x.py``."""
+        if self.source is SolverSource.FILE:
+            return f"file {self.target.rpartition(':')[0]}"
+        if self.source is SolverSource.ENTRY_POINT and self.distribution is not None:
+            return f"entry point ({self.distribution} {self.distribution_version})"
+        return str(self.source)
 
     def load(self) -> type:
         """Import and return the solver class (raises ImportError/AttributeError)."""
-        if self.origin.startswith("file "):
+        if self.source is SolverSource.FILE:
             return _load_from_file(self.target)
         # Entry-point syntax: "module:Class", "module:Outer.Inner", optional " [extras]".
         module_name, _, attr = self.target.partition(":")
@@ -66,6 +83,12 @@ class SolverEntry:
         for part in attr.split("[")[0].strip().split("."):
             obj = getattr(obj, part)
         return obj
+
+
+def solver_name(entry: SolverEntry, cls: type) -> str:
+    """The name results of this solver are stored under: the registered name, or for a
+    file (whose spec is a path) the class's ``name``."""
+    return str(cls.name) if entry.source is SolverSource.FILE else entry.name
 
 
 def _load_from_file(spec: str) -> type:
@@ -123,7 +146,7 @@ def is_file_spec(name: str) -> bool:
 def builtin_entries() -> list[SolverEntry]:
     from orderbench.solvers import BUILTIN_SOLVERS
 
-    return [SolverEntry(name, target, "built-in") for name, targets in BUILTIN_SOLVERS.items()
+    return [SolverEntry(name, target, SolverSource.BUILT_IN) for name, targets in BUILTIN_SOLVERS.items()
             for target in targets]
 
 
@@ -137,8 +160,8 @@ def plugin_entries() -> list[SolverEntry]:
         dist = getattr(ep, "dist", None)
         dist_name = dist.name if dist is not None else None
         dist_version = dist.version if dist is not None else None
-        where = f"entry point ({dist_name} {dist_version})" if dist is not None else "entry point"
-        out.append(SolverEntry(ep.name, ep.value, where, dist_name, dist_version))
+        out.append(SolverEntry(ep.name, ep.value, SolverSource.ENTRY_POINT, dist_name,
+                               dist_version))
     return out
 
 
@@ -191,40 +214,56 @@ def available_solvers(problem: str | None = None) -> list[tuple[SolverEntry, typ
     return out
 
 
-def find_solver_class(name: str, problem: str | ProblemKind) -> tuple[SolverEntry, type]:
-    """The solver class called ``name`` that supports ``problem``.
+def _loaded(name: str) -> Iterator[tuple[SolverEntry, type]]:
+    """The loadable classes called ``name``, imported one at a time as the caller asks.
+
+    This is the one lookup by name behind :func:`find_solver_class` and
+    :func:`find_solver_classes`; a file spec is its own single entry.
 
     Raises
     ------
     SolverNotFoundError
-        No such name, or no solver of that name for this problem.
+        No entry has that name (the message lists the known names), or a file spec is bad.
     """
-    kind = str(ProblemKind(problem))
     if is_file_spec(name):
-        entry, cls = load_file_solver(name)
-        if kind not in cls.tags.problems:
-            raise SolverNotFoundError(f"solver {name!r} does not solve {kind} problems")
-        return entry, cls
-    candidates = [e for e in all_entries() if e.name == name]
+        yield load_file_solver(name)
+        return
+    entries = all_entries()
+    candidates = [e for e in entries if e.name == name]
     if not candidates:
-        known = sorted({e.name for e in all_entries()})
+        known = sorted({e.name for e in entries})
         raise SolverNotFoundError(f"no solver named {name!r}; known solvers: {', '.join(known)}")
-    loaded = 0
     for entry in candidates:
         cls = load_entry(entry)
-        loaded += cls is not None
-        if cls is not None and kind in cls.tags.problems:
+        if cls is not None:
+            yield entry, cls
+
+
+def _failed_to_load(name: str) -> SolverNotFoundError:
+    return SolverNotFoundError(f"solver {name!r} is registered but failed to load (see the "
+                               "warning above)")
+
+
+def find_solver_class(name: str, problem: str | ProblemKind) -> tuple[SolverEntry, type]:
+    """The solver class called ``name`` that supports ``problem``.
+
+    Only the classes up to the one found are imported.
+
+    Raises
+    ------
+    SolverNotFoundError
+        No such name, every class of that name failed to load, or none of them solves
+        ``problem``.
+    """
+    kind = str(ProblemKind(problem))
+    loaded = False
+    for entry, cls in _loaded(name):
+        loaded = True
+        if kind in cls.tags.problems:
             return entry, cls
     if not loaded:
-        raise SolverNotFoundError(f"solver {name!r} is registered but failed to load (see the "
-                                  "warning above)")
+        raise _failed_to_load(name)
     raise SolverNotFoundError(f"solver {name!r} does not solve {kind} problems")
-
-
-def make_solver(name: str, problem: str | ProblemKind, **options: object) -> object:
-    """An instance of the named solver with the given options."""
-    _, cls = find_solver_class(name, problem)
-    return cls(**options)
 
 
 def load_file_solver(spec: str) -> tuple[SolverEntry, type]:
@@ -236,7 +275,7 @@ def load_file_solver(spec: str) -> tuple[SolverEntry, type]:
         Bad spec, missing file or class, a file that fails to import, or a class that is
         not a solver; the message names the file.
     """
-    entry = SolverEntry(spec, spec, f"file {spec.rpartition(':')[0]}")
+    entry = SolverEntry(spec, spec, SolverSource.FILE)
     cls = entry.load()
     problem = solver_class_problem(cls)
     if problem is not None:
@@ -253,14 +292,7 @@ def find_solver_classes(name: str) -> list[tuple[SolverEntry, type]]:
     SolverNotFoundError
         If nothing loadable has that name.
     """
-    if is_file_spec(name):
-        return [load_file_solver(name)]
-    candidates = [e for e in all_entries() if e.name == name]
-    if not candidates:
-        known = sorted({e.name for e in all_entries()})
-        raise SolverNotFoundError(f"no solver named {name!r}; known solvers: {', '.join(known)}")
-    found = [(entry, cls) for entry in candidates if (cls := load_entry(entry)) is not None]
+    found = list(_loaded(name))
     if not found:
-        raise SolverNotFoundError(f"solver {name!r} is registered but failed to load (see the "
-                                  "warning above)")
+        raise _failed_to_load(name)
     return found

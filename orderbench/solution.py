@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from enum import Enum
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench.errors import RecordError
 from orderbench.instance import Instance
+from orderbench.problems import PROBLEM_KINDS
 
 
 class Status(str, Enum):
@@ -150,14 +153,28 @@ class SolverResult:
             self.bound = float(self.bound)
 
 
+#: The fields of a SPEC 5 record, in the order of its JSON; those after ``time_limit_s``
+#: may be left out when reading one back.
+_RECORD_OPTIONAL_FIELDS = ("message", "stats", "options")
+
+
 @dataclass
 class SolveRecord:
-    """The solve-result JSON of SPEC 5: a solver's outcome with the verifier's cost."""
+    """The solve-result JSON of SPEC 5: a solver's outcome with the verifier's cost.
+
+    Records are built in two ways only: :func:`orderbench.solve.record_from_result` passes
+    a solver's answer through the verification gate, and :meth:`failed` records a solve
+    that gave no answer (the solver raised, was killed, or its worker died).
+    :meth:`from_dict` reads one back from its JSON.
+
+    ``status`` is a :class:`Status`; :meth:`to_dict` and :meth:`to_json` write its string
+    value, so the JSON and the results store hold plain strings.
+    """
 
     instance: str
     problem: str
     solver: str
-    status: str
+    status: Status
     cost: float | None
     bound: float | None
     meetings: list[list[int]] | None
@@ -168,8 +185,86 @@ class SolveRecord:
     stats: dict[str, Any] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)
+
+    @classmethod
+    def failed(
+        cls,
+        *,
+        instance: str,
+        problem: str,
+        solver: str,
+        status: Status,
+        message: str,
+        runtime_s: float,
+        seed: int,
+        time_limit_s: float | None,
+        options: dict[str, Any] | None = None,
+    ) -> SolveRecord:
+        """The record of a solve that produced no answer to verify.
+
+        Raises
+        ------
+        ValueError
+            ``status`` is one that comes with a solution (``optimal``, ``feasible``): such
+            a record must pass the verifier, through ``record_from_result``.
+        """
+        status = Status(status)
+        if status.has_solution:
+            raise ValueError(f"a failed solve cannot have status {status}: a solution is "
+                             "recorded only through the verification gate")
+        return cls(instance=instance, problem=problem, solver=solver, status=status, cost=None,
+                   bound=None, meetings=None, runtime_s=float(runtime_s), seed=int(seed),
+                   time_limit_s=time_limit_s, message=message, options=dict(options or {}))
+
+    @classmethod
+    def from_dict(cls, data: Any, *, source: str = "solve record") -> SolveRecord:
+        """Read a record back from its :meth:`to_dict` form (a parsed SPEC 5 JSON).
+
+        Parameters
+        ----------
+        data : dict
+            The record's fields; ``message``, ``stats`` and ``options`` may be missing.
+        source : str
+            Where the data came from (a file name), for the error message.
+
+        Raises
+        ------
+        RecordError
+            A field is missing, unknown or of the wrong type; the message names it.
+        """
+        if not isinstance(data, dict):
+            raise RecordError(source, None, f"must be a JSON object, got {type(data).__name__}")
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(names), key=str)
+        if unknown:
+            raise RecordError(source, str(unknown[0]), f"is not a field of a solve record "
+                              f"(fields: {', '.join(names)})")
+        missing = [n for n in names if n not in data and n not in _RECORD_OPTIONAL_FIELDS]
+        if missing:
+            raise RecordError(source, missing[0], "is missing")
+        for name in names:
+            if name in data:
+                problem = _RECORD_CHECKS[name](data[name])
+                if problem:
+                    raise RecordError(source, name, f"{problem}, got {data[name]!r}")
+        status = Status(data["status"])
+        if status.has_solution and (data["cost"] is None or data["meetings"] is None):
+            raise RecordError(source, "cost" if data["cost"] is None else "meetings",
+                              f"is null, but a record of status {status} has a verified solution")
+        if not status.has_solution and data["cost"] is not None:
+            raise RecordError(source, "cost", f"must be null for status {status} (only a "
+                              "verified solution has a cost)")
+        values = dict(data)
+        values["meetings"] = (None if data["meetings"] is None
+                              else [[int(i), int(j)] for i, j in data["meetings"]])
+        return cls(**values)
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        out["status"] = self.status.value
+        return out
 
     def to_json(self, indent: int | None = None) -> str:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=_json_default)
@@ -177,6 +272,43 @@ class SolveRecord:
     @property
     def solution(self) -> Solution | None:
         return None if self.meetings is None else Solution.from_pairs(self.meetings)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_meetings(value: Any) -> bool:
+    return isinstance(value, list) and all(
+        isinstance(m, (list, tuple)) and len(m) == 2
+        and all(isinstance(x, int) and not isinstance(x, bool) for x in m) for m in value)
+
+
+def _check_problem_kind(value: Any) -> str | None:
+    return None if value in PROBLEM_KINDS else f"must be one of {', '.join(PROBLEM_KINDS)}"
+
+
+#: Per field of a record, a check returning what is wrong with a value (None: nothing).
+_RECORD_CHECKS: dict[str, Callable[[Any], str | None]] = {
+    "instance": lambda v: None if isinstance(v, str) else "must be a string",
+    "problem": _check_problem_kind,
+    "solver": lambda v: None if isinstance(v, str) and v else "must be a non-empty string",
+    "status": lambda v: (None if v in {s.value for s in Status}
+                         else f"must be one of {', '.join(s.value for s in Status)}"),
+    "cost": lambda v: None if v is None or _is_number(v) else "must be a finite number or null",
+    "bound": lambda v: None if v is None or _is_number(v) else "must be a finite number or null",
+    "meetings": lambda v: (None if v is None or _is_meetings(v)
+                           else "must be a list of [informer, informee] pairs or null"),
+    "runtime_s": lambda v: (None if _is_number(v) and v >= 0
+                            else "must be a number of seconds >= 0"),
+    "seed": lambda v: (None if isinstance(v, int) and not isinstance(v, bool)
+                       else "must be an integer"),
+    "time_limit_s": lambda v: (None if v is None or (_is_number(v) and v > 0)
+                               else "must be a positive number of seconds or null"),
+    "message": lambda v: None if isinstance(v, str) else "must be a string",
+    "stats": lambda v: None if isinstance(v, dict) else "must be a JSON object",
+    "options": lambda v: None if isinstance(v, dict) else "must be a JSON object",
+}
 
 
 def _json_default(obj: Any) -> Any:

@@ -17,7 +17,7 @@ import numpy as np
 
 from orderbench.instance import Instance
 from orderbench.problems import ProblemKind, make_problem
-from orderbench.registry import make_solver
+from orderbench.registry import find_solver_class, solver_name
 from orderbench.solution import Solution, SolveRecord, SolverResult, Status
 from orderbench.verify import verify
 
@@ -39,7 +39,12 @@ def record_from_result(
     time_limit_s: float | None,
     options: dict[str, Any] | None = None,
 ) -> SolveRecord:
-    """Verify a solver's result and build the SPEC 5 record."""
+    """Verify a solver's result and build the SPEC 5 record: the one way a record with a
+    solution is made.
+
+    ``solver_name`` is the name the record is stored under (the registered name, which
+    for a plug-in may differ from its class's ``name``).
+    """
     kind = str(ProblemKind(problem))
     status = Status(result.status)
     cost = None
@@ -74,7 +79,7 @@ def record_from_result(
     if status is Status.OPTIMAL and bound is None and cost is not None:
         bound = cost
     return SolveRecord(
-        instance=instance.name, problem=kind, solver=solver_name, status=str(status),
+        instance=instance.name, problem=kind, solver=solver_name, status=status,
         cost=cost, bound=bound, meetings=meetings, runtime_s=float(runtime_s), seed=int(seed),
         time_limit_s=time_limit_s, message=message, stats=_json_safe(dict(result.stats)),
         options=dict(options or {}),
@@ -108,45 +113,51 @@ def solve(
     time_limit_s: float = 60.0,
     seed: int = 0,
     options: dict[str, Any] | None = None,
+    name: str | None = None,
 ) -> SolveRecord:
     """Solve ``instance`` for ``problem`` with ``solver`` (a name or a solver object).
+
+    Parameters
+    ----------
+    solver : str or solver
+        A registered name or ``path/to/file.py:Class`` spec (built with ``options``), or
+        a solver object.
+    name : str, optional
+        The solver name to record.  By default: the registered name when ``solver`` is a
+        name, else the object's ``name`` attribute (or its class name).
 
     Exceptions raised by the solver become status ``error`` with the exception text; the
     time is wall-clock time of the solver's ``solve`` call.
     """
     kind = str(ProblemKind(problem))
     if isinstance(solver, str):
-        solver = make_solver(solver, kind, **(options or {}))
-    name = getattr(solver, "name", type(solver).__name__)
+        entry, cls = find_solver_class(solver, kind)
+        name = name or solver_name(entry, cls)
+        solver = cls(**(options or {}))
+    name = name or getattr(solver, "name", type(solver).__name__)
     params = solver.get_params() if hasattr(solver, "get_params") else {}
     prob = make_problem(instance, kind)
+
+    def failed(status: Status, message: str, runtime_s: float) -> SolveRecord:
+        return SolveRecord.failed(instance=instance.name, problem=kind, solver=name,
+                                  status=status, message=message, runtime_s=runtime_s,
+                                  seed=seed, time_limit_s=time_limit_s, options=params)
+
     start = time.perf_counter()
     try:
         result = solver.solve(prob, time_limit_s=time_limit_s, seed=seed)
     except Exception as exc:  # noqa: BLE001 - the record says what went wrong; the caller goes on
         runtime = time.perf_counter() - start
         log.debug("solver %s raised:\n%s", name, traceback.format_exc())
-        return SolveRecord(
-            instance=instance.name, problem=kind, solver=name, status=str(Status.ERROR),
-            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
-            time_limit_s=time_limit_s, message=f"{type(exc).__name__}: {exc}", options=params,
-        )
+        return failed(Status.ERROR, f"{type(exc).__name__}: {exc}", runtime)
     runtime = time.perf_counter() - start
     if not isinstance(result, SolverResult):
-        return SolveRecord(
-            instance=instance.name, problem=kind, solver=name, status=str(Status.INVALID),
-            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
-            time_limit_s=time_limit_s, message=f"solve() returned {type(result).__name__}, "
-            "not a SolverResult", options=params,
-        )
+        return failed(Status.INVALID, f"solve() returned {type(result).__name__}, not a "
+                      "SolverResult", runtime)
     try:
         return record_from_result(instance, kind, name, result, runtime_s=runtime, seed=seed,
                                   time_limit_s=time_limit_s, options=params)
     except Exception as exc:  # noqa: BLE001 - a result too broken to record is the solver's fault
         log.debug("recording the result of %s failed:\n%s", name, traceback.format_exc())
-        return SolveRecord(
-            instance=instance.name, problem=kind, solver=name, status=str(Status.INVALID),
-            cost=None, bound=None, meetings=None, runtime_s=runtime, seed=seed,
-            time_limit_s=time_limit_s, options=params,
-            message=f"the solver's result cannot be recorded: {type(exc).__name__}: {exc}",
-        )
+        return failed(Status.INVALID, "the solver's result cannot be recorded: "
+                      f"{type(exc).__name__}: {exc}", runtime)

@@ -109,6 +109,16 @@ class Solver(Protocol):
         ...
 
 
+def constructor_params(cls: type) -> list[str]:
+    """Names of the options a solver class's constructor takes (``self`` and ``*args`` /
+    ``**kwargs`` excluded): the keys its :meth:`~Solver.get_params` must return."""
+    sig = inspect.signature(cls.__init__)
+    return [
+        p.name for p in sig.parameters.values()
+        if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    ]
+
+
 class BaseSolver(ABC):
     """Convenience base: parameter listing, ``repr``, and the trivial cases of ``solve``.
 
@@ -121,19 +131,11 @@ class BaseSolver(ABC):
     #: A version string stored with results; bump when the algorithm changes.
     version: ClassVar[str] = "1"
 
-    @classmethod
-    def _param_names(cls) -> list[str]:
-        sig = inspect.signature(cls.__init__)
-        return [
-            p.name for p in sig.parameters.values()
-            if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
-        ]
-
     def get_params(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in self._param_names()}
+        return {name: getattr(self, name) for name in constructor_params(type(self))}
 
     def set_params(self, **params: Any) -> BaseSolver:
-        valid = set(self._param_names())
+        valid = set(constructor_params(type(self)))
         for key, value in params.items():
             if key not in valid:
                 raise ValueError(f"{type(self).__name__} has no option {key!r}; options: {sorted(valid)}")
@@ -165,16 +167,6 @@ class BaseSolver(ABC):
 
 
 SolverT = TypeVar("SolverT")
-
-
-def constructor_params(cls: type) -> list[str]:
-    """Names of the options a solver class's constructor takes (``self`` and ``*args`` /
-    ``**kwargs`` excluded): the keys its :meth:`~Solver.get_params` must return."""
-    sig = inspect.signature(cls.__init__)
-    return [
-        p.name for p in sig.parameters.values()
-        if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
-    ]
 
 
 def clone(solver: SolverT) -> SolverT:

@@ -6,7 +6,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from orderbench.errors import OrderbenchError
+from orderbench.errors import OrderbenchError, ParameterError
+
+#: The ``orderbench run`` flag behind each library parameter its errors may name.
+RUN_FLAGS: dict[str, str] = {
+    "patterns": "--instances", "items": "--option", "options": "--option",
+    "time_limit_s": "--time-limit", "seeds": "--seeds", "workers": "--workers",
+    "executor": "--executor", "scheduler": "--scheduler", "address": "--scheduler",
+    "schedule_seed": "--schedule-seed",
+}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -98,7 +106,17 @@ def _solver_list(text: str | None) -> list[str] | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """``orderbench run``: the run, then the report and one summary line."""
+    """``orderbench run``: the run, then the report and one summary line.
+
+    The library names its parameters in its errors; the user reads the flags they typed.
+    """
+    try:
+        return _run(args)
+    except ParameterError as exc:
+        raise OrderbenchError(exc.phrased(RUN_FLAGS.get(exc.parameter, exc.parameter))) from None
+
+
+def _run(args: argparse.Namespace) -> int:
     import math
     import os
 

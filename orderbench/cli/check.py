@@ -46,7 +46,7 @@ def _expected(items: list[str]) -> dict[str, str]:
 def cmd_check_solver(args: argparse.Namespace) -> int:
     from orderbench.cli.solving import parse_options
     from orderbench.errors import OrderbenchError
-    from orderbench.registry import find_solver_classes
+    from orderbench.registry import SolverSource, find_solver_classes
     from orderbench.testing import check_solver
 
     options = parse_options(args.option)
@@ -69,7 +69,8 @@ def cmd_check_solver(args: argparse.Namespace) -> int:
             raise OrderbenchError(str(exc)) from None
         reports.append((entry, report))
         if not args.json:
-            where = entry.origin if entry.source == "file" else f"{entry.origin}: {entry.target}"
+            where = (entry.origin if entry.source is SolverSource.FILE
+                     else f"{entry.origin}: {entry.target}")
             print(f"{report.solver}  [{where}]")
             print(report.format_table())
             print(report.summary())

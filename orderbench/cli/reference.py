@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_reference(args: argparse.Namespace) -> int:
     from orderbench.instance_io import read_instance
-    from orderbench.references import update_reference_file
+    from orderbench.references import ReferenceStatus, update_reference_file
 
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
@@ -40,9 +40,9 @@ def cmd_reference(args: argparse.Namespace) -> int:
         for out in update_reference_file(path, problems, time_limit_s=args.time_limit_s,
                                          recompute=args.recompute):
             value = out.block.get("value") if out.block else None
-            shown = f"{value:.9g}" if isinstance(value, float) else out.status
+            shown = f"{value:.9g}" if isinstance(value, float) else out.status.value
             how = f"by {out.solver} in {out.runtime_s:.2f} s" if out.solver else "(already stored)"
-            if out.status == "unproven":
+            if out.status is ReferenceStatus.UNPROVEN:
                 unproven += 1
                 how = "no exact solver proved it within the limit; file unchanged"
             print(f"{path}  {out.problem:<15} {shown:<14} {how}")

@@ -83,14 +83,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
             print("meetings: " + " ".join(f"{i}->{j}" for i, j in record.meetings))
         if record.message:
             print(record.message)
-    return 0 if record.status in ("optimal", "feasible", "infeasible") else 1
+    return 0 if record.status.is_solved else 1
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:
     import sys
     import warnings
 
-    from orderbench.registry import load_file_solver
+    from orderbench.registry import load_file_solver, solver_name
 
     # A broken plug-in is a warning, never a crash; print it as one clean line each.
     with warnings.catch_warnings(record=True) as caught:
@@ -102,10 +102,10 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     rows = []
     for entry, cls in found:
         tags = cls.tags
-        # A file solver is called by its spec, which the origin column shows in full.
-        name = cls.name if entry.source == "file" else entry.name
-        rows.append({"name": name, "class": entry.target, "origin": entry.origin,
-                     "source": entry.source, "distribution": entry.distribution,
+        # A file solver is listed by its class's name; the origin column shows its file.
+        rows.append({"name": solver_name(entry, cls), "class": entry.target,
+                     "origin": entry.origin, "source": entry.source.value,
+                     "distribution": entry.distribution,
                      "distribution_version": entry.distribution_version, **tags.to_dict()})
     if args.json:
         print(json.dumps(rows, indent=1))

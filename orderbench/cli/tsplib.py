@@ -51,6 +51,7 @@ def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int
 def cmd_tsplib(args: argparse.Namespace) -> int:
     from orderbench.cli.solving import parse_options
     from orderbench.registry import find_solver_class
+    from orderbench.solution import Status
     from orderbench.solvers.tsp.tours import is_permutation, tour_length
     from orderbench.solvers.tsp.tsplib import read_tsplib
 
@@ -77,7 +78,7 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
     if not is_permutation(res.order, inst.n):
         raise OrderbenchError(f"solver {args.solver!r} returned an order that is not a tour")
     length = tour_length(dist, np.asarray(res.order))  # recomputed, never the solver's claim
-    status = "optimal" if res.optimal else "feasible"
+    status = (Status.OPTIMAL if res.optimal else Status.FEASIBLE).value
     gap = None if optimum is None else (length - optimum) / optimum
     record = {"instance": inst.name, "n": inst.n, "solver": args.solver, "status": status,
               "length": length, "bound": res.lower_bound, "optimum": optimum, "gap": gap,

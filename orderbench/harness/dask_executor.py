@@ -20,8 +20,9 @@ import uuid
 from collections.abc import Iterable, Iterator
 from typing import Self
 
-from orderbench.harness.jobs import HarnessError, Job
-from orderbench.harness.local import JobOutcome, LocalExecutor, WorkerSettings, failure_record
+from orderbench.harness.jobs import HarnessError, HarnessParameterError, Job
+from orderbench.harness.local import LocalExecutor, WorkerSettings
+from orderbench.harness.outcome import JobOutcome
 from orderbench.solution import Status
 
 log = logging.getLogger(__name__)
@@ -89,7 +90,7 @@ class DaskExecutor:
         try:
             from distributed import Client
         except ImportError:
-            raise HarnessError("--executor dask needs the 'dask' extra: "
+            raise HarnessError("the Dask executor needs the 'dask' extra: "
                                "pip install 'orderbench[dask]'") from None
         self.settings = settings or WorkerSettings()
         try:
@@ -97,7 +98,8 @@ class DaskExecutor:
         except (OSError, TimeoutError) as exc:
             raise HarnessError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         except ValueError as exc:  # distributed's parser: no port, unknown protocol, ...
-            raise HarnessError(f"--scheduler {address}: not a scheduler address ({exc})") from None
+            raise HarnessParameterError("address", f"not a scheduler address ({exc})",
+                                        item=address) from None
         self.address = address
 
     def __enter__(self) -> Self:
@@ -140,8 +142,7 @@ class DaskExecutor:
                 except Exception as exc:  # noqa: BLE001 - the Dask task failed (worker lost...)
                     job = job_of[fut.key]
                     msg = f"the Dask task failed: {type(exc).__name__}: {exc}"
-                    yield JobOutcome(job, failure_record(job, Status.ERROR, msg, 0.0), 0.0,
-                                     None, "dask")
+                    yield JobOutcome.failure(job, Status.ERROR, msg, runtime_s=0.0, worker="dask")
         finally:
             for fut in futures:
                 if not fut.done():

@@ -21,17 +21,21 @@ from typing import Any
 
 import numpy as np
 
-from orderbench.errors import OrderbenchError, SolverNotFoundError
+from orderbench.errors import OrderbenchError, ParameterError, SolverNotFoundError
 from orderbench.instance import Instance
 from orderbench.instance_io import instance_to_dict
 from orderbench.problems import PROBLEM_KINDS, ProblemKind
-from orderbench.registry import all_entries, available_solvers, find_solver_class, is_file_spec
+from orderbench.registry import available_solvers, find_solver_classes, is_file_spec, solver_name
 
 log = logging.getLogger(__name__)
 
 
 class HarnessError(OrderbenchError):
     """A benchmark run cannot be set up or carried out (bad arguments, broken workers)."""
+
+
+class HarnessParameterError(HarnessError, ParameterError):
+    """A run's argument is unusable; the message names the parameter (see ParameterError)."""
 
 
 def canonical_json(value: Any) -> str:
@@ -153,7 +157,7 @@ def parse_solver_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
         left, eq, raw = item.partition("=")
         solver, colon, key = left.rpartition(":")
         if not eq or not colon or not solver or not key:
-            raise HarnessError(f"--option must be SOLVER:KEY=VALUE, got {item!r}")
+            raise HarnessParameterError("items", f"must be SOLVER:KEY=VALUE, got {item!r}")
         try:
             value = json.loads(raw)
         except json.JSONDecodeError:
@@ -185,7 +189,8 @@ def _choice(name: str, spec: str, cls: type, problem: str, options: dict[str, An
         try:
             cls(**options)
         except (TypeError, ValueError) as exc:
-            raise HarnessError(f"--option {name} ({problem}): bad option ({exc})") from None
+            raise HarnessParameterError("options", f"bad option for {problem} ({exc})",
+                                        item=name) from None
     tags = cls.tags.to_dict() if hasattr(cls.tags, "to_dict") else {}
     return SolverChoice(name=name, spec=spec, problem=problem, options=dict(options),
                         version=str(getattr(cls, "version", "1")), tags=tags)
@@ -218,9 +223,10 @@ def resolve_solvers(
     used = {c.name for c in choices} | set(specs or ())
     unused = sorted(set(options) - used)
     if unused:
-        # An option for a solver that does not run is a typo or a forgotten --solvers.
-        raise HarnessError(f"--option {unused[0]}: no solver of this run is called "
-                           f"{unused[0]!r} (it runs {', '.join(sorted({c.name for c in choices}))})")
+        # An option for a solver that does not run is a typo or a solver left out of specs.
+        raise HarnessParameterError(
+            "options", f"no solver of this run is called {unused[0]!r} (it runs "
+            f"{', '.join(sorted({c.name for c in choices}))})", item=unused[0])
     return choices, notes
 
 
@@ -242,26 +248,22 @@ def _resolve(
                 choices.append(_choice(entry.name, entry.name, cls, problem,
                                        options.get(entry.name, {})))
         return choices, notes
-    known = {e.name for e in all_entries()}
     for spec in specs:
-        if not is_file_spec(spec) and spec not in known:
-            raise HarnessError(f"no solver named {spec!r}; known solvers: {', '.join(sorted(known))}")
+        try:
+            classes = find_solver_classes(spec)
+        except SolverNotFoundError as exc:
+            raise HarnessError(str(exc)) from None
         found = False
         for problem in problems:
-            try:
-                entry, cls = find_solver_class(spec, problem)
-            except SolverNotFoundError as exc:
-                if is_file_spec(spec) and "does not solve" not in str(exc):
-                    raise HarnessError(str(exc)) from None
+            match = next(((e, c) for e, c in classes if c.tags.supports(problem)), None)
+            if match is None:
                 continue  # the name exists, but not for this problem
-            except (ImportError, AttributeError, SyntaxError) as exc:
-                raise HarnessError(f"solver {spec!r} cannot be loaded: "
-                                   f"{type(exc).__name__}: {exc}") from None
+            entry, cls = match
             found = True
             missing = _missing_dependencies(cls)
             if missing:
                 raise HarnessError(f"solver {spec!r} needs {', '.join(missing)}, not installed")
-            name = str(cls.name) if is_file_spec(spec) else entry.name
+            name = solver_name(entry, cls)
             opts = {**options.get(name, {}), **options.get(spec, {})}
             choices.append(_choice(name, _absolute_spec(spec), cls, problem, opts))
         if not found:
@@ -283,10 +285,11 @@ def build_matrix(
     skipped for it, with the reason recorded.
     """
     if seeds < 1:
-        raise HarnessError(f"--seeds must be at least 1, got {seeds}")
+        raise HarnessParameterError("seeds", f"must be at least 1, got {seeds}")
     # A job's key is canonical JSON and the watchdog needs a deadline: no inf or NaN.
     if not (math.isfinite(time_limit_s) and time_limit_s > 0):
-        raise HarnessError(f"--time-limit must be a positive number of seconds, got {time_limit_s}")
+        raise HarnessParameterError("time_limit_s", "must be a positive number of seconds, "
+                                    f"got {time_limit_s}")
     jobs: list[Job] = []
     skips: list[Skip] = []
     for entry in instances:

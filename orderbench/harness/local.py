@@ -31,9 +31,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
-from orderbench.harness.jobs import HarnessError, Job
+from orderbench.harness.jobs import HarnessError, HarnessParameterError, Job
+from orderbench.harness.outcome import JobOutcome
 from orderbench.harness.worker import WorkReply, WorkRequest
-from orderbench.solution import SolveRecord, Status
+from orderbench.solution import Status
 
 log = logging.getLogger(__name__)
 
@@ -81,28 +82,6 @@ class WorkerSettings:
         env.update({name: str(self.threads) for name in THREAD_ENV_VARS})
         env["PYTHONUNBUFFERED"] = "1"
         return env
-
-
-@dataclass
-class JobOutcome:
-    """A finished job as the store records it."""
-
-    job: Job
-    record: dict[str, Any]
-    wall_s: float
-    cpu_s: float | None
-    worker: str
-    finished_at: float = field(default_factory=time.time)
-    warmup_error: str = ""
-
-
-def failure_record(job: Job, status: Status, message: str, runtime_s: float) -> dict[str, Any]:
-    """The SPEC 5 record of a job that produced no answer (killed, crashed)."""
-    return SolveRecord(
-        instance=job.instance_name, problem=job.problem, solver=job.solver, status=str(status),
-        cost=None, bound=None, meetings=None, runtime_s=float(runtime_s), seed=job.seed,
-        time_limit_s=job.time_limit_s, message=message, options=dict(job.options),
-    ).to_dict()
 
 
 def _signal_name(returncode: int | None) -> str:
@@ -240,7 +219,7 @@ class LocalExecutor:
     def __init__(self, workers: int, settings: WorkerSettings | None = None,
                  log_dir: str | os.PathLike[str] | None = None) -> None:
         if workers < 1:
-            raise HarnessError(f"--workers must be at least 1, got {workers}")
+            raise HarnessParameterError("workers", f"must be at least 1, got {workers}")
         self.workers = int(workers)
         self.settings = settings or WorkerSettings()
         self._tmp = None
@@ -374,9 +353,9 @@ class LocalExecutor:
                 job = w.request.job
                 w.request = None
                 idle.append(w)
-                yield JobOutcome(job, failure_record(job, Status.ERROR,
-                                 f"the worker's reply could not be read: {msg[1]}", 0.0),
-                                 0.0, None, w.name)
+                yield JobOutcome.failure(job, Status.ERROR,
+                                         f"the worker's reply could not be read: {msg[1]}",
+                                         runtime_s=0.0, worker=w.name)
         elif kind == "eof":
             yield from self._died(w, busy, idle, pending)
 
@@ -412,8 +391,7 @@ class LocalExecutor:
         log.info("%s: %s", job.label(), msg)
         self._replace(w)
         idle.append(self._spawn())
-        yield JobOutcome(job, failure_record(job, Status.TIMEOUT, msg, elapsed), elapsed,
-                         None, w.name)
+        yield JobOutcome.failure(job, Status.TIMEOUT, msg, runtime_s=elapsed, worker=w.name)
 
     def _died(self, w: _WorkerProcess, busy: dict[int, _WorkerProcess],
               idle: list[_WorkerProcess], pending: deque[Job]) -> Iterator[JobOutcome]:
@@ -445,8 +423,8 @@ class LocalExecutor:
             elapsed = time.monotonic() - w.phase_started if w.phase == "solve" else 0.0
             where = "while solving" if w.phase == "solve" else "before the job began"
             msg = f"worker process died {where} ({how})" + (f"; stderr: {tail}" if tail else "")
-            yield JobOutcome(req.job, failure_record(req.job, Status.ERROR, msg, elapsed),
-                             elapsed, None, w.name)
+            yield JobOutcome.failure(req.job, Status.ERROR, msg, runtime_s=elapsed,
+                                     worker=w.name)
         elif req is not None and not was_ready:
             pending.appendleft(req.job)  # never started: give it to the replacement
         if pending or busy or req is not None:

@@ -20,6 +20,7 @@ from typing import Any
 
 from orderbench.harness.jobs import (
     HarnessError,
+    HarnessParameterError,
     InstanceEntry,
     Matrix,
     SolverChoice,
@@ -28,8 +29,9 @@ from orderbench.harness.jobs import (
     resolve_solvers,
     shuffled,
 )
-from orderbench.harness.local import THREAD_ENV_VARS, JobOutcome, LocalExecutor, WorkerSettings
+from orderbench.harness.local import THREAD_ENV_VARS, LocalExecutor, WorkerSettings
 from orderbench.harness.metadata import run_metadata
+from orderbench.harness.outcome import JobOutcome
 from orderbench.harness.store import ResultStore
 from orderbench.instance_io import read_instance
 
@@ -41,6 +43,8 @@ DEFAULT_INSTANCES = "instances/quick"
 #: the largest quick instances may use it, which keeps the default run to a few minutes.
 DEFAULT_TIME_LIMIT_S = 10.0
 DEFAULT_RESULTS_DIR = "results"
+#: The executors a run can use (:attr:`RunConfig.executor`).
+EXECUTORS = ("local", "dask")
 
 
 @dataclass
@@ -139,8 +143,8 @@ def find_instance_files(patterns: Sequence[str]) -> list[Path]:
             if beside_package.is_dir():
                 default = beside_package
         if not default.is_dir():
-            raise HarnessError(f"no default instance set at {DEFAULT_INSTANCES}/; "
-                               "give --instances PATH_OR_GLOB")
+            raise HarnessParameterError("patterns", "not given, and there is no default "
+                                        f"instance set at {DEFAULT_INSTANCES}/")
         patterns = [str(default)]
     files: list[Path] = []
     for pattern in patterns:
@@ -152,7 +156,7 @@ def find_instance_files(patterns: Sequence[str]) -> list[Path]:
         else:
             found = sorted(Path(x) for x in glob.glob(pattern, recursive=True) if Path(x).is_file())
         if not found:
-            raise HarnessError(f"--instances {pattern}: no instance files found")
+            raise HarnessParameterError("patterns", "no instance files found", item=pattern)
         files.extend(found)
     return list(dict.fromkeys(f.resolve() for f in files))
 
@@ -177,14 +181,15 @@ def _progress_bar(total: int, enabled: bool):
 
 
 def _check_executor(config: RunConfig) -> None:
-    if config.executor not in ("local", "dask"):
-        raise HarnessError(f"unknown executor {config.executor!r}; choose local or dask")
+    if config.executor not in EXECUTORS:
+        raise HarnessParameterError("executor", f"must be one of {', '.join(EXECUTORS)}, got "
+                                    f"{config.executor!r}")
     if config.executor == "dask" and not config.scheduler:
-        raise HarnessError("--executor dask needs --scheduler ADDRESS")
+        raise HarnessParameterError("scheduler", "is needed with the Dask executor (its address)")
     if config.executor == "local" and config.workers < 1:
-        raise HarnessError(f"--workers must be at least 1, got {config.workers}")
+        raise HarnessParameterError("workers", f"must be at least 1, got {config.workers}")
     if config.schedule_seed is not None and config.schedule_seed < 0:
-        raise HarnessError(f"--schedule-seed must be >= 0, got {config.schedule_seed}")
+        raise HarnessParameterError("schedule_seed", f"must be >= 0, got {config.schedule_seed}")
 
 
 def _make_executor(config: RunConfig):
@@ -292,10 +297,10 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
 
 def _store(store: ResultStore, run_id: int, outcome: JobOutcome, counts: Counter[str]) -> None:
     store.add_outcome(run_id, outcome)
-    status = str(outcome.record["status"])
-    counts[status] += 1
-    if status in ("invalid", "error"):
-        log.info("%s: %s: %s", outcome.job.label(), status, outcome.record.get("message", ""))
+    status = outcome.record.status
+    counts[status.value] += 1
+    if status.is_failure:
+        log.info("%s: %s: %s", outcome.job.label(), status, outcome.record.message)
 
 
 def _postfix(counts: Counter[str]) -> str:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Self
 
 from orderbench.harness.jobs import HarnessError, InstanceEntry, Job, Skip, canonical_json
-from orderbench.harness.local import JobOutcome
+from orderbench.harness.outcome import JobOutcome
 
 #: File name of the database inside the results directory.
 STORE_FILENAME = "orderbench.sqlite"
@@ -182,14 +182,12 @@ class ResultStore:
         """Store one finished job and commit (a later crash cannot lose it)."""
         job: Job = outcome.job
         rec = outcome.record
-        meetings = rec.get("meetings")
         row = (
             job.key, run_id, job.instance_name, job.instance_sha256, job.n, job.problem,
             job.solver, job.solver_spec, job.solver_version, _json(job.options), job.seed,
-            job.time_limit_s, str(rec["status"]), rec.get("cost"), rec.get("bound"),
-            float(rec.get("runtime_s", outcome.wall_s)), outcome.cpu_s,
-            None if meetings is None else _json(meetings), str(rec.get("message", "")),
-            _json(rec.get("stats", {})), outcome.worker, outcome.finished_at,
+            job.time_limit_s, rec.status.value, rec.cost, rec.bound, float(rec.runtime_s),
+            outcome.cpu_s, None if rec.meetings is None else _json(rec.meetings), rec.message,
+            _json(rec.stats), outcome.worker, outcome.finished_at,
         )
         with self.conn:
             self.conn.execute(f"INSERT OR REPLACE INTO jobs VALUES ({', '.join('?' * len(row))})", row)

@@ -19,13 +19,17 @@ Thread counts come from the environment the parent starts it with.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import pickle
 import resource
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
+
+if TYPE_CHECKING:  # the worker imports the library only once it has said "ready"
+    from orderbench.solution import SolveRecord
 
 #: n of the instance each solver is warmed up on (small: the point is imports and JIT).
 WARMUP_N = 5
@@ -43,9 +47,9 @@ class WorkRequest:
 
 @dataclass
 class WorkReply:
-    """A finished job: the SPEC 5 record as a dict, with the worker's CPU time."""
+    """A finished job: its SPEC 5 record, with the worker's CPU and wall time."""
 
-    record: dict[str, Any]
+    record: SolveRecord
     cpu_s: float
     wall_s: float
     warmed_up: bool
@@ -121,6 +125,7 @@ class _Worker:
     def warm_up(self, request: WorkRequest, cls: type) -> str:
         """Solve a tiny instance untimed; returns the error message, if any."""
         from orderbench.generate import generate
+        from orderbench.solution import Status
         from orderbench.solve import solve
 
         job = request.job
@@ -128,13 +133,14 @@ class _Worker:
         tiny = generate("uniform", n, seed=0)
         self.send(("phase", request.job_id, "warmup"))
         rec = solve(tiny, job.problem, cls(**job.options), time_limit_s=request.warmup_time_limit_s,
-                    seed=0)
+                    seed=0, name=job.solver)
         self.warm.add((job.solver_spec, job.problem))
-        return rec.message if rec.status == "error" else ""
+        return rec.message if rec.status is Status.ERROR else ""
 
     def run(self, request: WorkRequest) -> WorkReply:
         """Run one request: set-up, optional warm-up, the timed solve, verification."""
-        from orderbench.solution import SolveRecord, Status
+        from orderbench.harness.outcome import failure_record
+        from orderbench.solution import Status
         from orderbench.solve import solve
 
         job = request.job
@@ -149,19 +155,17 @@ class _Worker:
             solver = cls(**job.options)
         except Exception as exc:  # noqa: BLE001 - a broken solver class or option is recorded
             self.send(("phase", request.job_id, "solve"))
-            rec = SolveRecord(instance=job.instance_name, problem=job.problem, solver=job.solver,
-                              status=str(Status.ERROR), cost=None, bound=None, meetings=None,
-                              runtime_s=0.0, seed=job.seed, time_limit_s=job.time_limit_s,
-                              message=f"setting up the solver failed: {type(exc).__name__}: {exc}",
-                              options=dict(job.options))
-            return WorkReply(rec.to_dict(), 0.0, 0.0, warmed, warmup_error)
+            rec = failure_record(job, Status.ERROR, "setting up the solver failed: "
+                                 f"{type(exc).__name__}: {exc}", 0.0)
+            return WorkReply(rec, 0.0, 0.0, warmed, warmup_error)
         self.send(("phase", request.job_id, "solve"))
         cpu0, wall0 = _cpu_seconds(), time.perf_counter()
+        # The record carries the job's solver name (the registered one), which for a
+        # plug-in may differ from its class's ``name`` attribute.
         rec = solve(instance, job.problem, solver, time_limit_s=job.time_limit_s, seed=job.seed,
-                    options=job.options)
+                    options=job.options, name=job.solver)
         cpu, wall = _cpu_seconds() - cpu0, time.perf_counter() - wall0
-        rec.solver = job.solver  # the registry name, not the class attribute
-        return WorkReply(rec.to_dict(), cpu, wall, warmed, warmup_error)
+        return WorkReply(rec, cpu, wall, warmed, warmup_error)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -190,8 +194,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             worker.send(("done", request.job_id, reply))
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
-            reply.record.update(stats={}, message=f"{reply.record.get('message', '')} "
-                                f"(solver stats not picklable: {exc})".strip())
+            reply.record = dataclasses.replace(
+                reply.record, stats={},
+                message=f"{reply.record.message} (solver stats not picklable: {exc})".strip())
             worker.send(("done", request.job_id, reply))
 
 

@@ -43,7 +43,7 @@ class Run:
         return where(self.instance, self.kind)
 
     @property
-    def status(self) -> str:
+    def status(self) -> Status:
         return self.record.status
 
     @property
@@ -53,7 +53,7 @@ class Run:
 
     def describe(self) -> str:
         """Status, and the cost or the reason there is none."""
-        text = self.record.status
+        text = self.record.status.value
         if self.record.cost is not None:
             text += f", cost {self.record.cost:.12g}"
         if self.record.message:
@@ -108,7 +108,7 @@ def solve_instance(solver: Any, instance: Instance, kind: ProblemKind, *, time_l
 
 
 def has_verified_solution(run: Run) -> bool:
-    return run.record.status in (Status.OPTIMAL.value, Status.FEASIBLE.value)
+    return run.record.status.has_solution
 
 
 class Findings:

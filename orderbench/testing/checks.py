@@ -27,6 +27,7 @@ import numpy as np
 
 from orderbench.generate import generate
 from orderbench.problems import Problem, ProblemKind, make_problem
+from orderbench.solution import Status
 from orderbench.solver_api import Solver, SolverTags, clone, constructor_params
 from orderbench.testing._support import (
     CheckFailed,
@@ -208,7 +209,7 @@ def check_infeasible_instance(solver: Any, kind: ProblemKind, settings: KitSetti
     """Reports an instance without solutions as status ``infeasible`` (no crash, no answer)."""
     run = solve_instance(solver, infeasible_instance(kind), kind,
                          time_limit_s=settings.solve_time_limit_s(solver.tags))
-    if run.status != "infeasible":
+    if run.status is not Status.INFEASIBLE:
         raise CheckFailed(f"{run.where}: expected status infeasible, got {run.describe()}")
 
 
@@ -339,7 +340,7 @@ def check_matches_brute_force(solver: Any, kind: ProblemKind, settings: KitSetti
     and its cost equals the brute-force optimum."""
     findings = Findings()
     for run, opt in _brute_force_runs(solver, kind, settings, settings.brute_force_specs):
-        if run.status != "optimal":
+        if run.status is not Status.OPTIMAL:
             findings.add(f"{run.where}: an exact solver should prove optimality here, got "
                          f"{run.describe()}")
         elif not close(run.record.cost, opt, settings.cost_rtol):
@@ -354,7 +355,7 @@ def check_optimal_claims_true(solver: Any, kind: ProblemKind, settings: KitSetti
     findings = Findings()
     specs = settings.brute_force_specs[:settings.claims_specs_heuristic]
     for run, opt in _brute_force_runs(solver, kind, settings, specs):
-        if run.status == "optimal" and not close(run.record.cost, opt, settings.cost_rtol):
+        if run.status is Status.OPTIMAL and not close(run.record.cost, opt, settings.cost_rtol):
             findings.add(f"{run.where}: claims optimal at cost {run.record.cost:.12g}, the "
                          f"brute-force optimum is {opt:.12g}")
     findings.raise_if_any()
@@ -370,7 +371,7 @@ def check_bound_not_above_cost(solver: Any, kind: ProblemKind, settings: KitSett
         bound = run.result.bound
         if bound is None:
             # The record of an optimal result carries its cost as the (implied) bound.
-            seen_bound = seen_bound or run.status == "optimal"
+            seen_bound = seen_bound or run.status is Status.OPTIMAL
             continue
         seen_bound = True
         cost = run.record.cost
@@ -428,9 +429,9 @@ def check_honours_time_limit(solver: Any, kind: ProblemKind, settings: KitSettin
     if run.elapsed_s > allowed:
         findings.add(f"{run.where}: took {run.elapsed_s:.2f} s with time_limit_s={limit:g} "
                      f"(allowed {allowed:.2f} s)")
-    if run.status not in ("optimal", "feasible", "timeout"):
+    if not (run.status.has_solution or run.status is Status.TIMEOUT):
         findings.add(f"{run.where}: expected optimal, feasible or timeout, got {run.describe()}")
-    elif tags.anytime and run.status == "timeout":
+    elif tags.anytime and run.status is Status.TIMEOUT:
         findings.add(f"{run.where}: an anytime solver should return its best solution at the "
                      "time limit, got status timeout")
     findings.raise_if_any()

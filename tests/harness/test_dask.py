@@ -46,13 +46,14 @@ def test_dask_run_streams_results_into_the_store(cluster, small_set, tmp_path):
 
 
 def test_dask_without_scheduler_is_an_error(small_set, tmp_path):
-    """--executor dask needs --scheduler."""
+    """The Dask executor needs a scheduler: the error names the parameter (the CLI: --scheduler)."""
     from orderbench.harness.jobs import HarnessError
 
     config = RunConfig(instances=[str(small_set)], solvers=[spec("InOrder")],
                        results_dir=str(tmp_path), executor="dask", progress=False)
-    with pytest.raises(HarnessError, match="--scheduler"):
+    with pytest.raises(HarnessError, match="^scheduler ") as info:
         run_benchmark(config)
+    assert info.value.phrased("--scheduler").startswith("--scheduler ")
 
 
 @pytest.mark.parametrize("address", ["notanaddress", "nosuchproto://127.0.0.1:8786"])

@@ -86,17 +86,21 @@ def test_duplicate_jobs_are_refused(entries):
 
 
 def test_option_for_a_solver_outside_the_run_is_an_error():
-    """--option for a solver that is not run (typo, missing --solvers) stops the run up front."""
-    with pytest.raises(HarnessError, match="--option nosuch: no solver of this run"):
+    """--option for a solver that is not run (typo, missing --solvers) stops the run up front;
+    the error names the parameter, and the CLI's phrasing names the flag."""
+    with pytest.raises(HarnessError, match="options 'nosuch': no solver of this run") as info:
         resolve_solvers(["greedy"], ["no-propagation"], {"nosuch": {"x": 1}})
-    with pytest.raises(HarnessError, match="--option held-karp: no solver of this run"):
+    assert info.value.phrased("--option").startswith("--option nosuch: no solver of this run")
+    with pytest.raises(HarnessError, match="options 'held-karp': no solver of this run") as info:
         resolve_solvers(["greedy"], ["no-propagation"], {"held-karp": {"max_n": 3}})
+    assert info.value.phrased("--option").startswith("--option held-karp: no solver of this run")
 
 
 def test_misspelt_option_is_an_error_before_any_job_runs():
     """An option the solver's constructor does not take is a HarnessError, not error jobs."""
-    with pytest.raises(HarnessError, match=r"--option greedy \(no-propagation\): bad option"):
+    with pytest.raises(HarnessError, match="options 'greedy': bad option for no-propagation") as info:
         resolve_solvers(["greedy"], ["no-propagation"], {"greedy": {"colour": 1}})
+    assert info.value.phrased("--option").startswith("--option greedy: bad option for no-propagation")
     with pytest.raises(HarnessError, match="bad option"):
         resolve_solvers(None, ["no-propagation"], {"greedy": {"colour": 1}})
 

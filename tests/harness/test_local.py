@@ -49,16 +49,16 @@ def test_bad_solver_statuses(bad_outcomes, solver, status, text):
     error (MemoryError under RLIMIT_AS), garbage -> invalid with the verifier's message; a
     solver that hangs only in its warm-up still gets its job run."""
     rec = bad_outcomes[0][solver].record
-    assert rec["status"] == status
-    assert text in rec["message"]
+    assert rec.status == status
+    assert text in rec.message
     if status != "optimal" and status != "feasible":
-        assert rec["cost"] is None
+        assert rec.cost is None
 
 
 def test_time_limit_is_enforced_on_a_solver_that_ignores_it(bad_outcomes):
     """The hanging solver is killed within limit + grace (+ scheduling slack), not an hour."""
     rec = bad_outcomes[0]["bad-hang"].record
-    assert 0.9 <= rec["runtime_s"] < 10.0
+    assert 0.9 <= rec.runtime_s < 10.0
 
 
 def test_thread_limits_and_memory_cap_reach_the_worker(tmp_path):
@@ -66,7 +66,7 @@ def test_thread_limits_and_memory_cap_reach_the_worker(tmp_path):
     jobs = _jobs(tmp_path, ["EnvReporter"], [4])
     with LocalExecutor(1, WorkerSettings(threads=3, memory_limit_mb=2048)) as ex:
         (outcome,) = list(ex.run(jobs))
-    stats = outcome.record["stats"]
+    stats = outcome.record.stats
     assert {stats[v] for v in THREAD_ENV_VARS} == {"3"}
     assert stats["rlimit_as"] == 2048 * 1024 * 1024
 
@@ -75,8 +75,8 @@ def test_workers_persist_between_jobs_and_across_runs(tmp_path):
     """One worker serves every job (no process start per job), also in a second run() call."""
     jobs = _jobs(tmp_path, ["EnvReporter"], [4, 5, 6])
     with LocalExecutor(1, WorkerSettings()) as ex:
-        pids = [o.record["stats"]["pid"] for o in ex.run(jobs)]
-        pids += [o.record["stats"]["pid"] for o in ex.run(jobs[:1])]
+        pids = [o.record.stats["pid"] for o in ex.run(jobs)]
+        pids += [o.record.stats["pid"] for o in ex.run(jobs[:1])]
     assert len(set(pids)) == 1 and len(pids) == 4
 
 
@@ -88,7 +88,7 @@ def test_a_killed_worker_is_replaced_and_later_jobs_run(tmp_path):
     settings = WorkerSettings(grace_s=0.3, warmup=False)
     with LocalExecutor(1, settings) as ex:
         outcomes = list(ex.run(hang + fine))
-    assert [o.record["status"] for o in outcomes] == ["timeout", "feasible", "feasible"]
+    assert [o.record.status for o in outcomes] == ["timeout", "feasible", "feasible"]
     assert outcomes[0].worker != outcomes[1].worker
 
 
@@ -98,4 +98,4 @@ def test_each_solver_is_warmed_up_once_per_worker(tmp_path, warmup, calls):
     jobs = _jobs(tmp_path, ["CallCounter"], [6, 7, 8])
     with LocalExecutor(1, WorkerSettings(warmup=warmup)) as ex:
         outcomes = list(ex.run(jobs))
-    assert [o.record["stats"]["calls"] for o in outcomes] == calls
+    assert [o.record.stats["calls"] for o in outcomes] == calls

@@ -7,7 +7,7 @@ import sqlite3
 import pytest
 
 from orderbench.harness.jobs import HarnessError, Job
-from orderbench.harness.local import JobOutcome, failure_record
+from orderbench.harness.outcome import JobOutcome, failure_record
 from orderbench.harness.store import ResultStore, store_path
 from orderbench.solution import Status
 

@@ -7,10 +7,10 @@ from pathlib import Path
 
 from orderbench.generate import generate
 from orderbench.harness.jobs import InstanceEntry, Job, Skip
-from orderbench.harness.local import JobOutcome, failure_record
+from orderbench.harness.outcome import JobOutcome
 from orderbench.harness.store import ResultStore
 from orderbench.instance_io import instance_to_dict
-from orderbench.solution import Status
+from orderbench.solution import SolveRecord
 
 
 def entry(name: str, n: int, seed: int, reference: dict | None = None) -> InstanceEntry:
@@ -25,9 +25,10 @@ def outcome(e: InstanceEntry, solver: str, status: str, cost: float | None, wall
     job = Job(instance_name=inst.name, instance_sha256=e.sha256, instance_doc=instance_to_dict(inst),
               n=inst.n, problem=problem, solver=solver, solver_spec=solver, options={}, seed=0,
               time_limit_s=10.0)
-    rec = failure_record(job, Status(status), "", wall_s)
-    rec.update(cost=cost, bound=bound,
-               meetings=[[0, j] for j in range(1, inst.n)] if cost is not None else None)
+    rec = SolveRecord(instance=inst.name, problem=problem, solver=solver, status=status,
+                      cost=cost, bound=bound,
+                      meetings=[[0, j] for j in range(1, inst.n)] if cost is not None else None,
+                      runtime_s=wall_s, seed=0, time_limit_s=10.0)
     return JobOutcome(job, rec, wall_s, wall_s, "hand")
 
 

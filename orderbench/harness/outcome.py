@@ -1,0 +1,57 @@
+"""What a finished job is: its :class:`~orderbench.solution.SolveRecord` with the executor's
+measurements, as the executors yield it and the store records it.
+
+Executors (local, Dask) and the store both depend on this module, never on each other.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from orderbench.harness.jobs import Job
+from orderbench.solution import SolveRecord, Status
+
+
+def failure_record(job: Job, status: Status, message: str, runtime_s: float) -> SolveRecord:
+    """The SPEC 5 record of a job that produced no answer (set-up failed, killed, crashed)."""
+    return SolveRecord.failed(instance=job.instance_name, problem=job.problem, solver=job.solver,
+                              status=status, message=message, runtime_s=runtime_s,
+                              seed=job.seed, time_limit_s=job.time_limit_s, options=job.options)
+
+
+@dataclass
+class JobOutcome:
+    """A finished job as the store records it.
+
+    Attributes
+    ----------
+    job : Job
+        The job that ran.
+    record : SolveRecord
+        Its verified record (or the record of its failure).
+    wall_s : float
+        Wall-clock time of the solve as the executor measured it.
+    cpu_s : float or None
+        CPU time of the worker during the solve (None when the worker did not report).
+    worker : str
+        Which worker ran it (``local-K:PID``, ``dask ADDRESS / local-K:PID``).
+    finished_at : float
+        Unix time the outcome was made.
+    warmup_error : str
+        Why the solver's warm-up failed, if it did.
+    """
+
+    job: Job
+    record: SolveRecord
+    wall_s: float
+    cpu_s: float | None
+    worker: str
+    finished_at: float = field(default_factory=time.time)
+    warmup_error: str = ""
+
+    @classmethod
+    def failure(cls, job: Job, status: Status, message: str, *, runtime_s: float,
+                worker: str) -> JobOutcome:
+        """The outcome of a job that gave no reply: killed, crashed, or lost with its worker."""
+        return cls(job, failure_record(job, status, message, runtime_s), runtime_s, None, worker)
