@@ -97,3 +97,45 @@ def test_every_quick_instance_has_both_references():
         for problem in ("no-propagation", "propagation"):
             assert ref[problem]["status"] == "optimal", (path.name, problem)
             assert ref[problem]["value"] <= ref[problem]["bound"] * (1 + 1e-6) + 1e-12
+
+
+def test_exact_solvers_come_from_the_tags_in_the_order_used_so_far():
+    """Built-ins tagged exact, capped at their max_n: held-karp then milp; exact-dp then milp."""
+    from orderbench.references import ExactSolver, exact_solvers
+    from orderbench.registry import find_solver_class
+
+    for problem, names in (("no-propagation", ["held-karp", "milp"]),
+                           ("propagation", ["exact-dp", "milp"])):
+        found = exact_solvers(problem)
+        assert [s.name for s in found] == names
+        for s in found:
+            cls = find_solver_class(s.name, problem)[1]
+            assert cls.tags.exact and s == ExactSolver(s.name, cls.tags.max_n)
+
+
+def test_exact_solvers_order_capped_first_larger_cap_first_uncapped_last(monkeypatch):
+    """The order rule on made-up tags; heuristics and other problems' solvers are left out."""
+    from orderbench import references
+    from orderbench.registry import SolverEntry, SolverSource
+    from orderbench.solver_api import SolverTags
+
+    def solver(exact, max_n, problem="propagation"):
+        return type("S", (), {"tags": SolverTags(problems={problem}, exact=exact, max_n=max_n)})
+
+    classes = {"mip": solver(True, None), "small": solver(True, 8), "big": solver(True, 30),
+               "heur": solver(False, None), "other": solver(True, 50, "no-propagation")}
+    monkeypatch.setattr(references, "builtin_entries",
+                        lambda: [SolverEntry(n, f"m:{n}", SolverSource.BUILT_IN) for n in classes])
+    monkeypatch.setattr(references, "load_entry", lambda e: classes[e.name])
+    assert [(s.name, s.max_n) for s in references.exact_solvers("propagation")] == [
+        ("big", 30), ("small", 8), ("mip", None)]
+
+
+def test_an_instance_above_every_cap_is_unproven_without_solving():
+    """n above each exact solver's max_n: unproven, no solver run, no time spent."""
+    from orderbench.references import ReferenceStatus, exact_solvers
+
+    n = max(s.max_n for s in exact_solvers("propagation")) + 1
+    out = compute_reference(generate("uniform", n, 0), "propagation", time_limit_s=1)
+    assert out.status is ReferenceStatus.UNPROVEN
+    assert (out.block, out.solver, out.runtime_s) == (None, None, 0.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pickle
 import warnings
@@ -13,6 +14,7 @@ from orderbench.cli import main
 from orderbench.errors import SolverNotFoundError
 from orderbench.registry import (
     SolverEntry,
+    SolverSource,
     available_solvers,
     builtin_entries,
     file_module_name,
@@ -21,6 +23,7 @@ from orderbench.registry import (
     load_entry,
     load_file_solver,
     plugin_entries,
+    solver_name,
 )
 from orderbench.solver_api import BaseSolver, SolverTags, clone
 
@@ -219,3 +222,38 @@ def test_tags_supports():
     assert tags.supports("propagation") and not tags.supports("no-propagation")
     with pytest.raises(ValueError):
         tags.supports("tsp")
+
+
+@pytest.mark.parametrize(("entry", "origin"), [
+    (SolverEntry("a", "m:C", SolverSource.BUILT_IN), "built-in"),
+    (SolverEntry("a", "m:C", SolverSource.ENTRY_POINT, "dist", "1.0"), "entry point (dist 1.0)"),
+    (SolverEntry("a", "m:C", SolverSource.ENTRY_POINT), "entry point"),
+    (SolverEntry("x.py:C", "/p/x.py:C", SolverSource.FILE), "file /p/x.py"),
+])
+def test_source_is_an_enum_and_origin_is_derived_from_it(entry, origin):
+    """An entry's source is a SolverSource (its value accepted too); origin is text made from it."""
+    assert isinstance(entry.source, SolverSource) and entry.origin == origin
+    assert dataclasses.replace(entry, source=entry.source.value) == entry
+
+
+def test_an_unknown_source_is_refused():
+    """A source outside the three places a solver can come from is a ValueError."""
+    with pytest.raises(ValueError, match="somewhere"):
+        SolverEntry("x", "m:C", "somewhere")
+
+
+def test_one_lookup_serves_one_problem_and_all_problems():
+    """find_solver_class picks from the classes find_solver_classes lists for a name."""
+    both = find_solver_classes("milp")
+    assert len(both) == 2
+    for problem in ("no-propagation", "propagation"):
+        entry, cls = find_solver_class("milp", problem)
+        assert (entry, cls) in both and cls.tags.supports(problem)
+
+
+def test_stored_name_is_the_registered_one_except_for_files(solver_file):
+    """Results are stored under the registry's name; a file's solver under its class's name."""
+    entry, cls = find_solver_class("greedy", "propagation")
+    assert solver_name(dataclasses.replace(entry, name="alias"), cls) == "alias"
+    entry, cls = load_file_solver(f"{solver_file}:InOrder")
+    assert solver_name(entry, cls) == "in-order"

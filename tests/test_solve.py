@@ -79,3 +79,28 @@ def test_a_result_that_cannot_be_recorded_is_invalid(inst):
     rec = solve(inst, "no-propagation", _returns(
         lambda p: SolverResult(Status.FEASIBLE, _order(p), stats=42)))
     assert rec.status == "invalid" and "cannot be recorded" in rec.message
+
+
+def test_the_record_carries_the_name_it_is_given(inst):
+    """solve(name=...) is the name recorded; by default a solver object's own name."""
+    solver = _returns(lambda p: SolverResult(Status.FEASIBLE, _order(p)))
+    assert solve(inst, "no-propagation", solver, time_limit_s=1).solver == "returns"
+    rec = solve(inst, "no-propagation", solver, time_limit_s=1, name="alias")
+    assert rec.solver == "alias" and rec.status is Status.FEASIBLE
+
+
+def test_failures_carry_the_name_and_an_enum_status(inst):
+    """A solver that raises gives an error record under the given name, status a Status."""
+    def boom(problem):
+        raise RuntimeError("boom")
+
+    rec = solve(inst, "propagation", _returns(boom), time_limit_s=1, name="alias")
+    assert rec.status is Status.ERROR and rec.solver == "alias"
+    assert rec.message == "RuntimeError: boom" and rec.cost is None
+
+
+def test_a_registered_name_is_recorded_as_registered(inst):
+    """solve() by name records the registered name; the JSON holds the status as its value."""
+    rec = solve(inst, "propagation", "greedy", time_limit_s=5)
+    assert rec.solver == "greedy" and rec.status.has_solution
+    assert json.loads(rec.to_json())["status"] == rec.status.value
