@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -58,16 +58,13 @@ def exact_solvers(problem: str | ProblemKind) -> list[ExactSolver]:
     return sorted(found, key=lambda s: (s.max_n is None, -(s.max_n or 0)))
 
 
-class ReferenceStatus(str, Enum):
+class ReferenceStatus(StrEnum):
     """What :func:`update_reference_file` did for one problem of a file."""
 
     OPTIMAL = "optimal"
     INFEASIBLE = "infeasible"
     UNPROVEN = "unproven"
     KEPT = "kept"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ import sys
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from importlib.metadata import entry_points
 from pathlib import Path
 from types import ModuleType
@@ -30,19 +30,12 @@ log = logging.getLogger(__name__)
 ENTRY_POINT_GROUP = "orderbench.solvers"
 
 
-class SolverSource(str, Enum):
+class SolverSource(StrEnum):
     """Where a registered solver comes from (:attr:`SolverEntry.source`)."""
 
     BUILT_IN = "built-in"
     ENTRY_POINT = "entry point"
     FILE = "file"
-
-    def __str__(self) -> str:
-        return self.value
-
-
-#: The values of :class:`SolverSource`, in its order.
-SOURCES: tuple[str, ...] = tuple(s.value for s in SolverSource)
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import json
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field, fields
-from enum import Enum
+from enum import Enum, StrEnum
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,7 @@ from orderbench.instance import Instance
 from orderbench.problems import PROBLEM_KINDS
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """Outcome of a solve (SPEC 5).  ``INVALID`` is the harness's verdict on a solver whose
     returned solution failed the verifier."""
 
@@ -27,9 +27,6 @@ class Status(str, Enum):
     TIMEOUT = "timeout"
     ERROR = "error"
     INVALID = "invalid"
-
-    def __str__(self) -> str:
-        return self.value
 
     @property
     def has_solution(self) -> bool:

@@ -27,9 +27,9 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Self
+from typing import Self
 
 from orderbench.harness.jobs import HarnessError, HarnessParameterError, Job
 from orderbench.harness.outcome import JobOutcome
@@ -151,12 +151,15 @@ class _WorkerProcess:
     def kill(self) -> None:
         """SIGKILL the worker and its process group (solver subprocesses included)."""
         self.dead = True
+        self._kill_group()
+        self.stderr.close()
+
+    def _kill_group(self) -> None:
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
         self.proc.wait()
-        self.stderr.close()
 
     def request_stop(self) -> None:
         """Ask the worker to exit (it does when it next reads its input)."""
@@ -176,11 +179,7 @@ class _WorkerProcess:
         try:
             self.proc.wait(timeout=1.0)
         except subprocess.TimeoutExpired:
-            try:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-            self.proc.wait()
+            self._kill_group()
         self.stderr.close()
 
     def stderr_tail(self, chars: int = 400) -> str:
@@ -213,7 +212,7 @@ class LocalExecutor:
     --------
     >>> with LocalExecutor(2, WorkerSettings()) as ex:       # doctest: +SKIP
     ...     for outcome in ex.run(jobs):
-    ...         store.add(outcome)
+    ...         store.add_outcome(run_id, outcome)
     """
 
     def __init__(self, workers: int, settings: WorkerSettings | None = None,

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 
-class CheckStatus(str, Enum):
+class CheckStatus(StrEnum):
     """How one check ended.
 
     ``XFAIL`` is a failure listed in ``expected_failed_checks``; ``XPASS`` is a check listed
@@ -19,9 +19,6 @@ class CheckStatus(str, Enum):
     XFAIL = "xfail"
     XPASS = "xpass"
     SKIPPED = "skipped"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 @dataclass(frozen=True)
