@@ -68,7 +68,10 @@ class ParameterError(OrderbenchError, ValueError):
     'workers must be at least 1, got 0'
     >>> err.phrased("--workers")
     '--workers must be at least 1, got 0'
-    >>> ParameterError("options", "no solver of this run is called 'x'", item="x").phrased("--option")
+    >>> err = ParameterError("options", "no solver of this run is called 'x'", item="x")
+    >>> str(err)
+    "options 'x': no solver of this run is called 'x'"
+    >>> err.phrased("--option")
     "--option x: no solver of this run is called 'x'"
     """
 

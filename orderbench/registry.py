@@ -139,8 +139,8 @@ def is_file_spec(name: str) -> bool:
 def builtin_entries() -> list[SolverEntry]:
     from orderbench.solvers import BUILTIN_SOLVERS
 
-    return [SolverEntry(name, target, SolverSource.BUILT_IN) for name, targets in BUILTIN_SOLVERS.items()
-            for target in targets]
+    return [SolverEntry(name, target, SolverSource.BUILT_IN)
+            for name, targets in BUILTIN_SOLVERS.items() for target in targets]
 
 
 def plugin_entries() -> list[SolverEntry]:

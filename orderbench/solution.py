@@ -150,8 +150,8 @@ class SolverResult:
             self.bound = float(self.bound)
 
 
-#: The fields of a SPEC 5 record, in the order of its JSON; those after ``time_limit_s``
-#: may be left out when reading one back.
+#: The fields of a SPEC 5 record that may be left out when reading one back (SPEC 5's own
+#: example has none of them).
 _RECORD_OPTIONAL_FIELDS = ("message", "stats", "options")
 
 

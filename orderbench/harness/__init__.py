@@ -1,7 +1,7 @@
 """The benchmark harness: the run matrix, isolated workers, the results store.
 
 - :mod:`~orderbench.harness.jobs`: jobs, solver resolution, the matrix, the shuffled schedule;
-- :mod:`~orderbench.harness.outcome`: a finished job (its record and measurements), the failure record;
+- :mod:`~orderbench.harness.outcome`: a finished job (record and measurements), failure records;
 - :mod:`~orderbench.harness.worker`: the worker process (one job at a time, in isolation);
 - :mod:`~orderbench.harness.local`: the persistent local worker pool with its watchdog;
 - :mod:`~orderbench.harness.dask_executor`: the same jobs as tasks on a Dask cluster;

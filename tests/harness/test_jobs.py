@@ -98,9 +98,10 @@ def test_option_for_a_solver_outside_the_run_is_an_error():
 
 def test_misspelt_option_is_an_error_before_any_job_runs():
     """An option the solver's constructor does not take is a HarnessError, not error jobs."""
-    with pytest.raises(HarnessError, match="options 'greedy': bad option for no-propagation") as info:
+    needle = "bad option for no-propagation"
+    with pytest.raises(HarnessError, match=f"options 'greedy': {needle}") as info:
         resolve_solvers(["greedy"], ["no-propagation"], {"greedy": {"colour": 1}})
-    assert info.value.phrased("--option").startswith("--option greedy: bad option for no-propagation")
+    assert info.value.phrased("--option").startswith(f"--option greedy: {needle}")
     with pytest.raises(HarnessError, match="bad option"):
         resolve_solvers(None, ["no-propagation"], {"greedy": {"colour": 1}})
 
