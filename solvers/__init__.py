@@ -8,7 +8,8 @@ Layout:
 
 - ``solvers/tsp/``: the TSP core on a cost matrix (open path from a fixed start, closed tour);
 - ``solvers/no_propagation/``: problem A solvers built on that core (SPEC 2);
-- ``solvers/propagation/``: problem B solvers (SPEC 3).
+- ``solvers/propagation/``: problem B solvers (SPEC 3);
+- ``solvers/kit/``: the plumbing all of them share (deadlines, seeding, MIP backends, ...).
 """
 
 BUILTIN_SOLVERS: dict[str, list[str]] = {}

@@ -41,8 +41,3 @@ def result_from_path(res: TspResult) -> SolverResult:
     status = Status.OPTIMAL if res.optimal else Status.FEASIBLE
     return SolverResult(status, Solution.from_order(res.order[1:]), bound=res.lower_bound,
                         objective=res.length, stats=dict(res.stats))
-
-
-def rng_from_seed(seed: int) -> np.random.Generator:
-    """The solvers' random source: PCG64 seeded with ``seed``."""
-    return np.random.Generator(np.random.PCG64(int(seed)))

@@ -6,7 +6,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
-from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, rng_from_seed
+from orderbench.solvers.kit import options
+from orderbench.solvers.kit.seeding import rng_from_seed
+from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
 from orderbench.solvers.tsp.local_search import iterated_local_search
 from orderbench.solvers.tsp.tours import TspResult
 
@@ -19,8 +21,9 @@ class LocalSearchSolver(TspCoreSolver):
     neighbours : int
         Length of the neighbour lists (default 10).
     max_kicks : int, optional
-        Stop after this many kicks; with it the result depends only on the seed, not on
-        the machine's speed (the time limit still applies).
+        Stop after this many kicks (>= 0); with it the result depends only on the seed,
+        not on the machine's speed (the time limit still applies).  Same option, same
+        meaning, as problem B's ``local-search``.
     """
 
     name = "local-search"
@@ -32,10 +35,10 @@ class LocalSearchSolver(TspCoreSolver):
 
     def solve_matrix(self, dist: NDArray[np.float64], start: int | None, *,
                      time_limit_s: float, seed: int) -> TspResult:
-        if self.neighbours < 1:
-            raise ValueError(f"neighbours must be >= 1, got {self.neighbours}")
+        neighbours = options.integer(self.name, "neighbours", self.neighbours, minimum=1)
+        max_kicks = options.optional_integer(self.name, "max_kicks", self.max_kicks, minimum=0)
         # Keep a little time for the caller's conversion and verification.
         budget = max(time_limit_s - min(0.02, 0.05 * time_limit_s), 1e-3)
         return iterated_local_search(dist, start, time_limit_s=budget,
-                                     rng=rng_from_seed(seed), max_kicks=self.max_kicks,
-                                     neighbours=self.neighbours)
+                                     rng=rng_from_seed(seed), max_kicks=max_kicks,
+                                     neighbours=neighbours)

@@ -32,6 +32,8 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.tsp.construct import _nearest_neighbour
 from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.tsp.tours import (
@@ -339,7 +341,7 @@ def iterated_local_search(
     TspResult
         Never proven optimal (except for n < :data:`SMALL_N`, solved by Held-Karp).
     """
-    deadline = time.perf_counter() + time_limit_s
+    deadline = Deadline(time_limit_s)
     d = check_distance_matrix(dist)
     n = d.shape[0]
     check_start(n, start)
@@ -370,8 +372,7 @@ def iterated_local_search(
     kicks_done = accepted = 0
     chunk = 16
     while max_kicks is None or kicks_done < max_kicks:
-        now = time.perf_counter()
-        if now >= deadline:
+        if deadline.expired():
             break
         size = chunk if max_kicks is None else min(chunk, max_kicks - kicks_done)
         kicks = rng.random((size, 3))
@@ -393,7 +394,7 @@ def _warm_up() -> None:
     """Compile (or load from numba's cache) every kernel now, not inside a timed solve."""
     pts = np.linspace(0.0, 1.0, 2 * (SMALL_N + 2)).reshape(-1, 2)
     d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
-    iterated_local_search(d, 0, time_limit_s=10.0, rng=np.random.default_rng(0), max_kicks=4)
+    iterated_local_search(d, 0, time_limit_s=10.0, rng=rng_from_seed(0), max_kicks=4)
 
 
 _warm_up()

@@ -37,13 +37,7 @@ elimination by reduced cost).
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import os
-import sys
-import time
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +46,14 @@ from numpy.typing import NDArray
 from scipy.optimize import linprog
 from scipy.sparse import csr_matrix
 
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.mip import MIP_GAP_REL, MipBackend, gap_lower_bound, resolve_backend
+from orderbench.solvers.kit.pulp_backends import (
+    MIN_BACKEND_TIME_S,
+    MipSettings,
+    add_variable,
+    run_model,
+)
 from orderbench.solvers.tsp.cuts import CutPool, separate_blossoms
 from orderbench.solvers.tsp.local_search import iterated_local_search, neighbour_lists
 from orderbench.solvers.tsp.separation import (
@@ -74,10 +76,6 @@ from orderbench.solvers.tsp.tours import (
 
 log = logging.getLogger(__name__)
 
-BACKENDS = ("cbc", "highs")
-#: Relative optimality gap asked of the MILP solver (its default, 1e-4 for HiGHS, is too loose
-#: to reproduce TSPLIB optima exactly).
-MIP_GAP_REL = 1e-9
 #: Slack on reduced-cost fixing, in units of the mean edge length: guards the float rounding
 #: of the reduced costs (each a sum of a few dozen duals).
 FIXING_SLACK = 1e-7
@@ -87,15 +85,6 @@ FIXING_SLACK = 1e-7
 HEURISTIC_SEPARATION_ABOVE = 400
 #: Nearest neighbours per node in the initial LP edge set.
 LP_NEIGHBOURS = 8
-
-
-def highs_available() -> bool:
-    """HiGHS is usable through PuLP (the ``highspy`` package is installed)."""
-    try:
-        import highspy  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 @dataclass
@@ -191,53 +180,6 @@ def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> N
     return np.array(order, dtype=np.int64)
 
 
-@contextlib.contextmanager
-def _stdout_silenced() -> Iterator[None]:
-    """Discard what C code writes to file descriptor 1 (HiGHS prints a banner once per
-    process when its first model is created, whatever its options; it must not end up in
-    ``--json`` output)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
-class _HiGHSWarm(pulp.HiGHS):  # type: ignore[misc, valid-type]
-    """PuLP's HiGHS interface with a MIP start (PuLP 3.3's interface has none)."""
-
-    def createAndConfigureSolver(self, lp: pulp.LpProblem) -> None:
-        with _stdout_silenced():
-            super().createAndConfigureSolver(lp)
-
-    def callSolver(self, lp: pulp.LpProblem) -> None:
-        import highspy
-
-        values = [v.varValue if v.varValue is not None else 0.0 for v in lp.variables()]
-        if any(values):
-            sol = highspy.HighsSolution()
-            sol.col_value = values
-            sol.value_valid = True
-            lp.solverModel.setSolution(sol)
-        lp.solverModel.run()
-
-
-def _milp_solver(backend: str, time_limit_s: float) -> pulp.LpSolver:
-    limit = max(0.05, float(time_limit_s))
-    if backend == "highs":
-        return _HiGHSWarm(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL, threads=1)
-    with warnings.catch_warnings():
-        # PuLP 3.3 announces that the bundled CBC moves to an extra in PuLP 4.0; it is
-        # still the CBC that ships with PuLP here.
-        warnings.simplefilter("ignore", DeprecationWarning)
-        return pulp.PULP_CBC_CMD(msg=False, timeLimit=limit, gapRel=MIP_GAP_REL,
-                                 warmStart=True, threads=1)
-
-
 @dataclass
 class _MilpOutcome:
     tour: NDArray[np.int64] | None
@@ -247,7 +189,8 @@ class _MilpOutcome:
 
 def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                 fixed_mask: NDArray[np.bool_], pool: CutPool,
-                incumbent: NDArray[np.int64], backend: str, time_limit_s: float) -> _MilpOutcome:
+                incumbent: NDArray[np.int64], backend: MipBackend,
+                time_limit_s: float, threads: int) -> _MilpOutcome:
     """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``.
 
     Subtours are cut off by re-solving rather than forbidden by a compact flow formulation:
@@ -262,8 +205,7 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     xs = []
     for k, (a, b) in enumerate(zip(ei.tolist(), ej.tolist())):
         # cat=LpBinary would reset the bounds to [0, 1] and drop the forced edges.
-        v = prob.add_variable(f"x{k}", lowBound=1 if fixed_mask[a, b] else 0, upBound=1,
-                              cat=pulp.LpInteger)
+        v = add_variable(prob, f"x{k}", 1 if fixed_mask[a, b] else 0, 1, cat=pulp.LpInteger)
         v.setInitialValue(1 if in_tour[a, b] else 0)
         xs.append(v)
     prob += pulp.LpAffineExpression([(x, float(cost[a, b])) for x, a, b in zip(xs, ei, ej)])
@@ -281,7 +223,7 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
         nz = np.nonzero(coef)[0]
         prob += (pulp.LpAffineExpression([(xs[e], float(coef[e])) for e in nz])
                  <= blossom.rhs), f"blossom{k}"
-    prob.solve(_milp_solver(backend, time_limit_s))
+    run_model(prob, backend, MipSettings(time_limit_s, threads=threads, warm_start=True))
     status = pulp.LpStatus[prob.status]
     values = np.array([x.varValue if x.varValue is not None else 0.0 for x in xs])
     chosen = values > 0.5
@@ -293,9 +235,9 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     comps = components(m, ei[chosen], ej[chosen])
     if len(comps) > 1:
         pool.subtours.extend(normalise(c) for c in comps if not c[0])
-        return _MilpOutcome(None, obj * (1 - MIP_GAP_REL) if optimal else None, False)
+        return _MilpOutcome(None, gap_lower_bound(obj) if optimal else None, False)
     tour = _order_from_edges(m, ei[chosen], ej[chosen])
-    return _MilpOutcome(tour, obj * (1 - MIP_GAP_REL) if optimal else None, optimal)
+    return _MilpOutcome(tour, gap_lower_bound(obj) if optimal else None, optimal)
 
 
 def solve_tsp_milp(
@@ -304,8 +246,9 @@ def solve_tsp_milp(
     *,
     time_limit_s: float,
     rng: np.random.Generator,
-    backend: str = "cbc",
-    heuristic_time_s: float | None = None,
+    backend: MipBackend | str = "auto",
+    warm_start_time_s: float | None = None,
+    threads: int = 1,
 ) -> TspResult:
     """Optimal open path from ``start`` (closed tour for ``start=None``), proven.
 
@@ -320,10 +263,14 @@ def solve_tsp_milp(
         Wall-clock budget for the whole solve.
     rng : numpy.random.Generator
         Seeds the heuristic that gives the first incumbent.
-    backend : {"cbc", "highs"}
-        MILP solver behind PuLP for the branching stage.
-    heuristic_time_s : float, optional
-        Time for the first incumbent (default: 0.2 s + 4 ms per node, at most 15 % of the limit).
+    backend : MipBackend or {"auto", "cbc", "highs"}
+        MILP solver behind PuLP for the branching stage (``"auto"``: see
+        :mod:`orderbench.solvers.kit.mip`).
+    warm_start_time_s : float, optional
+        Time for the first incumbent, the warm start (default: 0.2 s + 4 ms per node, at
+        most 15 % of the limit).
+    threads : int
+        MILP backend threads.
 
     Returns
     -------
@@ -331,12 +278,8 @@ def solve_tsp_milp(
         ``optimal=True`` with ``lower_bound`` (the optimum up to the MILP's 1e-9 relative
         gap) when proven; otherwise the incumbent with the best proven lower bound.
     """
-    t_start = time.perf_counter()
-    deadline = t_start + time_limit_s
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    if backend == "highs" and not highs_available():
-        raise ValueError("backend 'highs' needs the highspy package")
+    deadline = Deadline(time_limit_s)
+    mip_backend = resolve_backend(backend)
     d = check_distance_matrix(dist)
     n = d.shape[0]
     check_start(n, start)
@@ -355,20 +298,20 @@ def solve_tsp_milp(
         length = order_length(d, order, start)
         if bound is not None:
             bound = min(bound, length)
-        stats["runtime_s"] = round(time.perf_counter() - t_start, 4)
+        stats["runtime_s"] = round(deadline.elapsed_s(), 4)
         return TspResult(order, length, bound, optimal, dict(stats))
 
     if m <= 3:  # a single tour exists
         tour = np.arange(m, dtype=np.int64)
         return finish(tour, tour_length(cost, tour), True)
 
-    h_time = heuristic_time_s if heuristic_time_s is not None else min(
+    h_time = warm_start_time_s if warm_start_time_s is not None else min(
         0.2 + 0.004 * n, 0.15 * time_limit_s)
     heur = iterated_local_search(d, start, time_limit_s=max(h_time, 1e-3), rng=rng)
     incumbent = (np.array(heur.order, dtype=np.int64) if start is None
                  else path_to_tour(heur.order, n))
     ub = tour_length(cost, incumbent)
-    stats["heuristic_s"] = round(time.perf_counter() - t_start, 4)
+    stats["heuristic_s"] = round(deadline.elapsed_s(), 4)
     if ub <= 0.0:
         return finish(incumbent, 0.0, True)
     scale = ub / m
@@ -386,16 +329,16 @@ def solve_tsp_milp(
     best_r: NDArray[np.float64] | None = None
     lp: _LpState | None = None
     lp_pool = pool.copy()
-    while time.perf_counter() < deadline:
-        state = _solve_lp(c, edges, pool, fixed, deadline - time.perf_counter())
+    while not deadline.expired():
+        state = _solve_lp(c, edges, pool, fixed, deadline.remaining_s())
         stats["lp_rounds"] += 1
         if state is None:
             break
         lp, lp_pool = state, pool.copy()
-        if time.perf_counter() >= deadline:
+        if deadline.expired():
             break
         exact = m <= HEURISTIC_SEPARATION_ABOVE or (
-            deadline - time.perf_counter() > 2 * min_cut_seconds(m))
+            deadline.remaining_s() > 2 * min_cut_seconds(m))
         cuts = separate_fractional(m, edges.ei, edges.ej, lp.x, exact=exact,
                                    heuristics_first=m > HEURISTIC_SEPARATION_ABOVE)
         if not cuts and not exact:
@@ -428,7 +371,7 @@ def solve_tsp_milp(
         stats["lp_converged"] = 0
     stats["lp_edges"] = int(edges.ei.size)
     stats["lagrangian_bound"] = float(best_lb * scale) if best_r is not None else None
-    stats["lp_s"] = round(time.perf_counter() - t_start, 4)
+    stats["lp_s"] = round(deadline.elapsed_s(), 4)
     bound = best_lb * scale if best_r is not None else None
     if best_r is None or lp is None or stats.get("lp_converged") == 0:
         return finish(incumbent, bound, False)
@@ -446,10 +389,10 @@ def solve_tsp_milp(
     ki, kj = np.nonzero(keep)
     stats["milp_edges"] = int(ki.size)
     while True:
-        remaining = deadline - time.perf_counter()
-        if remaining <= 0.05:
+        remaining = deadline.remaining_s()
+        if remaining <= MIN_BACKEND_TIME_S:
             break
-        out = _solve_milp(c, ki, kj, fixed, pool, incumbent, backend, remaining)
+        out = _solve_milp(c, ki, kj, fixed, pool, incumbent, mip_backend, remaining, threads)
         stats["milp_solves"] += 1
         if out.tour is not None:
             length = tour_length(cost, out.tour)

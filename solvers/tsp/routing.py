@@ -1,13 +1,16 @@
 """OR-Tools routing (guided local search) on the TSP core.
 
-OR-Tools takes integer arc costs.  Distances are multiplied by
-``scale = ROUNDING_UNITS * n / max(dist)`` and rounded, so each arc is off by at most
-``0.5 / scale`` and a route of at most n arcs by at most ``n * 0.5 / scale =
-max(dist) / (2 * ROUNDING_UNITS) = 5e-8 * max(dist)``.  Every Hamiltonian path (and tour)
-is at least as long as the largest distance between two of its nodes, so **the rounding
-error of a whole path is below 5e-8 of its length** (the target is 1e-6).  Integer arcs are
-at most ``1e7 * n``, far from int64 overflow even in guided local search's penalties.  The
-length reported is always recomputed in float64 from ``dist``.
+OR-Tools takes integer arc costs.  Distances are scaled by the kit
+(:func:`~orderbench.solvers.kit.integer_costs.scale_to_integers`) so that the largest is
+``ROUNDING_UNITS * n`` units, i.e. ``scale = ROUNDING_UNITS * n / max(dist)``, and rounded.
+The kit's own bound holds on any matrix; on the metric distances of this problem there is
+a tighter one: each arc is off by at most ``0.5 / scale`` and a
+route of at most n arcs by at most ``n * 0.5 / scale = max(dist) / (2 * ROUNDING_UNITS) =
+5e-8 * max(dist)``, and every Hamiltonian path (and tour) is at least as long as the
+largest distance between two of its nodes, so **the rounding error of a whole path is
+below 5e-8 of its length** (the target is 1e-6).  Integer arcs are at most ``1e7 * n``,
+far from int64 overflow even in guided local search's penalties.  The length reported is
+always recomputed in float64 from ``dist``.
 
 The open path from a fixed start is modelled with OR-Tools' own start/end nodes: the
 vehicle starts at ``start`` and ends at an extra node reached from every node at cost 0,
@@ -16,11 +19,11 @@ so the path may end anywhere.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.integer_costs import IntegerCosts, scale_to_integers
 from orderbench.solvers.tsp.construct import nearest_neighbour
 from orderbench.solvers.tsp.tours import TspResult, check_distance_matrix, check_start, order_length
 
@@ -30,12 +33,10 @@ ROUNDING_UNITS = 1e7
 OVERHEAD_S = 0.05
 
 
-def integer_costs(dist: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
-    """Rounded integer costs and the scale used (see the module docstring)."""
-    n = dist.shape[0]
-    top = float(dist.max()) if dist.size else 0.0
-    scale = ROUNDING_UNITS * max(n, 1) / top if top > 0 else 1.0
-    return np.rint(dist * scale).astype(np.int64), scale
+def integer_costs(dist: NDArray[np.float64]) -> IntegerCosts:
+    """Rounded integer costs for OR-Tools: the largest distance is ``ROUNDING_UNITS * n``
+    units (see the module docstring for the bound on metric distances)."""
+    return scale_to_integers(dist, max_arc_units=ROUNDING_UNITS * max(dist.shape[0], 1))
 
 
 def solve_tsp_routing(
@@ -70,7 +71,7 @@ def solve_tsp_routing(
     """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    t0 = time.perf_counter()
+    deadline = Deadline(time_limit_s)
     d = check_distance_matrix(dist)
     n = d.shape[0]
     check_start(n, start)
@@ -81,12 +82,14 @@ def solve_tsp_routing(
         # Relabel so the start is node 0: with another start node OR-Tools' Christofides
         # first solution was measured to end its search early on a poor route.
         relabel = np.array([start, *[v for v in range(n) if v != start]], dtype=np.int64)
-        sub = solve_tsp_routing(d[np.ix_(relabel, relabel)], 0, time_limit_s=time_limit_s
-                                - (time.perf_counter() - t0), metaheuristic=metaheuristic,
+        sub = solve_tsp_routing(d[np.ix_(relabel, relabel)], 0,
+                                time_limit_s=max(0.0, deadline.remaining_s()),
+                                metaheuristic=metaheuristic,
                                 first_solution=first_solution)
         order = tuple(int(relabel[v]) for v in sub.order)
         return TspResult(order, order_length(d, order, start), None, False, sub.stats)
-    costs, scale = integer_costs(d)
+    scaled = integer_costs(d)
+    costs = scaled.costs
     if start is None:
         manager = pywrapcp.RoutingIndexManager(n, 1, 0)
         matrix = costs
@@ -109,7 +112,7 @@ def solve_tsp_routing(
             routing_enums_pb2.FirstSolutionStrategy, first_solution)
     except AttributeError:
         raise ValueError(f"unknown OR-Tools first-solution strategy {first_solution!r}") from None
-    remaining = time_limit_s - (time.perf_counter() - t0) - OVERHEAD_S
+    remaining = deadline.remaining_s() - OVERHEAD_S
     # OR-Tools counts whole milliseconds; keep at least 10 ms so a first solution exists.
     params.time_limit.FromMilliseconds(max(10, int(remaining * 1000)))
     solution = routing.SolveWithParameters(params)
@@ -124,5 +127,5 @@ def solve_tsp_routing(
         index = solution.Value(routing.NextVar(index))
     length = order_length(d, order, start)
     return TspResult(tuple(int(v) for v in order), length, None, False,
-                     {"ortools_status": int(routing.status()), "scale": scale,
+                     {"ortools_status": int(routing.status()), "scale": scaled.scale,
                       "objective_scaled": int(solution.ObjectiveValue())})

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from orderbench.solvers.tsp.held_karp import held_karp
-from orderbench.solvers.tsp.milp import highs_available, solve_tsp_milp
+from orderbench.solvers.kit.mip import MipBackend, backend_available
+from orderbench.solvers.tsp.milp import solve_tsp_milp
 from orderbench.solvers.tsp.separation import _phase_cuts, separate_fractional
 from orderbench.solvers.tsp.tours import is_permutation
 from tests.solvers._tsp_helpers import euclidean
 
-BACKENDS = ["cbc"] + (["highs"] if highs_available() else [])
+BACKENDS = ["cbc"] + (["highs"] if backend_available(MipBackend.HIGHS) else [])
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -24,7 +25,7 @@ def test_milp_matches_held_karp(backend, n, start):
     for seed in range(3):
         d = euclidean(n, 100 * n + seed)
         res = solve_tsp_milp(d, start, time_limit_s=30, rng=np.random.default_rng(seed),
-                             backend=backend, heuristic_time_s=0.01)
+                             backend=backend, warm_start_time_s=0.01)
         ref = held_karp(d, start)
         assert res.optimal and is_permutation(res.order, n)
         assert res.order[0] == (0 if start is None else start)
@@ -36,7 +37,7 @@ def test_milp_proves_a_60_node_path_with_a_weak_incumbent():
     """With almost no heuristic time the cuts and branching still prove the optimum."""
     d = euclidean(60, 11)
     weak = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(0),
-                          heuristic_time_s=0.001)
+                          warm_start_time_s=0.001)
     good = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(1))
     assert weak.optimal and good.optimal
     assert weak.length == pytest.approx(good.length, rel=1e-9)
@@ -143,7 +144,7 @@ def test_milp_is_never_beaten_by_a_long_local_search(seed):
 
     d = np.array(make_problem(generate("uniform", 80, seed), "no-propagation").distance_matrix)
     res = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(seed),
-                         heuristic_time_s=0.01)
+                         warm_start_time_s=0.01)
     ils = iterated_local_search(d, 0, time_limit_s=30, rng=np.random.default_rng(9),
                                 max_kicks=20000)
     assert res.optimal

@@ -15,7 +15,8 @@ from tests.solvers._tsp_helpers import euclidean
 def test_integer_costs_keep_whole_path_rounding_below_1e6_relative(scale):
     """For any path the rounded length differs from the true one by < 1e-6 relative."""
     d = euclidean(200, 4, scale=scale)
-    costs, s = integer_costs(d)
+    scaled = integer_costs(d)
+    costs, s = scaled.costs, scaled.scale
     assert costs.max() <= ROUNDING_UNITS * 200 + 1
     rng = np.random.default_rng(0)
     for _ in range(20):
