@@ -7,7 +7,8 @@ Solvers
 -------
 ``milp`` (:mod:`.milp`)
     Exact: a GTSP-path MILP over candidate meetings with cluster order variables, PuLP
-    with CBC or HiGHS.
+    with CBC or HiGHS; one module per part (:mod:`.milp_reduction`, :mod:`.milp_path`,
+    :mod:`.milp_mtz`, :mod:`.milp_flow`, :mod:`.milp_layered`).
 ``exact-dp`` (:mod:`.exact_dp`)
     Exact: dynamic programming over (informed set, current meeting point), compiled with
     numba, pruned by a heuristic upper bound and an admissible lower bound.

@@ -9,7 +9,6 @@ order plus one informer per step; :func:`to_solution` turns it into the project'
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,25 +75,3 @@ def is_valid_sequence(arrays: MeetingArrays, informers: NDArray[np.int64], order
         informed[j] = True
     return True
 
-
-class Deadline:
-    """Wall-clock deadline of one solve (``time.perf_counter`` based).
-
-    ``reserve_share`` of the limit (at most ``max_reserve_s``) is kept back for the work a
-    solver does after its search stops (the final exact informer choice, building the
-    result), so that the whole call stays within the limit.
-    """
-
-    def __init__(self, time_limit_s: float, reserve_share: float = 0.0, max_reserve_s: float = 1.0) -> None:
-        self.start = time.perf_counter()
-        reserve = min(float(max_reserve_s), float(reserve_share) * float(time_limit_s))
-        self.end = self.start + float(time_limit_s) - reserve
-
-    def remaining(self) -> float:
-        return self.end - time.perf_counter()
-
-    def expired(self) -> bool:
-        return time.perf_counter() >= self.end
-
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start

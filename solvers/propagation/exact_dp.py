@@ -43,7 +43,9 @@ import numpy as np
 from orderbench.errors import InstanceTooLargeError
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from orderbench.solvers.propagation.common import Deadline, MeetingArrays, sequence_cost
+from orderbench.solvers.kit import options
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
 log = logging.getLogger(__name__)
@@ -231,9 +233,14 @@ class PropagationExactDP(BaseSolver):
         self.prune = prune
 
     def _solve(self, problem, *, time_limit_s, seed):
+        max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
+                                 minimum_exclusive=True)
+        ub_share = options.number(self.name, "upper_bound_time_share", self.upper_bound_time_share,
+                                  minimum=0.0, maximum=1.0)
+        prune = options.flag(self.name, "prune", self.prune)
         n = problem.n
         need = table_bytes(n)
-        limit = float(self.max_memory_gib) * 2**30
+        limit = max_gib * 2**30
         if need > limit:
             raise InstanceTooLargeError(
                 f"exact-dp: n = {n} needs a {need / 2**30:.3g} GiB table (2^{n - 1} sets x {n}^2 "
@@ -242,15 +249,15 @@ class PropagationExactDP(BaseSolver):
         deadline = Deadline(time_limit_s)
         arrays = MeetingArrays.from_problem(problem)
         heuristic = PropagationLocalSearch(stall_rounds=30).solve(
-            problem, time_limit_s=max(1e-3, float(self.upper_bound_time_share) * time_limit_s),
+            problem, time_limit_s=max(1e-3, ub_share * time_limit_s),
             seed=seed)
         assert heuristic.solution is not None
         incumbent = heuristic.solution
         ub_cost = sequence_cost(arrays, np.array(incumbent.informers), np.array(incumbent.informees))
-        ub = ub_cost * (1 + PRUNE_TOL_REL) if self.prune else math.inf
+        ub = ub_cost * (1 + PRUNE_TOL_REL) if prune else math.inf
         D = _pair_distances(arrays.points)
         H = _cluster_reach(D, arrays.can_meet)
-        if not self.prune:
+        if not prune:
             H = np.zeros_like(H)
         V = np.empty((1 << (n - 1), n, n))
         layers = masks_by_layer(n - 1)
@@ -276,7 +283,7 @@ class PropagationExactDP(BaseSolver):
             lower = float(_layer_bound(H, V, masks, n))
             stats["layers_done"] = c
         stats["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-        stats["runtime_s"] = deadline.elapsed()
+        stats["runtime_s"] = deadline.elapsed_s()
         if timed_out:
             bound = min(ub_cost, lower)
             return SolverResult(Status.FEASIBLE, incumbent, bound=bound, objective=ub_cost,

@@ -22,6 +22,7 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solvers.kit import options
 from orderbench.solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
 from orderbench.solvers.propagation.layered import best_informers
 
@@ -140,8 +141,9 @@ class PropagationGreedy(BaseSolver):
         self.reoptimise_informers = reoptimise_informers
 
     def _solve(self, problem, *, time_limit_s, seed):
+        reoptimise = options.flag(self.name, "reoptimise_informers", self.reoptimise_informers)
         arrays = MeetingArrays.from_problem(problem)
-        seq = greedy_sequence(arrays, 1, bool(self.reoptimise_informers))
+        seq = greedy_sequence(arrays, 1, reoptimise)
         return SolverResult(Status.FEASIBLE, seq.to_solution(), objective=seq.cost)
 
 
@@ -164,8 +166,8 @@ class PropagationGreedyLookahead(BaseSolver):
         self.reoptimise_informers = reoptimise_informers
 
     def _solve(self, problem, *, time_limit_s, seed):
-        if int(self.breadth) < 2:
-            raise ValueError(f"greedy-lookahead: breadth must be >= 2, got {self.breadth}")
+        breadth = options.integer(self.name, "breadth", self.breadth, minimum=2)
+        reoptimise = options.flag(self.name, "reoptimise_informers", self.reoptimise_informers)
         arrays = MeetingArrays.from_problem(problem)
-        seq = greedy_sequence(arrays, int(self.breadth), bool(self.reoptimise_informers))
+        seq = greedy_sequence(arrays, breadth, reoptimise)
         return SolverResult(Status.FEASIBLE, seq.to_solution(), objective=seq.cost)

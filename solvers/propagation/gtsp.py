@@ -41,7 +41,10 @@ from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, is_valid_sequence
+from orderbench.solvers.kit import options
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.integer_costs import scale_to_integers
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence, is_valid_sequence
 from orderbench.solvers.propagation.greedy import greedy_sequence
 from orderbench.solvers.propagation.layered import best_informers
 
@@ -101,13 +104,16 @@ class PropagationGTSP(BaseSolver):
         self.extra_operators = extra_operators
 
     def _solve(self, problem, *, time_limit_s, seed):
-        if int(self.candidates_per_cluster) < 1:
-            raise ValueError(f"gtsp: candidates_per_cluster must be >= 1, got {self.candidates_per_cluster}")
+        per_cluster_max = options.integer(self.name, "candidates_per_cluster",
+                                          self.candidates_per_cluster, minimum=1)
+        full_max_n = options.integer(self.name, "full_candidates_max_n", self.full_candidates_max_n,
+                                     minimum=0)
+        options.flag(self.name, "extra_operators", self.extra_operators)
         deadline = Deadline(time_limit_s)
         arrays = MeetingArrays.from_problem(problem)
         n = arrays.n
         start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
-        per_cluster = None if n <= int(self.full_candidates_max_n) else int(self.candidates_per_cluster)
+        per_cluster = None if n <= full_max_n else per_cluster_max
         nodes = candidate_nodes(arrays, start, per_cluster)
         stats: dict = {"nodes": len(nodes), "start_cost": start.cost, "routing_status": None}
         route = self._route(arrays, nodes, start, deadline, seed, stats)
@@ -118,7 +124,7 @@ class PropagationGTSP(BaseSolver):
             if polished is not None and polished.cost < best.cost:
                 best = polished
         assert is_valid_sequence(arrays, best.informers, best.order)
-        stats["runtime_s"] = deadline.elapsed()
+        stats["runtime_s"] = deadline.elapsed_s()
         return SolverResult(Status.FEASIBLE, best.to_solution(), objective=best.cost, stats=stats)
 
     def _route(self, arrays: MeetingArrays, nodes: list[tuple[int, int]], start: Sequence,
@@ -130,8 +136,7 @@ class PropagationGTSP(BaseSolver):
         dist = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
         dist[:, 1] = 0.0
         dist[1, :] = 0.0
-        scale = COST_SCALE / max(float(dist.max()), 1e-300)
-        cost = np.rint(dist * scale).astype(np.int64)
+        cost = scale_to_integers(dist, max_arc_units=COST_SCALE).costs
         manager = pywrapcp.RoutingIndexManager(len(pts), 1, [0], [1])
         routing = pywrapcp.RoutingModel(manager)
         cost_rows = cost.tolist()
@@ -164,7 +169,7 @@ class PropagationGTSP(BaseSolver):
         for op in EXTRA_OPERATORS if self.extra_operators else ():
             setattr(params.local_search_operators, op, BOOL_TRUE)
         # A limit before closing too: OR-Tools warns about guided local search without one.
-        params.time_limit.FromMilliseconds(int(max(0.05, deadline.remaining()) * 1000))
+        params.time_limit.FromMilliseconds(int(max(0.05, deadline.remaining_s()) * 1000))
         index_of = {a: 2 + q for q, a in enumerate(nodes)}
         # ReadAssignmentFromRoutes takes routing indices, which differ from node numbers.
         initial_route = [manager.NodeToIndex(index_of[(int(i), int(j))])
@@ -172,7 +177,7 @@ class PropagationGTSP(BaseSolver):
         routing.CloseModelWithParameters(params)
         initial = routing.ReadAssignmentFromRoutes([initial_route], True)
         # The search gets what is left after building the model, less a margin for the polish.
-        remaining = max(0.05, 0.97 * deadline.remaining() - 0.05)
+        remaining = max(0.05, 0.97 * deadline.remaining_s() - 0.05)
         params.time_limit.FromMilliseconds(int(remaining * 1000))
         if initial is None:
             log.warning("gtsp: the routing model rejects the greedy route")

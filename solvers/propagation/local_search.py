@@ -43,7 +43,10 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
+from orderbench.solvers.kit import options
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.seeding import rng_from_seed
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
 from orderbench.solvers.propagation.greedy import greedy_sequence
 from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
 
@@ -267,6 +270,9 @@ class PropagationLocalSearch(BaseSolver):
         Move evaluations per kernel call between time checks.
     exact_scoring_max_n : int
         Up to this n every move is scored exactly; above it the re-insertion engine runs.
+    max_kicks : int, optional
+        Stop after this many kicks (double-bridge perturbations, >= 0) even if the search
+        still improves; same option, same meaning, as problem A's ``local-search``.
     """
 
     name = "local-search"
@@ -274,21 +280,24 @@ class PropagationLocalSearch(BaseSolver):
                       anytime=True)
 
     def __init__(self, stall_rounds: int = 20, window: int = 40, evals_per_call: int = 2000,
-                 exact_scoring_max_n: int = 30) -> None:
+                 exact_scoring_max_n: int = 30, max_kicks: int | None = None) -> None:
         self.stall_rounds = stall_rounds
         self.window = window
         self.evals_per_call = evals_per_call
         self.exact_scoring_max_n = exact_scoring_max_n
+        self.max_kicks = max_kicks
 
     def _solve(self, problem, *, time_limit_s, seed):
         for opt in ("stall_rounds", "window", "evals_per_call"):
-            if int(getattr(self, opt)) < 1:
-                raise ValueError(f"local-search: {opt} must be >= 1, got {getattr(self, opt)}")
+            options.integer(self.name, opt, getattr(self, opt), minimum=1)
+        exact_max_n = options.integer(self.name, "exact_scoring_max_n", self.exact_scoring_max_n,
+                                      minimum=0)
+        max_kicks = options.optional_integer(self.name, "max_kicks", self.max_kicks, minimum=0)
         deadline = Deadline(time_limit_s, reserve_share=0.03)
-        rng = np.random.default_rng(seed)
+        rng = rng_from_seed(seed)
         arrays = MeetingArrays.from_problem(problem)
         start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
-        exact = arrays.n <= int(self.exact_scoring_max_n)
+        exact = arrays.n <= exact_max_n
         stats = {"start_cost": start.cost, "engine": "exact-scoring" if exact else "reinsertion",
                  "rounds": 0, "evaluations": 0, "improvements": 0, "stopped_by": "stall"}
         best = start
@@ -312,6 +321,9 @@ class PropagationLocalSearch(BaseSolver):
                 break
             if stall >= int(self.stall_rounds):
                 break
+            if max_kicks is not None and stats["rounds"] > max_kicks:
+                stats["stopped_by"] = "kicks"
+                break
             kicked = best_informers(arrays, repair_order(arrays, double_bridge(best.order, rng)))
             assert kicked is not None  # a repaired order always has informers
             current = kicked
@@ -319,7 +331,7 @@ class PropagationLocalSearch(BaseSolver):
         assert final is not None  # the best order was scored finite
         if final.cost > best.cost:  # the re-insertion engine's sequence can only be matched
             final = best
-        stats["runtime_s"] = deadline.elapsed()
+        stats["runtime_s"] = deadline.elapsed_s()
         return SolverResult(Status.FEASIBLE, final.to_solution(), objective=final.cost, stats=stats)
 
     def _descend_exact(self, arrays, order, deadline, rng, stats, timing) -> Sequence:
@@ -331,7 +343,7 @@ class PropagationLocalSearch(BaseSolver):
         while not converged and not deadline.expired():
             # Size each kernel call so that it returns within a slice of the time left.
             budget = int(min(int(self.evals_per_call),
-                             max(1.0, min(CALL_SLICE_S, deadline.remaining()) / timing["sec_per_eval"])))
+                             max(1.0, min(CALL_SLICE_S, deadline.remaining_s()) / timing["sec_per_eval"])))
             t0 = time.perf_counter()
             cost, evals, converged = descend(arrays.points, arrays.can_meet, order, table, cost,
                                              int(self.window), budget, int(rng.integers(len(order))))
@@ -351,7 +363,7 @@ class PropagationLocalSearch(BaseSolver):
             converged = False
             moves_total = 0
             while not converged and not deadline.expired():
-                budget = int(max(1.0, min(CALL_SLICE_S, deadline.remaining()) / timing["sec_per_step"]))
+                budget = int(max(1.0, min(CALL_SLICE_S, deadline.remaining_s()) / timing["sec_per_step"]))
                 t0 = time.perf_counter()
                 steps, moves, converged = reinsert_descent(
                     arrays.points, arrays.can_meet, order, informers, budget,

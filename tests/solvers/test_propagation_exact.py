@@ -16,7 +16,8 @@ from orderbench.problems import make_problem
 from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.exact_dp import PropagationExactDP, table_bytes
 from orderbench.solvers.propagation.layered import best_informers
-from orderbench.solvers.propagation.milp import PropagationMILP, _cbc_bound
+from orderbench.solvers.kit.cbc_log import cbc_log_bound
+from orderbench.solvers.propagation.milp import PropagationMILP
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import solve_b
 
@@ -158,11 +159,11 @@ def test_milp_rejects_unknown_options():
 def test_cbc_log_bound_parsing():
     """The CBC log parser reads the proven bound of a finished and of a stopped search."""
     done = "Search completed - best objective 0.9240953228423601, took 3\nResult - Optimal solution found\n"
-    assert _cbc_bound(done) == pytest.approx(0.9240953228423601)
+    assert cbc_log_bound(done) == pytest.approx(0.9240953228423601)
     stopped = "Cbc0010I After 0 nodes, 1 on tree, 0.92 best solution, best possible 0.75156886 (0.42 seconds)\n"
-    assert _cbc_bound(stopped) == pytest.approx(0.751568855)  # less half a printed unit
-    assert _cbc_bound("Lower bound:                    0.947\n") == pytest.approx(0.9465)
-    assert _cbc_bound("nothing here") is None
+    assert cbc_log_bound(stopped) == pytest.approx(0.751568855)  # less half a printed unit
+    assert cbc_log_bound("Lower bound:                    0.947\n") == pytest.approx(0.9465)
+    assert cbc_log_bound("nothing here") is None
 
 
 def test_milp_highs_time_out_gives_json_safe_record():
@@ -179,7 +180,7 @@ def test_bound_reduction_keeps_every_optimal_meeting_and_arc(family):
     """reduce_by_bound with the optimum as bound keeps the optimal sequence and drops others."""
     from itertools import pairwise
 
-    from orderbench.solvers.propagation.milp import reduce_by_bound
+    from orderbench.solvers.propagation.milp_reduction import reduce_by_bound
 
     inst = small_instance(family, 6, seed=21)
     truth = brute_force(inst, "propagation")
@@ -222,7 +223,7 @@ def test_milp_layered_without_bound_reduction_matches_exact_dp(family):
 
 def test_layer_bounds_are_valid_for_the_optimum():
     """Prefix + suffix walk bounds never exceed the optimum at its own steps."""
-    from orderbench.solvers.propagation.milp import layer_bounds, reduce_by_bound
+    from orderbench.solvers.propagation.milp_reduction import layer_bounds, reduce_by_bound
 
     inst = small_instance("uniform", 6, seed=5)
     truth = brute_force(inst, "propagation")
