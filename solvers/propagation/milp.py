@@ -159,7 +159,7 @@ class PropagationMILP(BaseSolver):
         settings = self._settings(time_limit_s)
         deadline = Deadline(time_limit_s)
         arrays = MeetingArrays.from_problem(problem)
-        start = self._warm_start(problem, arrays, settings, seed)
+        start = self._warm_start(problem, arrays, settings, seed, deadline)
         upper = start.cost if settings.reduce_by_bound else None
         reduction = reduce_by_bound(arrays, upper, keep=start.to_solution())
         stats: dict = {"backend": settings.backend.value, "formulation": settings.formulation.value,
@@ -199,14 +199,16 @@ class PropagationMILP(BaseSolver):
         stats["runtime_s"] = deadline.elapsed_s()
         return _result(arrays, model, run.bound, run.finished, start, fallback_bound, stats)
 
-    def _warm_start(self, problem, arrays: MeetingArrays, settings: _Settings,
-                    seed: int) -> Sequence:
-        """The look-ahead greedy's sequence, improved by a short local search if asked."""
+    def _warm_start(self, problem, arrays: MeetingArrays, settings: _Settings, seed: int,
+                    deadline: Deadline) -> Sequence:
+        """The look-ahead greedy's sequence, improved by a short local search if asked (never
+        past ``deadline``, whatever ``warm_start_time_s`` says)."""
         start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
         if not settings.warm_start:
             return start
+        stage = deadline.sub(settings.warm_start_time_s)
         found = PropagationLocalSearch(stall_rounds=30).solve(
-            problem, time_limit_s=max(1e-3, settings.warm_start_time_s), seed=seed).solution
+            problem, time_limit_s=max(1e-3, stage.remaining_s()), seed=seed).solution
         assert found is not None
         informers, informees = np.array(found.informers), np.array(found.informees)
         return Sequence(informees, informers, sequence_cost(arrays, informers, informees))

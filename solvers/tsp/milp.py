@@ -307,7 +307,9 @@ def solve_tsp_milp(
 
     h_time = warm_start_time_s if warm_start_time_s is not None else min(
         0.2 + 0.004 * n, 0.15 * time_limit_s)
-    heur = iterated_local_search(d, start, time_limit_s=max(h_time, 1e-3), rng=rng)
+    # A warm-start time given as an option may exceed the limit: the stage never outlives it.
+    heur = iterated_local_search(d, start, time_limit_s=max(deadline.sub(h_time).remaining_s(),
+                                                            1e-3), rng=rng)
     incumbent = (np.array(heur.order, dtype=np.int64) if start is None
                  else path_to_tour(heur.order, n))
     ub = tour_length(cost, incumbent)

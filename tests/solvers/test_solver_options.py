@@ -102,3 +102,15 @@ def test_no_propagation_local_search_checks_neighbours():
     rec = solve(generate("uniform", 6, 0), "no-propagation", "local-search", time_limit_s=5,
                 seed=0, options={"neighbours": 0})
     assert rec.status == "error" and "local-search: neighbours must be >= 1" in rec.message
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_milp_warm_start_time_never_outlives_the_time_limit(problem):
+    """warm_start_time_s above the limit is cut to it: problem A's warm start (a local search
+    that runs until its time is up) would otherwise take 100 s.  The 30 s margin only
+    separates "capped" from "not capped", so machine load cannot make it fail."""
+    n = 40 if problem == "no-propagation" else 7
+    rec = solve(generate("uniform", n, 1), problem, "milp", time_limit_s=2.0, seed=0,
+                options={"warm_start_time_s": 100.0})
+    assert rec.status in ("optimal", "feasible")
+    assert rec.runtime_s < 30.0
