@@ -1,33 +1,52 @@
-"""Reference values for instance files: proven optima written into the file (SPEC 4).
+"""Reference values for instance files: proven optima, best-known values, certified bounds.
 
-``orderbench reference FILE...`` solves each instance with an exact solver and stores the
-verified optimum in the file's ``reference`` block, so that gaps can be computed without
-re-solving and outside tools can compare against the same numbers::
+``orderbench reference FILE...`` gives each instance's ``reference`` block (docs/spec.md §4.4)
+what the solvers can establish, verified:
 
-    "reference": {"no-propagation": {"value": 1.23, "bound": 1.23, "status": "optimal",
-                                     "source": "held-karp (orderbench 0.1.0)",
-                                     "meetings": [[0, 3], ...]}}
+1. the exact solvers (built-ins tagged ``exact``, each up to its ``max_n``) within the time
+   limit: a proof (``optimal``/``infeasible``) ends the work; a solver stopped by its limit
+   still contributes its best verified solution and its proven bound;
+2. the heuristic runs asked for (``HeuristicRun``: a solver, seeds, time limit), each
+   verified; any solver's reported bound counts too, so a bounding solver can be one of them.
 
-Only proven results are written: an optimum (value = verified cost, bound = the solver's
-proven bound) or a proof of infeasibility.  A solver that times out leaves the file as it
-was.  Every file is rewritten atomically as soon as its values are known, so an interrupted
-run loses nothing already computed.
+The findings are combined into one candidate (lowest verified cost with its meetings and
+provenance, highest bound with its provenance) and merged into the stored entry by the
+library's rules (:func:`orderbench.reference_values.merge_entry`): proven entries are never
+replaced, a best-known value only by a strictly lower one, a bound above a verified value
+is a :class:`~orderbench.reference_values.ReferenceConflict` (a bug, exit status 3), never
+stored.  Every file is rewritten atomically as soon as a problem's entry changes, so an
+interrupted run loses nothing; running again resumes (proven entries are skipped).
+
+:func:`check_reference_file` re-verifies every stored value from its meetings.
 """
 
 from __future__ import annotations
 
+import datetime
 import logging
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 from orderbench.instance import Instance
 from orderbench.instance_io import read_instance, write_instance
-from orderbench.problems import ProblemKind
+from orderbench.problems import ProblemKind, make_problem
+from orderbench.reference_values import (
+    BOUND_TOLERANCE_REL,
+    MergeResult,
+    Provenance,
+    ReferenceConflict,
+    ReferenceEntry,
+    ReferenceStatus,
+    exceeds,
+    merge_entry,
+)
 from orderbench.registry import builtin_entries, load_entry
-from orderbench.solution import Status
+from orderbench.solution import SolveRecord, Solution, Status
 from orderbench.solve import solve
+from orderbench.verify import verify
 
 log = logging.getLogger(__name__)
 
@@ -58,73 +77,284 @@ def exact_solvers(problem: str | ProblemKind) -> list[ExactSolver]:
     return sorted(found, key=lambda s: (s.max_n is None, -(s.max_n or 0)))
 
 
-class ReferenceStatus(StrEnum):
+@dataclass(frozen=True)
+class HeuristicRun:
+    """Runs of one solver for references: ``seeds`` seeds of ``time_limit_s`` each."""
+
+    solver: str
+    seeds: int = 1
+    time_limit_s: float = 60.0
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def parse(cls, text: str, *, default_time_limit_s: float) -> HeuristicRun:
+        """``NAME`` or ``NAME:seeds=K,time=S`` (the ``--heuristic`` syntax)."""
+        name, _, rest = text.partition(":")
+        if not name:
+            raise ValueError(f"heuristic {text!r}: no solver name (NAME[:seeds=K,time=S])")
+        seeds, limit = 1, default_time_limit_s
+        for item in filter(None, rest.split(",")):
+            key, sep, value = item.partition("=")
+            try:
+                if key == "seeds" and sep:
+                    seeds = int(value)
+                elif key == "time" and sep:
+                    limit = float(value)
+                else:
+                    raise ValueError
+            except ValueError:
+                raise ValueError(f"heuristic {text!r}: {item!r} is not seeds=K or time=S") from None
+        if seeds < 1 or not (math.isfinite(limit) and limit > 0):
+            raise ValueError(f"heuristic {text!r}: seeds must be >= 1 and time a positive number")
+        return cls(name, seeds, limit)
+
+
+class ReferenceAction(StrEnum):
     """What :func:`update_reference_file` did for one problem of a file."""
 
-    OPTIMAL = "optimal"
-    INFEASIBLE = "infeasible"
-    UNPROVEN = "unproven"
-    KEPT = "kept"
+    OPTIMAL = "optimal"          # proven now
+    INFEASIBLE = "infeasible"    # proven now
+    BEST_KNOWN = "best-known"    # a new or better value or bound was stored
+    UNCHANGED = "unchanged"      # solved, nothing better than what is stored
+    UNPROVEN = "unproven"        # nothing established (no solver applies, none succeeded)
+    KEPT = "kept"                # already proven: not solved again
 
 
 @dataclass(frozen=True)
 class ReferenceOutcome:
-    """What ``compute_reference`` found for one (instance, problem)."""
+    """What was found and done for one (instance, problem)."""
 
     problem: str
-    status: ReferenceStatus
-    block: dict[str, Any] | None
+    status: ReferenceAction
+    entry: ReferenceEntry | None
     solver: str | None
     runtime_s: float
+    message: str = ""
+
+    @property
+    def block(self) -> dict[str, Any] | None:
+        """The stored JSON block (None when nothing is stored)."""
+        return None if self.entry is None else self.entry.to_dict()
 
 
-def compute_reference(instance: Instance, problem: str, *, time_limit_s: float = 60.0) -> ReferenceOutcome:
-    """Prove the optimum of ``problem`` on ``instance`` with the first exact solver whose
-    size limit admits it; ``block`` is the reference entry to store (None when unproven)."""
+@dataclass
+class _Findings:
+    """The verified facts gathered for one (instance, problem) during one update."""
+
+    value: float | None = None
+    meetings: list[list[int]] | None = None
+    found_by: Provenance | None = None
+    bound: float | None = None
+    bound_by: Provenance | None = None
+    proven: ReferenceStatus | None = None
+    runtime_s: float = 0.0
+    solvers: list[str] = field(default_factory=list)
+
+    def add(self, record: SolveRecord, provenance: Provenance) -> None:
+        """Take a verified record's cost and trusted bound (records that failed add nothing)."""
+        self.runtime_s += record.runtime_s
+        self.solvers.append(provenance.solver)
+        status = record.status
+        if status is Status.INFEASIBLE:
+            self.proven = ReferenceStatus.INFEASIBLE
+            self.found_by = provenance
+            return
+        if status.has_solution and record.cost is not None and (
+                self.value is None or record.cost < self.value):
+            self.value, self.meetings, self.found_by = record.cost, record.meetings, provenance
+        if status.bound_is_trusted and record.bound is not None and math.isfinite(record.bound) and (
+                self.bound is None or record.bound > self.bound):
+            self.bound, self.bound_by = record.bound, provenance
+        if status is Status.OPTIMAL:
+            self.proven = ReferenceStatus.OPTIMAL
+
+    def candidate(self, old: ReferenceEntry | None) -> ReferenceEntry | None:
+        """One entry holding the findings (with the stored value when only a bound is new)."""
+        if self.proven is ReferenceStatus.INFEASIBLE:
+            return ReferenceEntry(ReferenceStatus.INFEASIBLE, found_by=self.found_by,
+                                  source=_source(self.found_by))
+        value, meetings, found_by = self.value, self.meetings, self.found_by
+        if value is None:
+            if old is None or old.value is None or self.bound is None:
+                return None
+            # Only a bound is new: carry the stored value so the bound can be merged.
+            value, meetings, found_by = old.value, old.meetings, old.found_by
+        bound = self.bound
+        if bound is not None and exceeds(bound, value):
+            raise ReferenceConflict(f"{self.bound_by.label() if self.bound_by else 'a solver'} "
+                                    f"proved a bound {bound!r} above the verified cost {value!r}")
+        optimal = self.proven is ReferenceStatus.OPTIMAL or (
+            bound is not None and value - bound <= BOUND_TOLERANCE_REL * max(1.0, abs(value)))
+        if optimal and bound is None:
+            bound = value
+        return ReferenceEntry(ReferenceStatus.OPTIMAL if optimal else ReferenceStatus.BEST_KNOWN,
+                              value=value, bound=bound, meetings=meetings, found_by=found_by,
+                              bound_by=self.bound_by, source=_source(found_by))
+
+
+def _source(provenance: Provenance | None) -> str | None:
+    if provenance is None:
+        return None
+    return f"{provenance.solver} (orderbench {provenance.orderbench})"
+
+
+def _provenance(solver: str, record: SolveRecord, time_limit_s: float, seed: int) -> Provenance:
     from orderbench import __version__
 
-    kind = str(ProblemKind(problem))
-    total = 0.0
+    return Provenance(solver=solver, options=dict(record.options), time_limit_s=time_limit_s,
+                      seed=seed, date=datetime.date.today().isoformat(), orderbench=__version__)
+
+
+def _run(findings: _Findings, instance: Instance, kind: str, solver: str, *, time_limit_s: float,
+         seed: int, options: dict[str, Any] | None = None) -> SolveRecord:
+    record = solve(instance, kind, solver, time_limit_s=time_limit_s, seed=seed, options=options)
+    if record.status.is_failure:
+        log.warning("%s %s: %s seed %d gave %s (%s)", instance.name, kind, solver, seed,
+                    record.status, record.message)
+    findings.add(record, _provenance(solver, record, time_limit_s, seed))
+    return record
+
+
+def _gather(instance: Instance, kind: str, *, time_limit_s: float,
+            heuristics: tuple[HeuristicRun, ...]) -> _Findings:
+    findings = _Findings()
     for exact in exact_solvers(kind):
         if exact.max_n is not None and instance.n > exact.max_n:
             continue
-        solver = exact.name
-        record = solve(instance, kind, solver, time_limit_s=time_limit_s, seed=0)
-        total += record.runtime_s
-        source = f"{solver} (orderbench {__version__})"
-        if record.status is Status.OPTIMAL:
-            block = {"value": record.cost, "bound": record.bound, "status": Status.OPTIMAL.value,
-                     "source": source, "meetings": record.meetings}
-            return ReferenceOutcome(kind, ReferenceStatus.OPTIMAL, block, solver, total)
-        if record.status is Status.INFEASIBLE:
-            block = {"value": None, "bound": None, "status": Status.INFEASIBLE.value,
-                     "source": source}
-            return ReferenceOutcome(kind, ReferenceStatus.INFEASIBLE, block, solver, total)
-        log.info("%s %s: %s gave %s (%s)", instance.name, kind, solver, record.status, record.message)
-    return ReferenceOutcome(kind, ReferenceStatus.UNPROVEN, None, None, total)
+        _run(findings, instance, kind, exact.name, time_limit_s=time_limit_s, seed=0)
+        if findings.proven is not None:
+            return findings
+    for run in heuristics:
+        for seed in range(run.seeds):
+            _run(findings, instance, kind, run.solver, time_limit_s=run.time_limit_s, seed=seed,
+                 options=run.options)
+    return findings
+
+
+def compute_reference(instance: Instance, problem: str, *, time_limit_s: float = 60.0,
+                      heuristics: tuple[HeuristicRun, ...] = (),
+                      stored: ReferenceEntry | None = None) -> ReferenceOutcome:
+    """Establish what can be established about ``problem`` on ``instance`` and merge it
+    with the ``stored`` entry (see the module docstring).
+
+    Raises
+    ------
+    ReferenceConflict
+        A solver's bound exceeds a verified cost, or a finding contradicts a proven entry.
+    """
+    kind = str(ProblemKind(problem))
+    findings = _gather(instance, kind, time_limit_s=time_limit_s, heuristics=heuristics)
+    solvers = ", ".join(dict.fromkeys(findings.solvers)) or None
+    candidate = findings.candidate(stored)
+    if candidate is None:
+        why = ("no exact solver applies at this size and no heuristic was asked for"
+               if not findings.solvers else "no solver found a solution or a proof")
+        return ReferenceOutcome(kind, ReferenceAction.UNPROVEN, stored, solvers,
+                                findings.runtime_s, why)
+    merged: MergeResult = merge_entry(stored, candidate)
+    if not merged.changed:
+        return ReferenceOutcome(kind, ReferenceAction.UNCHANGED, merged.entry, solvers,
+                                findings.runtime_s, merged.reason)
+    action = {ReferenceStatus.OPTIMAL: ReferenceAction.OPTIMAL,
+              ReferenceStatus.INFEASIBLE: ReferenceAction.INFEASIBLE,
+              ReferenceStatus.BEST_KNOWN: ReferenceAction.BEST_KNOWN}[merged.entry.status]
+    return ReferenceOutcome(kind, action, merged.entry, solvers, findings.runtime_s, merged.reason)
+
+
+def stored_entry(instance: Instance, problem: str, where: str) -> ReferenceEntry | None:
+    """The instance's entry for ``problem`` (None if absent); a malformed block is a ValueError."""
+    block = instance.reference.get(problem)
+    return None if block is None else ReferenceEntry.from_dict(block, where)
 
 
 def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_limit_s: float = 60.0,
-                          recompute: bool = False) -> list[ReferenceOutcome]:
-    """Add proven reference values to an instance file, in place.
+                          recompute: bool = False,
+                          heuristics: tuple[HeuristicRun, ...] = ()) -> list[ReferenceOutcome]:
+    """Improve an instance file's reference entries, in place (atomically, per problem).
 
-    Problems that already have a proven entry are kept unless ``recompute``.
+    Proven entries are kept without solving unless ``recompute``, which solves again and
+    checks the new finding against the proven entry (a contradiction is a conflict).
     """
+    path = Path(path)
     instance = read_instance(path)
-    reference = dict(instance.reference)
     outcomes = []
     for kind in problems:
-        old = reference.get(kind)
-        proven = isinstance(old, dict) and old.get("status") in Status.members_where("is_proven")
-        if proven and not recompute:
-            outcomes.append(ReferenceOutcome(kind, ReferenceStatus.KEPT, old, None, 0.0))
+        old = stored_entry(instance, kind, f"{path}: reference.{kind}")
+        if old is not None and old.status.is_proven and not recompute:
+            outcomes.append(ReferenceOutcome(kind, ReferenceAction.KEPT, old, None, 0.0,
+                                             f"already {old.status}"))
             continue
-        outcome = compute_reference(instance, kind, time_limit_s=time_limit_s)
+        outcome = compute_reference(instance, kind, time_limit_s=time_limit_s,
+                                    heuristics=heuristics, stored=old)
         outcomes.append(outcome)
-        if outcome.block is not None:
-            reference[kind] = outcome.block
-    if reference != instance.reference:
-        updated = Instance(instance.positions, instance.orientations, name=instance.name,
-                           meta=instance.meta, reference=reference)
-        write_instance(updated, path)
+        if outcome.entry is not None and outcome.entry != old:
+            reference = dict(instance.reference)
+            reference[kind] = outcome.entry.to_dict()
+            instance = Instance(instance.positions, instance.orientations, name=instance.name,
+                                meta=instance.meta, reference=reference)
+            write_instance(instance, path)
     return outcomes
+
+
+class CheckVerdict(StrEnum):
+    """The outcome of re-verifying one stored entry."""
+
+    OK = "ok"
+    WRONG = "wrong"    # the stored value is not what its meetings cost, or they are invalid
+    BUG = "bug"        # a bound above a verified value: a solver or the verifier is wrong
+
+
+@dataclass(frozen=True)
+class ReferenceCheck:
+    """One stored entry, re-verified."""
+
+    path: str
+    problem: str
+    verdict: CheckVerdict
+    message: str
+
+
+def check_reference_file(path: str | Path) -> list[ReferenceCheck]:
+    """Re-verify every stored entry of a file from its meetings.
+
+    Checks: the meetings are a valid solution whose verified cost equals the stored value
+    (to 1e-12 relative); the bound does not exceed the value; an optimal entry's bound is
+    its value; an infeasible entry's problem is infeasible.
+    """
+    path = Path(path)
+    instance = read_instance(path)
+    out = []
+    for kind, block in sorted(instance.reference.items()):
+        where = f"{path}: reference.{kind}"
+        try:
+            ProblemKind(kind)
+            entry = ReferenceEntry.from_dict(block, where)
+        except ReferenceConflict as exc:
+            out.append(ReferenceCheck(str(path), kind, CheckVerdict.BUG, str(exc)))
+            continue
+        except ValueError as exc:
+            out.append(ReferenceCheck(str(path), kind, CheckVerdict.WRONG, str(exc)))
+            continue
+        out.append(ReferenceCheck(str(path), kind, *_check_entry(instance, kind, entry)))
+    return out
+
+
+def _check_entry(instance: Instance, kind: str, entry: ReferenceEntry) -> tuple[CheckVerdict, str]:
+    if entry.status is ReferenceStatus.INFEASIBLE:
+        if make_problem(instance, kind).is_feasible():
+            return CheckVerdict.BUG, "stored as infeasible, but the instance is feasible"
+        return CheckVerdict.OK, "infeasible (checked)"
+    if entry.meetings is None:
+        return CheckVerdict.WRONG, f"{entry.status} value {entry.value!r} has no meetings to verify"
+    verdict = verify(instance, kind, Solution.from_pairs(entry.meetings))
+    if not verdict.ok:
+        return CheckVerdict.WRONG, f"the stored meetings are not a solution: {verdict.violation}"
+    assert entry.value is not None
+    if abs(verdict.cost - entry.value) > 1e-12 * max(1.0, abs(entry.value)):
+        return CheckVerdict.WRONG, (f"the stored value {entry.value!r} is not the verified cost "
+                                    f"{verdict.cost!r} of its meetings")
+    if entry.status is ReferenceStatus.OPTIMAL and entry.bound is not None and \
+            entry.value - entry.bound > BOUND_TOLERANCE_REL * max(1.0, abs(entry.value)):
+        return CheckVerdict.WRONG, f"optimal, but its bound {entry.bound!r} is below its value"
+    return CheckVerdict.OK, f"{entry.status} {verdict.cost!r} (verified)"
+

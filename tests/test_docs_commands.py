@@ -374,10 +374,10 @@ def test_the_checks_catch_wrong_commands(parser):
     take, a missing repository file, an unknown flag in a synopsis, a bad parse)."""
     run = _doc("orderbench run --option local-search:restarts=20")
     assert "has no option 'restarts'" in _option_problems(parser, run)[0]
-    # max_kicks is an option of the no-propagation local search only.
-    both = _doc("orderbench run --solvers local-search --option local-search:max_kicks=9")
-    assert "has no option 'max_kicks'" in _option_problems(parser, both)[0]
-    one = _doc("orderbench run --problem no-propagation --option local-search:max_kicks=9")
+    # neighbours is an option of the no-propagation local search only.
+    both = _doc("orderbench run --solvers local-search --option local-search:neighbours=9")
+    assert "has no option 'neighbours'" in _option_problems(parser, both)[0]
+    one = _doc("orderbench run --problem no-propagation --option local-search:neighbours=9")
     assert _option_problems(parser, one) == []
     solve = _doc("orderbench solve a.json --problem propagation --solver milp --option nope=1")
     assert "has no option 'nope'" in _option_problems(parser, solve)[0]

@@ -133,9 +133,89 @@ def test_exact_solvers_order_capped_first_larger_cap_first_uncapped_last(monkeyp
 
 def test_an_instance_above_every_cap_is_unproven_without_solving():
     """n above each exact solver's max_n: unproven, no solver run, no time spent."""
-    from orderbench.references import ReferenceStatus, exact_solvers
+    from orderbench.references import ReferenceAction, exact_solvers
 
     n = max(s.max_n for s in exact_solvers("propagation")) + 1
     out = compute_reference(generate("uniform", n, 0), "propagation", time_limit_s=1)
-    assert out.status is ReferenceStatus.UNPROVEN
+    assert out.status is ReferenceAction.UNPROVEN
     assert (out.block, out.solver, out.runtime_s) == (None, None, 0.0)
+    assert "no exact solver applies at this size" in out.message
+
+
+def _best_known_file(tmp_path, n=24, family="uniform", seed=0):
+    """An instance above every propagation exact solver's cap (so only heuristics apply)."""
+    return write_instance(generate(family, n, seed), tmp_path / f"{family}-{n}-{seed}.json")
+
+
+def test_heuristic_runs_store_a_verified_best_known_value_with_provenance(tmp_path):
+    """Above the exact caps, --heuristic runs give a best-known entry: value, meetings, who/how."""
+    from orderbench.references import HeuristicRun, ReferenceAction
+
+    path = _best_known_file(tmp_path)
+    runs = (HeuristicRun("greedy", 1, 5.0), HeuristicRun("local-search", 2, 1.0))
+    (out,) = update_reference_file(path, ("propagation",), heuristics=runs)
+    assert out.status is ReferenceAction.BEST_KNOWN
+    block = read_instance(path).reference["propagation"]
+    assert block["status"] == "best-known" and block["found_by"]["solver"] in ("greedy", "local-search")
+    assert {"time_limit_s", "seed", "date", "orderbench"} <= set(block["found_by"])
+    inst = read_instance(path)
+    assert verify(inst, "propagation", block["meetings"]).cost == block["value"]
+
+
+def test_best_known_is_replaced_only_by_a_strictly_lower_cost(tmp_path):
+    """A weaker heuristic afterwards leaves the entry (and file bytes) unchanged."""
+    from orderbench.references import HeuristicRun, ReferenceAction
+
+    path = _best_known_file(tmp_path)
+    update_reference_file(path, ("propagation",), heuristics=(HeuristicRun("local-search", 1, 1.0),))
+    before = path.read_bytes()
+    (out,) = update_reference_file(path, ("propagation",), heuristics=(HeuristicRun("greedy", 1, 5.0),))
+    assert out.status is ReferenceAction.UNCHANGED and path.read_bytes() == before
+
+
+def test_a_bound_above_a_verified_cost_is_a_bug_and_never_stored(tmp_path, capsys):
+    """A solver claiming a bound above the best verified cost: exit 3, the file unchanged."""
+    path = _best_known_file(tmp_path)
+    assert main(["reference", str(path), "--problem", "propagation",
+                 "--heuristic", "local-search:seeds=1,time=1"]) == 0
+    before = path.read_bytes()
+    block = read_instance(path).reference["propagation"]
+    from orderbench.reference_values import Provenance, ReferenceConflict
+    from orderbench.references import _Findings
+    findings = _Findings(value=block["value"], bound=block["value"] * 1.5,
+                         bound_by=Provenance("liar"))
+    with pytest.raises(ReferenceConflict, match="liar proved a bound"):
+        findings.candidate(None)
+    assert path.read_bytes() == before
+
+
+def test_check_reverifies_stored_values_and_flags_tampering(tmp_path, capsys):
+    """--check: ok for honest entries, 'wrong' (exit 1) for a value that is not its meetings'
+    cost, 'bug' (exit 3) for a bound above the value."""
+    path = write_instance(generate("ring", 6, 2), tmp_path / "r.json")
+    assert main(["reference", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["reference", "--check", str(path)]) == 0
+    assert capsys.readouterr().out.count(" ok ") == 2
+    doc = json.loads(path.read_text())
+    doc["reference"]["propagation"]["value"] *= 0.99  # bound too, so only the cost is wrong
+    doc["reference"]["propagation"]["bound"] *= 0.99
+    path.write_text(json.dumps(doc))
+    assert main(["reference", "--check", str(path)]) == 1
+    assert "is not the verified cost" in capsys.readouterr().out
+    doc["reference"]["propagation"]["bound"] = doc["reference"]["propagation"]["value"] * 2
+    path.write_text(json.dumps(doc))
+    assert main(["reference", "--check", str(path)]) == 3
+
+
+@pytest.mark.parametrize("spec, words", [("local-search:seeds=0", "seeds must be"),
+                                         ("local-search:speed=3", "'speed=3' is not"),
+                                         ("no-such-solver", "no solver named")])
+def test_bad_heuristic_specs_are_one_line_errors(tmp_path, capsys, spec, words):
+    """A malformed --heuristic or an unknown solver: exit 2 before any work."""
+    path = _best_known_file(tmp_path, n=6)
+    before = path.read_bytes()
+    assert main(["reference", str(path), "--heuristic", spec]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1
+    assert path.read_bytes() == before

@@ -1,4 +1,4 @@
-"""``orderbench reference``: store proven optima in instance files."""
+"""``orderbench reference``: establish and check the reference values of instance files."""
 
 from __future__ import annotations
 
@@ -8,42 +8,100 @@ import math
 from orderbench.errors import OrderbenchError
 from orderbench.problems import PROBLEM_KINDS
 
+#: Exit status when a bound exceeds a verified cost (as ``orderbench report`` uses it).
+BUG_EXIT_STATUS = 3
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "reference", help="prove optima and store them in instance files",
-        description="Solve each instance with an exact solver (no-propagation: held-karp, "
-        "then milp; propagation: exact-dp, then milp) and write the verified optimum into "
-        "the file's 'reference' block. Only proven values are written; each file is "
-        "rewritten atomically as soon as its values are known.")
+        "reference", help="prove optima, find best-known values and bounds, store them in instance files",
+        description="For each instance and problem: run the exact solvers (built-ins tagged "
+        "exact, each up to its max_n) within the time limit, then the --heuristic runs asked "
+        "for; merge what they establish into the file's 'reference' block by the library's "
+        "rules (docs/library.md): a proven entry is never replaced, a best-known value only by "
+        "a strictly lower verified cost, a bound above a verified cost is a bug (exit 3) and "
+        "is never stored. Each file is rewritten atomically as soon as an entry changes; "
+        "running again resumes. With --check, re-verify every stored value from its meetings.")
     p.add_argument("files", nargs="+", metavar="FILE", help="instance file(s), updated in place")
     p.add_argument("--problem", action="append", choices=PROBLEM_KINDS, default=None,
                    help="problem(s) to do (default: both)")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S", dest="time_limit_s",
                    help="time limit per exact solve in seconds (default 60)")
+    p.add_argument("--heuristic", action="append", default=[], metavar="NAME[:seeds=K,time=S]",
+                   help="also run this solver (repeatable), e.g. local-search:seeds=3,time=60; "
+                        "its best verified cost is a best-known value and any bound it proves "
+                        "counts")
     p.add_argument("--recompute", action="store_true",
-                   help="solve again even where a proven value is stored")
+                   help="solve again even where a proven value is stored (and check agreement)")
+    p.add_argument("--check", action="store_true",
+                   help="only re-verify the stored values from their meetings (no solving)")
     p.set_defaults(func=cmd_reference)
 
 
 def cmd_reference(args: argparse.Namespace) -> int:
     from orderbench.instance_io import read_instance
-    from orderbench.references import ReferenceStatus, update_reference_file
+    from orderbench.reference_values import ReferenceConflict
+    from orderbench.references import HeuristicRun, ReferenceAction, update_reference_file
 
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
-    problems = tuple(args.problem or PROBLEM_KINDS)
+    try:
+        heuristics = tuple(HeuristicRun.parse(h, default_time_limit_s=args.time_limit_s)
+                           for h in args.heuristic)
+    except ValueError as exc:
+        raise OrderbenchError(f"--{exc}") from None
+    for h in heuristics:
+        _check_solver(h.solver)
     for path in args.files:  # read every file first: a bad one stops before any work
         read_instance(path)
+    if args.check:
+        return _check(args.files)
+    problems = tuple(args.problem or PROBLEM_KINDS)
     unproven = 0
     for path in args.files:
-        for out in update_reference_file(path, problems, time_limit_s=args.time_limit_s,
-                                         recompute=args.recompute):
-            value = out.block.get("value") if out.block else None
-            shown = f"{value:.9g}" if isinstance(value, float) else out.status.value
-            how = f"by {out.solver} in {out.runtime_s:.2f} s" if out.solver else "(already stored)"
-            if out.status is ReferenceStatus.UNPROVEN:
+        try:
+            outcomes = update_reference_file(path, problems, time_limit_s=args.time_limit_s,
+                                             recompute=args.recompute, heuristics=heuristics)
+        except ReferenceConflict as exc:
+            print(f"orderbench: BUG: {path}: {exc} (nothing stored for it)")
+            return BUG_EXIT_STATUS
+        except ValueError as exc:  # a malformed stored block
+            raise OrderbenchError(str(exc)) from None
+        for out in outcomes:
+            entry = out.entry
+            shown = f"{entry.value:.9g}" if entry is not None and entry.value is not None else "-"
+            status = entry.status.value if entry is not None else "none"
+            if out.status is ReferenceAction.KEPT:
+                how = f"(already {status}; not solved again)"
+            elif out.status is ReferenceAction.UNPROVEN:
                 unproven += 1
-                how = "no exact solver proved it within the limit; file unchanged"
-            print(f"{path}  {out.problem:<15} {shown:<14} {how}")
+                how = out.message
+            else:
+                gap = "" if entry is None or entry.gap in (None, 0.0) else f", gap {100 * entry.gap:.3f} %"
+                how = f"{out.status.value}: {out.message}{gap} ({out.solver}, {out.runtime_s:.2f} s)"
+            print(f"{path}  {out.problem:<15} {status:<10} {shown:<14} {how}")
     return 1 if unproven else 0
+
+
+def _check_solver(name: str) -> None:
+    from orderbench.errors import SolverNotFoundError
+    from orderbench.registry import find_solver_classes
+
+    try:
+        find_solver_classes(name)
+    except SolverNotFoundError as exc:
+        raise OrderbenchError(f"--heuristic: {exc}") from None
+
+
+def _check(files: list[str]) -> int:
+    from orderbench.references import CheckVerdict, check_reference_file
+
+    worst = 0
+    for path in files:
+        for c in check_reference_file(path):
+            print(f"{c.path}  {c.problem:<15} {c.verdict.value:<6} {c.message}")
+            if c.verdict is CheckVerdict.BUG:
+                worst = BUG_EXIT_STATUS
+            elif c.verdict is CheckVerdict.WRONG and worst == 0:
+                worst = 1
+    return worst
