@@ -1,0 +1,159 @@
+"""Anytime progress: the incumbents and bounds a solver reports while it runs.
+
+A solver that accepts a ``progress`` keyword in ``solve`` (optional: plug-ins without it
+keep working and are recorded as having no trace) calls
+
+- ``progress.incumbent(solution, cost)`` for each new best solution, with its cost as the
+  solver sees it (the verifier recomputes the final one), and
+- ``progress.bound(value)`` for each improved lower bound (exact solvers),
+
+each stamped with the time since the solve began.  Only improvements are kept (a lower
+cost, a higher bound), so a trace is monotone by construction; :meth:`Trace.thinned` bounds
+its size for the store while keeping its first and last points (the primal integral and the
+final value are unchanged by more than the thinning's time resolution).
+
+The recorder holds the best solution so far: when the harness's watchdog must kill a solve
+that ignored its time limit, the last reported incumbent is what is verified and kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+from orderbench.solution import Solution
+
+#: Points a stored trace keeps at most (per kind).
+MAX_TRACE_POINTS = 200
+
+
+class TraceKind(StrEnum):
+    """What a trace point records."""
+
+    INCUMBENT = "incumbent"
+    BOUND = "bound"
+
+
+@dataclass(frozen=True)
+class TracePoint:
+    """``value`` (a cost or a bound) reached ``time_s`` seconds after the solve began."""
+
+    time_s: float
+    kind: TraceKind
+    value: float
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A solve's improvements in time order (incumbents non-increasing, bounds non-decreasing)."""
+
+    points: tuple[TracePoint, ...] = ()
+
+    def of(self, kind: TraceKind) -> tuple[TracePoint, ...]:
+        return tuple(p for p in self.points if p.kind is kind)
+
+    @property
+    def incumbents(self) -> tuple[TracePoint, ...]:
+        return self.of(TraceKind.INCUMBENT)
+
+    @property
+    def bounds(self) -> tuple[TracePoint, ...]:
+        return self.of(TraceKind.BOUND)
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def thinned(self, max_points: int = MAX_TRACE_POINTS) -> Trace:
+        """At most ``max_points`` points per kind: the first, the last, and in between the
+        last point of each of ``max_points - 2`` log-spaced time buckets (so early, dense
+        improvements are kept at a finer resolution than late ones)."""
+        if max_points < 2:
+            raise ValueError(f"max_points must be at least 2, got {max_points}")
+        kept: list[TracePoint] = []
+        for kind in TraceKind:
+            pts = self.of(kind)
+            if len(pts) <= max_points:
+                kept += pts
+                continue
+            t0, t1 = max(pts[0].time_s, 1e-6), max(pts[-1].time_s, 1e-6)
+            buckets = max_points - 2
+            chosen: dict[int, TracePoint] = {}
+            for p in pts[1:-1]:
+                frac = 0.0 if t1 <= t0 else math.log(max(p.time_s, t0) / t0) / math.log(t1 / t0)
+                chosen[min(buckets - 1, int(frac * buckets))] = p
+            kept += [pts[0], *(chosen[k] for k in sorted(chosen)), pts[-1]]
+        return Trace(tuple(sorted(kept, key=lambda p: (p.time_s, p.kind.value))))
+
+    def to_list(self) -> list[list[Any]]:
+        """JSON form: ``[[time_s, kind, value], ...]``."""
+        return [[p.time_s, p.kind.value, p.value] for p in self.points]
+
+    @classmethod
+    def from_list(cls, rows: Any) -> Trace:
+        """Read the JSON form (raises ValueError naming the bad row)."""
+        if not isinstance(rows, list):
+            raise ValueError("a trace must be a list of [time_s, kind, value] rows")
+        points = []
+        for k, row in enumerate(rows):
+            try:
+                t, kind, value = row
+                points.append(TracePoint(float(t), TraceKind(kind), float(value)))
+            except (TypeError, ValueError):
+                raise ValueError(f"trace row {k} is {row!r}, not [time_s, kind, value]") from None
+        return cls(tuple(points))
+
+
+class Progress:
+    """What a solver reports to; the solve gate creates one per solve.
+
+    Parameters
+    ----------
+    clock : callable, optional
+        Seconds on a monotonic clock (tests pass a fake one).
+    on_incumbent : callable, optional
+        Called with ``(time_s, solution, cost)`` for each new incumbent (the harness's
+        worker forwards the incumbent to the watchdog with it).
+    """
+
+    def __init__(self, clock: Callable[[], float] = time.perf_counter,
+                 on_incumbent: Callable[[float, Solution, float], None] | None = None) -> None:
+        self._clock = clock
+        self._start = clock()
+        self._on_incumbent = on_incumbent
+        self._points: list[TracePoint] = []
+        self.best_cost: float = math.inf
+        self.best_bound: float = -math.inf
+        self.best_solution: Solution | None = None
+
+    def elapsed_s(self) -> float:
+        return self._clock() - self._start
+
+    def incumbent(self, solution: Solution, cost: float) -> bool:
+        """Report a solution; kept (True) only if strictly cheaper than the best so far."""
+        cost = float(cost)
+        if not math.isfinite(cost) or cost >= self.best_cost:
+            return False
+        if not isinstance(solution, Solution):
+            raise TypeError(f"progress.incumbent takes a Solution, got {type(solution).__name__}")
+        t = self.elapsed_s()
+        self.best_cost, self.best_solution = cost, solution
+        self._points.append(TracePoint(t, TraceKind.INCUMBENT, cost))
+        if self._on_incumbent is not None:
+            self._on_incumbent(t, solution, cost)
+        return True
+
+    def bound(self, value: float) -> bool:
+        """Report a proven lower bound; kept (True) only if strictly higher than the best."""
+        value = float(value)
+        if not math.isfinite(value) or value <= self.best_bound:
+            return False
+        self.best_bound = value
+        self._points.append(TracePoint(self.elapsed_s(), TraceKind.BOUND, value))
+        return True
+
+    def trace(self) -> Trace:
+        return Trace(tuple(self._points))
