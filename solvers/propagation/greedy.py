@@ -39,8 +39,9 @@ def _nearest_next(points, can_meet, informed, cx, cy, skip):  # pragma: no cover
             continue
         left = True
         for l in range(n):
-            if (informed[l] or l == skip) and can_meet[l, k]:
-                d = math.hypot(points[l, k, 0] - cx, points[l, k, 1] - cy)
+            # points[k, l] is u_lk (the array is bitwise symmetric), read along a row.
+            if (informed[l] or l == skip) and can_meet[k, l]:
+                d = math.hypot(points[k, l, 0] - cx, points[k, l, 1] - cy)
                 best = min(best, d)
     if not left:
         return 0.0
@@ -70,9 +71,10 @@ def greedy_kernel(points, can_meet, breadth):  # pragma: no cover - numba
             if informed[k]:
                 continue
             for l in range(n):
-                if not (informed[l] and can_meet[l, k]):
+                # points[k, l] is u_lk (the array is bitwise symmetric), read along a row.
+                if not (informed[l] and can_meet[k, l]):
                     continue
-                d = math.hypot(points[l, k, 0] - cx, points[l, k, 1] - cy)
+                d = math.hypot(points[k, l, 0] - cx, points[k, l, 1] - cy)
                 if count < breadth:
                     pos = count
                     count += 1

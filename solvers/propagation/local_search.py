@@ -56,6 +56,11 @@ IMPROVEMENT_TOL_REL = 1e-12
 #: Longest stretch (seconds) one descent kernel call may run before the time limit is checked.
 CALL_SLICE_S = 0.2
 
+#: Candidates the look-ahead start construction scores at each step.
+LOOKAHEAD_BREADTH = 8
+#: Share of the time limit the start construction may take (the rest is for the search).
+START_SHARE = 0.25
+
 
 @numba.njit(cache=True)
 def _try(points, can_meet, order, scratch, table, work, p, cost):  # pragma: no cover - numba
@@ -296,7 +301,7 @@ class PropagationLocalSearch(BaseSolver):
         deadline = Deadline(time_limit_s, reserve_share=0.03)
         rng = rng_from_seed(seed)
         arrays = MeetingArrays.from_problem(problem)
-        start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
+        start = self._start(arrays, deadline)
         exact = arrays.n <= exact_max_n
         stats = {"start_cost": start.cost, "engine": "exact-scoring" if exact else "reinsertion",
                  "rounds": 0, "evaluations": 0, "improvements": 0, "stopped_by": "stall"}
@@ -327,12 +332,34 @@ class PropagationLocalSearch(BaseSolver):
             kicked = best_informers(arrays, repair_order(arrays, double_bridge(best.order, rng)))
             assert kicked is not None  # a repaired order always has informers
             current = kicked
-        final = best_informers(arrays, best.order)
-        assert final is not None  # the best order was scored finite
-        if final.cost > best.cost:  # the re-insertion engine's sequence can only be matched
-            final = best
+        final = best
+        if not deadline.expired():  # an O(n^3) pass: only inside the limit
+            rescored = best_informers(arrays, best.order)
+            assert rescored is not None  # the best order was scored finite
+            if rescored.cost <= best.cost:  # the re-insertion engine's sequence can only be matched
+                final = rescored
         stats["runtime_s"] = deadline.elapsed_s()
         return SolverResult(Status.FEASIBLE, final.to_solution(), objective=final.cost, stats=stats)
+
+    @staticmethod
+    def _start(arrays: MeetingArrays, deadline: Deadline) -> Sequence:
+        """The starting sequence: greedy with look-ahead when the limit affords it.
+
+        The look-ahead construction costs about ``LOOKAHEAD_BREADTH`` plain greedy ones plus
+        a layered pass (each O(n^3): seconds at n = 1000), so it is taken only when that
+        leaves most of the time limit to the search; otherwise the plain greedy order with
+        its exact informers (or, if even that does not fit, the plain greedy sequence).
+        """
+        t0 = time.perf_counter()
+        plain = greedy_sequence(arrays, breadth=1)
+        greedy_s = time.perf_counter() - t0
+        if greedy_s * (LOOKAHEAD_BREADTH + 2) <= START_SHARE * deadline.remaining_s():
+            return greedy_sequence(arrays, breadth=LOOKAHEAD_BREADTH, reoptimise_informers=True)
+        if 2 * greedy_s <= START_SHARE * deadline.remaining_s():
+            better = best_informers(arrays, plain.order)
+            if better is not None and better.cost <= plain.cost:
+                return better
+        return plain
 
     def _descend_exact(self, arrays, order, deadline, rng, stats, timing) -> Sequence:
         """Descent with every move scored by the exact layered shortest path."""
