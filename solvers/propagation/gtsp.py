@@ -1,192 +1,169 @@
-"""Problem B as a generalized TSP path with precedence, solved by OR-Tools routing.
+"""Problem B through a generalized TSP: reduce, solve with a GTSP engine, restore, polish.
 
-Reduction
----------
-Every candidate meeting ``a = (i, j)`` (``can_meet[i, j]``, ``j >= 1``) is a routing node at
-the point ``u_ij``; the nodes are grouped into the clusters ``C_j`` of their informee (SPEC 3
-notes).  One vehicle starts at a node at the origin ``u = 0`` and ends at a dummy node
-reached at zero cost from anywhere, so a route is an open path from the origin.  Arc costs
-are Euclidean distances between meeting points, scaled to integers.
+Reduction (:mod:`.gtsp_reduction`)
+    One GTSP cluster per informee ``j``: its nodes are the meeting points ``u_ij`` of its
+    possible informers ``i`` (``can_meet[i, j]``).  A GTSP path from the origin visits one
+    node of every cluster; its length is the input polyline.  Every valid meeting sequence
+    is such a path, so the GTSP is a **relaxation**: it drops the rule that an informer is
+    informed before it informs.  For n above ``full_candidates_max_n`` each cluster keeps
+    only ``candidates_per_cluster`` informers near the look-ahead greedy's route (plus the
+    greedy's own), which keeps the engines fast and no longer relaxes problem B.
+Engine (option ``engine``)
+    ``"pyvrp"`` (default): PyVRP's iterated local search, one required mutually exclusive
+    client group per cluster (:mod:`.gtsp_pyvrp`).  ``"lkh"``: the Noon-Bean transformation
+    to an asymmetric TSP solved by LKH through elkai (:mod:`.gtsp_lkh`).  ``"ortools"``:
+    OR-Tools routing with one disjunction per cluster and the informer precedence as
+    routing dimensions, so nothing is relaxed (:mod:`.gtsp_ortools`).  The engine gets
+    ``engine_time_share`` of the time limit and the greedy route as a warm start where it
+    takes one.
+Restoration and polish (:mod:`.gtsp_polish`)
+    The engine's informee order gets its exact best informers by the layered shortest path
+    (informees that nobody informed can meet yet are postponed first), which makes any
+    order feasible and is optimal for that order; the integer rounding of the engines'
+    arc costs no longer matters.  The better of this and the greedy start is then polished
+    by iterated local search with the propagation local search's moves until
+    ``stall_rounds`` rounds bring nothing or the time is up.
 
-- **One disjunction per cluster** (mandatory, cardinality one): the path visits exactly one
-  meeting of each informee, i.e. every agent is informed exactly once.
-- **Precedence in the model**: for each agent ``i >= 1`` a routing dimension ``informed_i``
-  counts the visits to ``C_i`` along the route (transit 1 when leaving a node of ``C_i``,
-  capacity 1).  A node ``(i, j)`` with ``i >= 1`` gets ``informed_i >= 1`` there: its informer
-  was informed earlier on the route.  Informer 0 needs nothing.
-
-A route of this model is exactly a valid meeting sequence of SPEC 3 and its cost is the
-polyline length, so the reduction is exact; the routing search (a first solution given by
-the look-ahead greedy, then guided local search until the time limit, with the operators
-that swap which meeting of a cluster is performed switched on) is a heuristic.
-
-Candidates and repair
----------------------
-For n above ``full_candidates_max_n`` each cluster keeps only the ``candidates_per_cluster``
-informers whose meeting points lie nearest to the look-ahead greedy's meeting points, plus
-the greedy's own meeting, so that the greedy route stays feasible in the reduced model.
-Whatever the routing returns is then repaired and polished: its informee order gets its
-exact best informers by the layered shortest path (:mod:`.layered`), which never increases
-the cost, and the integer-rounded arc costs no longer matter.  If the routing finds no
-route in time the greedy solution is returned.  Every returned sequence is checked with
-the same rules as the verifier before it leaves the solver.
+The engines are heuristics and the relaxation is lost in the restoration, so the solver
+reports ``feasible`` with no bound.  Every returned sequence is checked with the
+verifier's rules before it leaves the solver.
 """
 
 from __future__ import annotations
 
-import logging
+from collections.abc import Callable
+from enum import Enum
 
 import numpy as np
-from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
-from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, is_valid_sequence
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays, is_valid_sequence
 from orderbench.solvers.propagation.greedy import greedy_sequence
-from orderbench.solvers.propagation.layered import best_informers
-
-log = logging.getLogger(__name__)
-
-#: Routing operators that swap which meeting of a cluster is performed, off by default in
-#: OR-Tools; they matter here because every cluster offers many alternative meetings.
-EXTRA_OPERATORS = ("use_extended_swap_active", "use_relocate_and_make_active",
-                   "use_exchange_and_make_active", "use_inactive_lns", "use_path_lns")
-BOOL_TRUE = 3  # OptionalBoolean.BOOL_TRUE
-
-#: Integer scale of arc costs: the longest arc becomes about this many units.
-COST_SCALE = 10**7
+from orderbench.solvers.propagation.gtsp_polish import polish, restore
+from orderbench.solvers.propagation.gtsp_reduction import GtspReduction, build_reduction
 
 
-def candidate_nodes(arrays: MeetingArrays, incumbent: Sequence, per_cluster: int | None) -> list[tuple[int, int]]:
-    """Candidate meetings (informer, informee) kept in the routing model."""
-    n = arrays.n
-    nodes: list[tuple[int, int]] = []
-    anchors = arrays.points[incumbent.informers, incumbent.order]  # the incumbent's points
-    chosen = dict(zip(incumbent.order.tolist(), incumbent.informers.tolist()))
-    for j in range(1, n):
-        informers = [i for i in range(n) if arrays.can_meet[i, j]]
-        if per_cluster is not None and len(informers) > per_cluster:
-            pts = arrays.points[informers, j]
-            near = np.min(np.hypot(pts[:, None, 0] - anchors[None, :, 0],
-                                   pts[:, None, 1] - anchors[None, :, 1]), axis=1)
-            keep = [informers[q] for q in np.argsort(near, kind="stable")[:per_cluster]]
-            if chosen[j] not in keep:
-                keep.append(chosen[j])
-            informers = sorted(keep)
-        nodes.extend((i, j) for i in informers)
-    return nodes
+class GtspEngine(str, Enum):
+    """The GTSP engines the solver can run."""
+
+    GLNS = "glns"
+    PYVRP = "pyvrp"
+    LKH = "lkh"
+    ORTOOLS = "ortools"
+
+
+#: Largest n at which each engine gets every candidate meeting by default.  The GLNS
+#: insertion handles all n^2 nodes (an insertion is O(n^2)); the model-building engines
+#: need the reduced clusters beyond a few hundred nodes.
+FULL_CANDIDATES_MAX_N = {GtspEngine.GLNS: 100_000, GtspEngine.PYVRP: 30, GtspEngine.LKH: 30,
+                         GtspEngine.ORTOOLS: 16}
+
+#: Largest n whose start is the look-ahead greedy with exact informers (O(n^3) with a
+#: large constant, 10 s at n = 500); above it the plain nearest-meeting greedy starts.
+LOOKAHEAD_START_MAX_N = 150
+
+#: Engine signature: ``engine(reduction, *, time_limit_s, seed, initial_path) -> path | None``.
+EngineFunction = Callable[..., "list[int] | None"]
+
+
+def engine_function(engine: GtspEngine) -> EngineFunction:
+    """The function behind an engine (imported lazily: its package may be missing)."""
+    if engine is GtspEngine.GLNS:
+        from orderbench.solvers.propagation.gtsp_glns import solve_gtsp_glns
+        return solve_gtsp_glns
+    if engine is GtspEngine.PYVRP:
+        from orderbench.solvers.propagation.gtsp_pyvrp import solve_gtsp_pyvrp
+        return solve_gtsp_pyvrp
+    if engine is GtspEngine.LKH:
+        from orderbench.solvers.propagation.gtsp_lkh import solve_gtsp_lkh
+        return solve_gtsp_lkh
+    from orderbench.solvers.propagation.gtsp_ortools import solve_gtsp_ortools
+    return solve_gtsp_ortools
 
 
 class PropagationGTSP(BaseSolver):
-    """GTSP-path reduction with informer precedence, solved by OR-Tools routing.
+    """GTSP reduction solved by a GTSP engine, restored exactly and polished.
 
     Parameters
     ----------
-    full_candidates_max_n : int
+    engine : str
+        ``"pyvrp"``, ``"lkh"`` or ``"ortools"`` (see the module docstring).
+    engine_time_share : float
+        Share of the time limit given to the engine (0 < share <= 1); the rest polishes.
+    full_candidates_max_n : int or None
         Up to this n every candidate meeting is a node; above it clusters are reduced.
+        None takes the engine's default (:data:`FULL_CANDIDATES_MAX_N`: every candidate
+        for ``glns``, n <= 30 for ``pyvrp`` and ``lkh``, n <= 16 for ``ortools``).
     candidates_per_cluster : int
         Informers kept per cluster on larger instances.
-    extra_operators : bool
-        Switch on the routing operators that change which meeting of a cluster is used.
+    stall_rounds : int
+        The polish stops after this many rounds without improvement.
     """
 
     name = "gtsp"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
-                      anytime=True, optional_dependencies=("ortools",))
+                      anytime=True)
 
-    def __init__(self, full_candidates_max_n: int = 16, candidates_per_cluster: int = 4,
-                 extra_operators: bool = True) -> None:
+    def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
+                 full_candidates_max_n: int | None = None, candidates_per_cluster: int = 5,
+                 stall_rounds: int = 20) -> None:
+        self.engine = engine
+        self.engine_time_share = engine_time_share
         self.full_candidates_max_n = full_candidates_max_n
         self.candidates_per_cluster = candidates_per_cluster
-        self.extra_operators = extra_operators
+        self.stall_rounds = stall_rounds
+
+    def _check_options(self) -> GtspEngine:
+        try:
+            engine = GtspEngine(self.engine)
+        except ValueError:
+            names = ", ".join(repr(e.value) for e in GtspEngine)
+            raise ValueError(f"gtsp: engine must be one of {names}, got {self.engine!r}") from None
+        if not 0.0 < float(self.engine_time_share) <= 1.0:
+            raise ValueError(f"gtsp: engine_time_share must be in (0, 1], got {self.engine_time_share}")
+        if self.full_candidates_max_n is not None and int(self.full_candidates_max_n) < 1:
+            raise ValueError(f"gtsp: full_candidates_max_n must be >= 1 or null, got "
+                             f"{self.full_candidates_max_n}")
+        for opt in ("candidates_per_cluster", "stall_rounds"):
+            if int(getattr(self, opt)) < 1:
+                raise ValueError(f"gtsp: {opt} must be >= 1, got {getattr(self, opt)}")
+        return engine
 
     def _solve(self, problem, *, time_limit_s, seed):
-        if int(self.candidates_per_cluster) < 1:
-            raise ValueError(f"gtsp: candidates_per_cluster must be >= 1, got {self.candidates_per_cluster}")
-        deadline = Deadline(time_limit_s)
+        engine = self._check_options()
+        solve_engine = engine_function(engine)
+        deadline = Deadline(time_limit_s, reserve_share=0.05, max_reserve_s=3.0)
+        rng = np.random.default_rng(seed)
         arrays = MeetingArrays.from_problem(problem)
-        n = arrays.n
-        start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
-        per_cluster = None if n <= int(self.full_candidates_max_n) else int(self.candidates_per_cluster)
-        nodes = candidate_nodes(arrays, start, per_cluster)
-        stats: dict = {"nodes": len(nodes), "start_cost": start.cost, "routing_status": None}
-        route = self._route(arrays, nodes, start, deadline, seed, stats)
+        if arrays.n <= LOOKAHEAD_START_MAX_N:
+            start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
+        else:
+            start = greedy_sequence(arrays, breadth=1, reoptimise_informers=False)
+        full_max_n = self.full_candidates_max_n
+        if full_max_n is None:
+            full_max_n = FULL_CANDIDATES_MAX_N[engine]
+        full = arrays.n <= int(full_max_n)
+        reduction = build_reduction(arrays, start, None if full else int(self.candidates_per_cluster))
+        stats: dict = {"engine": engine.value, "nodes": reduction.num_nodes - 1,
+                       "start_cost": start.cost, "engine_path_length": None,
+                       "restored_cost": None}
         best = start
-        if route is not None:
-            order = np.array([nodes[q][1] for q in route], dtype=np.int64)
-            polished = best_informers(arrays, order)
-            if polished is not None and polished.cost < best.cost:
-                best = polished
+        engine_s = max(0.01, float(self.engine_time_share) * deadline.remaining())
+        path = solve_engine(reduction, time_limit_s=engine_s, seed=int(seed),
+                            initial_path=reduction.path_of(start))
+        stats["engine_s"] = deadline.elapsed()
+        if path is not None:
+            stats["engine_path_length"] = reduction.path_length(path)
+            restored = restore(arrays, reduction.informee_order(path))
+            stats["restored_cost"] = restored.cost
+            if restored.cost < best.cost:
+                best = restored
+        best, rounds = polish(arrays, best, deadline, rng, int(self.stall_rounds))
+        stats["polish_rounds"] = rounds
         assert is_valid_sequence(arrays, best.informers, best.order)
         stats["runtime_s"] = deadline.elapsed()
         return SolverResult(Status.FEASIBLE, best.to_solution(), objective=best.cost, stats=stats)
 
-    def _route(self, arrays: MeetingArrays, nodes: list[tuple[int, int]], start: Sequence,
-               deadline: Deadline, seed: int, stats: dict) -> list[int] | None:
-        """Positions (into ``nodes``) of the routing's best route, or None."""
-        n = arrays.n
-        # Routing node 0 = origin, 1 = end dummy, 2 + q = nodes[q].
-        pts = np.vstack([np.zeros((2, 2)), arrays.points[[a[0] for a in nodes], [a[1] for a in nodes]]])
-        dist = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
-        dist[:, 1] = 0.0
-        dist[1, :] = 0.0
-        scale = COST_SCALE / max(float(dist.max()), 1e-300)
-        cost = np.rint(dist * scale).astype(np.int64)
-        manager = pywrapcp.RoutingIndexManager(len(pts), 1, [0], [1])
-        routing = pywrapcp.RoutingModel(manager)
-        cost_rows = cost.tolist()
 
-        def arc_cost(from_index: int, to_index: int) -> int:
-            return cost_rows[manager.IndexToNode(from_index)][manager.IndexToNode(to_index)]
-
-        routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(arc_cost))
-        by_cluster: dict[int, list[int]] = {}
-        for q, (_, j) in enumerate(nodes):
-            by_cluster.setdefault(j, []).append(manager.NodeToIndex(2 + q))
-        for j in sorted(by_cluster):
-            routing.AddDisjunction(by_cluster[j])
-        informers = sorted({i for i, _ in nodes if i != 0})
-        cluster_of = [-1, -1] + [j for _, j in nodes]
-        for i in informers:
-            flags = [1 if c == i else 0 for c in cluster_of]
-
-            def leaves_cluster(from_index: int, flags=flags) -> int:
-                return flags[manager.IndexToNode(from_index)]
-
-            callback = routing.RegisterUnaryTransitCallback(leaves_cluster)
-            routing.AddDimension(callback, 0, 1, True, f"informed_{i}")
-            dim = routing.GetDimensionOrDie(f"informed_{i}")
-            for q, (a, _) in enumerate(nodes):
-                if a == i:
-                    dim.CumulVar(manager.NodeToIndex(2 + q)).SetMin(1)
-        params = pywrapcp.DefaultRoutingSearchParameters()
-        params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
-        for op in EXTRA_OPERATORS if self.extra_operators else ():
-            setattr(params.local_search_operators, op, BOOL_TRUE)
-        # A limit before closing too: OR-Tools warns about guided local search without one.
-        params.time_limit.FromMilliseconds(int(max(0.05, deadline.remaining()) * 1000))
-        index_of = {a: 2 + q for q, a in enumerate(nodes)}
-        # ReadAssignmentFromRoutes takes routing indices, which differ from node numbers.
-        initial_route = [manager.NodeToIndex(index_of[(int(i), int(j))])
-                         for i, j in zip(start.informers, start.order)]
-        routing.CloseModelWithParameters(params)
-        initial = routing.ReadAssignmentFromRoutes([initial_route], True)
-        # The search gets what is left after building the model, less a margin for the polish.
-        remaining = max(0.05, 0.97 * deadline.remaining() - 0.05)
-        params.time_limit.FromMilliseconds(int(remaining * 1000))
-        if initial is None:
-            log.warning("gtsp: the routing model rejects the greedy route")
-            solution = routing.SolveWithParameters(params)
-        else:
-            solution = routing.SolveFromAssignmentWithParameters(initial, params)
-        stats["routing_status"] = int(routing.status())
-        if solution is None:
-            return None
-        route = []
-        index = routing.Start(0)
-        while not routing.IsEnd(index):
-            node = manager.IndexToNode(index)
-            if node >= 2:
-                route.append(node - 2)
-            index = solution.Value(routing.NextVar(index))
-        return route if len(route) == n - 1 else None
+__all__ = ["GtspEngine", "GtspReduction", "PropagationGTSP", "engine_function"]

@@ -1,0 +1,244 @@
+"""GTSP engine with informer precedence: a GLNS-style removal and insertion search.
+
+After GLNS (Smith and Imeson 2017) and its precedence-constrained variant PCGLNS: the
+search state is a GTSP path, one node ``(informer, informee)`` per cluster, that respects
+the precedence of problem B (every informer is visited before it informs), so nothing is
+relaxed.  One iteration
+
+1. removes ``q`` nodes, ``q`` uniform in ``1 .. max_remove``, either at random positions
+   or as one consecutive segment (chosen with equal odds);
+2. re-inserts the removed informees in random order, each at the position and with the
+   node of its cluster that lengthen the path least, among the positions that keep the
+   precedence: the node's informer lies before it (or is agent 0), and the informee stays
+   before every remaining node it informs.  An informee with no such position waits for
+   the others; if none of the waiting ones fits, the iteration is dropped;
+3. accepts the new path if it is shorter than the current one or within ``threshold`` of
+   the best (record-to-record travel; the caller lowers the threshold to 0 over the run).
+
+Insertion examines only the nodes of the reduction's clusters, so a reduced candidate set
+makes an insertion O(n * candidates).  The kernel runs a given number of iterations and
+returns, so the caller checks the clock between calls; numba's random stream is seeded
+from the caller's generator on every call, so a seed reproduces the same iterations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from orderbench.solvers.propagation.gtsp_reduction import GtspReduction
+
+#: Threshold of record-to-record acceptance at the start (relative to the best length).
+START_THRESHOLD = 0.01
+#: Largest removal as a share of the clusters (at least 3 nodes, at most MAX_REMOVE).
+MAX_REMOVE_SHARE = 0.2
+#: Largest removal in nodes: an insertion costs O(n^2) at full candidates, so this caps an
+#: iteration's cost on large instances.
+MAX_REMOVE = 30
+#: Iterations of the first kernel call (later calls are sized from measured speed).
+FIRST_CALL_ITERATIONS = 1
+#: Longest stretch (seconds) one kernel call may run before the clock is checked.
+CALL_SLICE_S = 0.2
+
+
+@numba.njit(cache=True)
+def _seed(value):  # pragma: no cover - numba
+    np.random.seed(value)
+
+
+@numba.njit(cache=True)
+def _path_length(points, order, informers, length):  # pragma: no cover - numba
+    total = 0.0
+    px = 0.0
+    py = 0.0
+    for s in range(length):
+        x = points[informers[s], order[s], 0]
+        y = points[informers[s], order[s], 1]
+        total += math.hypot(x - px, y - py)
+        px = x
+        py = y
+    return total
+
+
+@numba.njit(cache=True)
+def _insert_best(points, cand, ncand, p_order, p_inf, pos_of, length, j):  # pragma: no cover
+    """Cheapest precedence-keeping insertion of informee ``j`` into the partial path.
+
+    Returns (position, informer), or (-1, -1) if no position keeps the precedence.
+    """
+    last = length  # j must stay before every remaining node it informs
+    for s in range(length):
+        if p_inf[s] == j:
+            last = s
+            break
+    best = np.inf
+    best_t = -1
+    best_a = -1
+    for c in range(ncand[j]):
+        a = cand[j, c]
+        first = 0 if a == 0 else pos_of[a] + 1
+        if a != 0 and pos_of[a] < 0:
+            continue  # informer not on the path yet
+        x = points[a, j, 0]
+        y = points[a, j, 1]
+        for t in range(first, last + 1):
+            lx = 0.0
+            ly = 0.0
+            if t > 0:
+                lx = points[p_inf[t - 1], p_order[t - 1], 0]
+                ly = points[p_inf[t - 1], p_order[t - 1], 1]
+            delta = math.hypot(x - lx, y - ly)
+            if t < length:
+                rx = points[p_inf[t], p_order[t], 0]
+                ry = points[p_inf[t], p_order[t], 1]
+                delta += math.hypot(rx - x, ry - y) - math.hypot(rx - lx, ry - ly)
+            if delta < best:
+                best = delta
+                best_t = t
+                best_a = a
+    return best_t, best_a
+
+
+@numba.njit(cache=True)
+def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf, iterations,
+                   max_remove, threshold, seed):  # pragma: no cover - numba
+    """Run ``iterations`` removal-insertion steps; the four path arrays change in place.
+
+    Returns (current length, best length, accepted iterations).
+    """
+    _seed(seed)
+    m = cur_order.shape[0]
+    n = points.shape[0]
+    cur_cost = _path_length(points, cur_order, cur_inf, m)
+    best_cost = _path_length(points, best_order, best_inf, m)
+    p_order = np.empty(m, dtype=np.int64)
+    p_inf = np.empty(m, dtype=np.int64)
+    pos_of = np.full(n, -1, dtype=np.int64)
+    removed = np.zeros(m, dtype=np.bool_)
+    waiting = np.empty(m, dtype=np.int64)
+    accepted = 0
+    for _ in range(iterations):
+        q = 1 + np.random.randint(max_remove)
+        removed[:] = False
+        if np.random.random() < 0.5:
+            start = np.random.randint(m - q + 1)
+            for s in range(start, start + q):
+                removed[s] = True
+        else:
+            perm = np.random.permutation(m)
+            for s in range(q):
+                removed[perm[s]] = True
+        length = 0
+        nw = 0
+        for s in range(m):
+            if removed[s]:
+                waiting[nw] = cur_order[s]
+                nw += 1
+            else:
+                p_order[length] = cur_order[s]
+                p_inf[length] = cur_inf[s]
+                length += 1
+        # Random insertion order.
+        for s in range(nw - 1, 0, -1):
+            r = np.random.randint(s + 1)
+            waiting[s], waiting[r] = waiting[r], waiting[s]
+        pos_of[:] = -1
+        for s in range(length):
+            pos_of[p_order[s]] = s
+        ok = True
+        while nw > 0:
+            progressed = False
+            w = 0
+            while w < nw:
+                j = waiting[w]
+                t, a = _insert_best(points, cand, ncand, p_order, p_inf, pos_of, length, j)
+                if t < 0:
+                    w += 1
+                    continue
+                for s in range(length, t, -1):
+                    p_order[s] = p_order[s - 1]
+                    p_inf[s] = p_inf[s - 1]
+                    pos_of[p_order[s]] = s
+                p_order[t] = j
+                p_inf[t] = a
+                pos_of[j] = t
+                length += 1
+                waiting[w] = waiting[nw - 1]
+                nw -= 1
+                progressed = True
+            if not progressed:
+                ok = False
+                break
+        if not ok:
+            continue
+        new_cost = _path_length(points, p_order, p_inf, m)
+        if new_cost < cur_cost or new_cost < best_cost * (1.0 + threshold):
+            accepted += 1
+            cur_cost = new_cost
+            for s in range(m):
+                cur_order[s] = p_order[s]
+                cur_inf[s] = p_inf[s]
+            if new_cost < best_cost:
+                best_cost = new_cost
+                for s in range(m):
+                    best_order[s] = p_order[s]
+                    best_inf[s] = p_inf[s]
+    return cur_cost, best_cost, accepted
+
+
+def candidate_table(reduction: GtspReduction, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """``cand[j, :ncand[j]]``: the informers of cluster j's nodes."""
+    ncand = np.bincount(reduction.informees, minlength=n).astype(np.int64)
+    cand = np.zeros((n, max(1, int(ncand.max()))), dtype=np.int64)
+    fill = np.zeros(n, dtype=np.int64)
+    for i, j in zip(reduction.informers.tolist(), reduction.informees.tolist()):
+        cand[j, fill[j]] = i
+        fill[j] += 1
+    return cand, ncand
+
+
+def point_table(reduction: GtspReduction, n: int) -> NDArray[np.float64]:
+    """``points[i, j]`` of every node of the reduction (zero elsewhere)."""
+    points = np.zeros((n, n, 2))
+    points[reduction.informers, reduction.informees] = reduction.points[1:]
+    return points
+
+
+def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
+                    initial_path: list[int] | None = None) -> list[int] | None:
+    """A precedence-feasible GTSP path (node numbers, origin left out) from ``initial_path``.
+
+    ``initial_path`` must respect the precedence (the search only keeps it); without one
+    there is nothing to start from and None is returned.
+    """
+    if initial_path is None:
+        return None
+    started = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    n = int(reduction.informees.max()) + 1
+    points = point_table(reduction, n)
+    cand, ncand = candidate_table(reduction, n)
+    nodes = np.asarray(initial_path, dtype=np.int64) - 1
+    cur_order = reduction.informees[nodes].astype(np.int64)
+    cur_inf = reduction.informers[nodes].astype(np.int64)
+    best_order, best_inf = cur_order.copy(), cur_inf.copy()
+    m = len(cur_order)
+    max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
+    iterations = FIRST_CALL_ITERATIONS
+    while True:
+        elapsed = time.perf_counter() - started
+        left = time_limit_s - elapsed
+        if left <= 0:
+            break
+        threshold = START_THRESHOLD * max(0.0, left / time_limit_s)
+        t0 = time.perf_counter()
+        lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf, iterations,
+                       max_remove, threshold, int(rng.integers(2**31 - 1)))
+        per_iteration = max((time.perf_counter() - t0) / iterations, 1e-7)
+        iterations = int(max(1, min(CALL_SLICE_S, time_limit_s - (time.perf_counter() - started))
+                             / per_iteration))
+    return reduction.nodes_of(best_inf, best_order)

@@ -1,0 +1,167 @@
+"""Problem B relaxed to a generalized TSP path: one cluster per informee.
+
+Every candidate meeting ``(i, j)`` (``can_meet[i, j]``, ``j >= 1``) is a GTSP node at the
+point ``u_ij`` and belongs to the cluster ``C_j`` of its informee.  A GTSP path starts at the
+origin ``u = 0`` and visits exactly one node of every cluster; its length is the polyline
+through the visited points.  Every valid meeting sequence of SPEC 3 is such a path, so the
+GTSP relaxes problem B by dropping one rule only: **the informer of a visited node need not
+have been informed earlier**.  Hence the optimum of the GTSP over *all* candidate meetings
+is a lower bound on opt(B); over a reduced candidate set (see :func:`build_reduction`) it
+is not, and no engine here proves optimality, so the solver reports no bound.
+
+The engines work on :class:`GtspReduction`: node 0 is the origin, nodes ``1..`` are the
+candidate meetings; :meth:`GtspReduction.arc_lengths` gives the asymmetric arc lengths of
+an open path (arcs back to the origin cost nothing).  Engines that need integers take
+:func:`integer_arc_costs`, whose rounding changes a path's length by at most
+``(n - 1) / (2 * scale)`` (one half unit per arc of the n - 1 arcs of a path).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence
+
+
+@dataclass(frozen=True)
+class GtspReduction:
+    """Candidate meetings of a propagation instance as GTSP clusters.
+
+    Attributes
+    ----------
+    informers, informees : ndarray of int64, shape (m,)
+        The meeting ``(informers[q], informees[q])`` is GTSP node ``q + 1``.
+    points : ndarray, shape (m + 1, 2)
+        Node coordinates; row 0 is the origin.
+    """
+
+    informers: NDArray[np.int64]
+    informees: NDArray[np.int64]
+    points: NDArray[np.float64]
+
+    @property
+    def num_nodes(self) -> int:
+        """Nodes including the origin."""
+        return int(self.points.shape[0])
+
+    def clusters(self) -> list[NDArray[np.int64]]:
+        """Node numbers of each informee's cluster, in informee order (``C_1 .. C_{n-1}``)."""
+        out = []
+        for j in np.unique(self.informees).tolist():
+            out.append(np.flatnonzero(self.informees == j).astype(np.int64) + 1)
+        return out
+
+    def arc_lengths(self) -> NDArray[np.float64]:
+        """Euclidean arc lengths of the open path: ``D[a, b] = |p_a - p_b|``, ``D[a, 0] = 0``."""
+        p = self.points
+        dist = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+        dist[:, 0] = 0.0
+        return dist
+
+    def nodes_of(self, informers: NDArray[np.int64], informees: NDArray[np.int64]) -> list[int]:
+        """GTSP nodes of the meetings ``(informers[k], informees[k])``.
+
+        Raises
+        ------
+        KeyError
+            If a meeting is not a candidate of the reduction.
+        """
+        n = int(max(self.informers.max(), self.informees.max())) + 1
+        table = np.full((n, n), -1, dtype=np.int64)
+        table[self.informers, self.informees] = np.arange(1, self.num_nodes)
+        out = []
+        for i, j in zip(np.asarray(informers).tolist(), np.asarray(informees).tolist()):
+            node = int(table[i, j]) if i < n and j < n else -1
+            if node < 0:
+                raise KeyError((i, j))
+            out.append(node)
+        return out
+
+    def path_of(self, seq: Sequence) -> list[int]:
+        """Nodes (without the origin) of a meeting sequence whose meetings are all candidates."""
+        return self.nodes_of(seq.informers, seq.order)
+
+    def informee_order(self, path: list[int]) -> NDArray[np.int64]:
+        """The informee order of a GTSP path (node numbers, origin left out).
+
+        A path that visits a cluster twice (an engine's infeasible answer) keeps the first
+        visit; clusters it misses are appended, so the result is always a permutation.
+        """
+        seen: set[int] = set()
+        order: list[int] = []
+        for node in path:
+            if node == 0:
+                continue
+            j = int(self.informees[node - 1])
+            if j not in seen:
+                seen.add(j)
+                order.append(j)
+        order.extend(j for j in np.unique(self.informees).tolist() if j not in seen)
+        return np.array(order, dtype=np.int64)
+
+    def path_length(self, path: list[int]) -> float:
+        """Length of the open path ``origin -> path[0] -> ...``."""
+        pts = self.points[[0, *path]]
+        legs = np.diff(pts, axis=0)
+        return math.fsum(np.hypot(legs[:, 0], legs[:, 1]).tolist())
+
+
+def build_reduction(arrays: MeetingArrays, incumbent: Sequence,
+                    per_cluster: int | None) -> GtspReduction:
+    """The GTSP clusters of ``arrays``, optionally reduced around an incumbent sequence.
+
+    With ``per_cluster=None`` every candidate meeting is a node (the exact relaxation).
+    Otherwise each cluster keeps the ``per_cluster`` informers whose meeting points lie
+    nearest to the incumbent's meeting points, plus the incumbent's own informer, so that
+    the incumbent stays a path of the reduced GTSP.
+    """
+    n = arrays.n
+    anchors = arrays.points[incumbent.informers, incumbent.order]
+    chosen = dict(zip(incumbent.order.tolist(), incumbent.informers.tolist()))
+    pairs: list[tuple[int, int]] = []
+    for j in range(1, n):
+        informers = np.flatnonzero(arrays.can_meet[:, j])
+        if per_cluster is not None and len(informers) > per_cluster:
+            pts = arrays.points[informers, j]
+            near = np.min(np.hypot(pts[:, None, 0] - anchors[None, :, 0],
+                                   pts[:, None, 1] - anchors[None, :, 1]), axis=1)
+            keep = set(informers[np.argsort(near, kind="stable")[:per_cluster]].tolist())
+            keep.add(chosen[j])
+            informers = np.array(sorted(keep), dtype=np.int64)
+        pairs.extend((int(i), j) for i in informers)
+    inf = np.array([p[0] for p in pairs], dtype=np.int64)
+    inee = np.array([p[1] for p in pairs], dtype=np.int64)
+    points = np.vstack([np.zeros((1, 2)), arrays.points[inf, inee]])
+    return GtspReduction(inf, inee, np.ascontiguousarray(points))
+
+
+@dataclass(frozen=True)
+class IntegerArcCosts:
+    """Arc lengths scaled and rounded for an integer engine.
+
+    Attributes
+    ----------
+    costs : ndarray of int64
+        ``rint(D * scale)``.
+    scale : float
+        Units per unit of length.
+    """
+
+    costs: NDArray[np.int64]
+    scale: float
+
+    def rounding_bound(self, num_arcs: int) -> float:
+        """Largest difference (in length units) between a path's rounded and true length."""
+        return 0.5 * num_arcs / self.scale
+
+
+def integer_arc_costs(dist: NDArray[np.float64], max_cost: int) -> IntegerArcCosts:
+    """``dist`` scaled so that its largest entry becomes ``max_cost``, then rounded."""
+    if max_cost < 1:
+        raise ValueError(f"max_cost must be >= 1, got {max_cost}")
+    scale = max_cost / max(float(dist.max()), 1e-300)
+    return IntegerArcCosts(np.rint(dist * scale).astype(np.int64), scale)

@@ -1,0 +1,252 @@
+"""The GTSP solver of problem B: reduction, engines, restoration and the solver itself."""
+
+from __future__ import annotations
+
+import itertools
+import sys
+
+import numpy as np
+import pytest
+
+from orderbench.generate import generate
+from orderbench.problems import make_problem
+from orderbench.solve import solve
+from orderbench.solvers.propagation.common import MeetingArrays, Sequence, is_valid_sequence
+from orderbench.solvers.propagation.greedy import greedy_sequence
+from orderbench.solvers.propagation.gtsp import GtspEngine, engine_function
+from orderbench.solvers.propagation.gtsp_glns import (
+    candidate_table,
+    lns_iterations,
+    point_table,
+    solve_gtsp_glns,
+)
+from orderbench.solvers.propagation.gtsp_lkh import arc_scale, noon_bean_matrix
+from orderbench.solvers.propagation.gtsp_polish import restore
+from orderbench.solvers.propagation.gtsp_reduction import build_reduction, integer_arc_costs
+from tests.conftest import FAMILY_NAMES, small_instance
+from tests.solvers._propagation_helpers import (
+    only_via_relay_instance,
+    partly_parallel_instance,
+    solve_b,
+)
+
+ENGINES = [e.value for e in GtspEngine]
+
+
+def _arrays(instance) -> MeetingArrays:
+    return MeetingArrays.from_problem(make_problem(instance, "propagation"))
+
+
+def _start(arrays: MeetingArrays) -> Sequence:
+    return greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
+
+
+def _relaxation_optimum(arrays: MeetingArrays) -> float:
+    """Brute-force optimum of the GTSP relaxation: every order, informers without precedence."""
+    n = arrays.n
+    best = np.inf
+    for order in itertools.permutations(range(1, n)):
+        # Shortest path through the layers C_j1, C_j2, ...: any informer that can meet j.
+        prev_pts = np.zeros((1, 2))
+        prev_cost = np.zeros(1)
+        for j in order:
+            pts = arrays.points[np.flatnonzero(arrays.can_meet[:, j]), j]
+            legs = np.hypot(pts[:, None, 0] - prev_pts[None, :, 0], pts[:, None, 1] - prev_pts[None, :, 1])
+            prev_cost = np.min(prev_cost[None, :] + legs, axis=1)
+            prev_pts = pts
+        best = min(best, float(prev_cost.min()))
+    return best
+
+
+def test_reduction_has_one_cluster_per_informee():
+    """Full reduction: clusters C_1..C_{n-1}, node (i, j) at u_ij, every candidate present."""
+    arrays = _arrays(generate("uniform", 7, 0))
+    red = build_reduction(arrays, _start(arrays), None)
+    clusters = red.clusters()
+    assert [int(red.informees[c[0] - 1]) for c in clusters] == list(range(1, 7))
+    assert sum(len(c) for c in clusters) == int(arrays.can_meet[:, 1:].sum()) == red.num_nodes - 1
+    q = 5
+    assert np.allclose(red.points[q + 1], arrays.points[red.informers[q], red.informees[q]])
+    dist = red.arc_lengths()
+    assert np.all(dist[:, 0] == 0.0) and dist[0, 3] > 0.0  # open path: returning is free
+
+
+def test_reduced_clusters_keep_the_start_path():
+    """With few candidates per cluster the start sequence is still a path of the GTSP."""
+    arrays = _arrays(generate("clustered", 12, 2))
+    start = _start(arrays)
+    red = build_reduction(arrays, start, 2)
+    assert all(len(c) <= 3 for c in red.clusters())
+    path = red.path_of(start)
+    assert red.path_length(path) == pytest.approx(start.cost, rel=1e-12)
+    assert red.informee_order(path).tolist() == start.order.tolist()
+
+
+def test_integer_rounding_stays_within_its_bound():
+    """A path's rounded length is within (arcs / 2) / scale of its true length."""
+    arrays = _arrays(generate("uniform", 8, 1))
+    red = build_reduction(arrays, _start(arrays), None)
+    dist = red.arc_lengths()
+    scaled = integer_arc_costs(dist, 1000)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        path = [0] + [int(rng.choice(c)) for c in red.clusters()]
+        true = sum(dist[a, b] for a, b in itertools.pairwise(path))
+        rounded = sum(int(scaled.costs[a, b]) for a, b in itertools.pairwise(path)) / scaled.scale
+        assert abs(rounded - true) <= scaled.rounding_bound(len(path) - 1) + 1e-12
+    with pytest.raises(ValueError, match="max_cost"):
+        integer_arc_costs(dist, 0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_full_gtsp_relaxation_is_a_lower_bound(seed):
+    """The relaxation over all candidates (precedence dropped) never exceeds opt(B)."""
+    inst = generate("uniform", 6, seed)
+    relaxed = _relaxation_optimum(_arrays(inst))
+    opt = solve(inst, "propagation", "exact-dp", time_limit_s=30, seed=0)
+    assert opt.status == "optimal"
+    assert relaxed <= opt.cost + 1e-9
+
+
+def test_relaxation_loses_the_precedence():
+    """Dropping the precedence is a real relaxation: strictly below opt(B) on some instance."""
+    gaps = []
+    for seed in range(4):
+        inst = generate("uniform", 6, seed)
+        opt = solve(inst, "propagation", "exact-dp", time_limit_s=30, seed=0).cost
+        gaps.append(opt - _relaxation_optimum(_arrays(inst)))
+    assert max(gaps) > 1e-6
+
+
+def test_noon_bean_tour_pays_the_gtsp_path_plus_constants():
+    """The canonical ATSP tour of a GTSP path costs its rounded length plus (K + 1) M."""
+    arrays = _arrays(generate("uniform", 6, 3))
+    red = build_reduction(arrays, _start(arrays), None)
+    matrix, node_map = noon_bean_matrix(red)
+    clusters = red.clusters()
+    dist = red.arc_lengths()
+    rounded = np.rint(dist * arc_scale(dist, len(clusters))).astype(np.int64)
+    big_m = int(rounded.max()) * (len(clusters) + 2)
+    position = {node: q for q, node in enumerate(node_map)}
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        path = [int(rng.choice(c)) for c in clusters]
+        tour = [0]
+        for c, entry in zip(clusters, path):  # enter at the chosen node, run around the cycle
+            members = [int(v) for v in c]
+            k = members.index(entry)
+            tour.extend(position[v] for v in members[k:] + members[:k])
+        cost = sum(int(matrix[a, b]) for a, b in itertools.pairwise(tour + [0]))
+        legs = sum(int(rounded[a, b]) for a, b in itertools.pairwise([0, *path]))
+        assert cost == legs + (len(clusters) + 1) * big_m
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_each_engine_returns_a_gtsp_path(engine):
+    """Every engine's raw answer visits each cluster exactly once."""
+    arrays = _arrays(generate("uniform", 8, 4))
+    start = _start(arrays)
+    red = build_reduction(arrays, start, None)
+    path = engine_function(GtspEngine(engine))(red, time_limit_s=0.5, seed=0,
+                                               initial_path=red.path_of(start))
+    assert path is not None
+    assert sorted(int(red.informees[v - 1]) for v in path) == list(range(1, 8))
+    restored = restore(arrays, red.informee_order(path))
+    assert is_valid_sequence(arrays, restored.informers, restored.order)
+
+
+@pytest.mark.parametrize("engine", ["glns", "ortools"])
+def test_precedence_engines_keep_informers_informed(engine):
+    """glns and ortools model the precedence: their raw path is a valid meeting sequence."""
+    arrays = _arrays(only_via_relay_instance())
+    start = _start(arrays)
+    red = build_reduction(arrays, start, None)
+    path = engine_function(GtspEngine(engine))(red, time_limit_s=0.5, seed=0,
+                                               initial_path=red.path_of(start))
+    informers = red.informers[np.array(path) - 1]
+    order = red.informees[np.array(path) - 1]
+    assert is_valid_sequence(arrays, informers, order)
+
+
+def test_glns_kernel_is_seeded_and_never_worsens_the_best():
+    """Same seed, same iterations, same path; the best never gets longer than the start."""
+    arrays = _arrays(generate("ring", 15, 0))
+    start = _start(arrays)
+    red = build_reduction(arrays, start, None)
+    points, (cand, ncand) = point_table(red, arrays.n), candidate_table(red, arrays.n)
+    results = []
+    for _ in range(2):
+        cur_o, cur_i = start.order.copy(), start.informers.copy()
+        best_o, best_i = cur_o.copy(), cur_i.copy()
+        _, best_cost, _ = lns_iterations(points, cand, ncand, cur_o, cur_i, best_o, best_i,
+                                         200, 5, 0.01, 42)
+        assert is_valid_sequence(arrays, best_i, best_o)
+        results.append((best_o.tolist(), best_i.tolist(), best_cost))
+    assert results[0] == results[1]
+    assert results[0][2] <= start.cost + 1e-12
+
+
+def test_glns_needs_a_start():
+    """Without an initial path the precedence engine has nothing to keep and says None."""
+    arrays = _arrays(generate("uniform", 5, 0))
+    red = build_reduction(arrays, _start(arrays), None)
+    assert solve_gtsp_glns(red, time_limit_s=0.1, seed=0, initial_path=None) is None
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_solver_runs_every_engine(engine):
+    """``--option engine=...``: each engine gives a verified solution within a loose limit."""
+    rec = solve_b(generate("clustered", 9, 1), "gtsp", time_limit_s=1.0, engine=engine)
+    assert rec.status == "feasible"
+    assert rec.stats["engine"] == engine
+    assert rec.runtime_s < 10.0  # loose: a shared machine and numba loading add overhead
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_never_below_the_optimum_on_every_family(family):
+    """On small instances of every family the result is verified and >= exact-dp's optimum."""
+    inst = small_instance(family, 7, 3)
+    opt = solve(inst, "propagation", "exact-dp", time_limit_s=30, seed=0)
+    rec = solve_b(inst, "gtsp", time_limit_s=0.5)
+    assert opt.status == "optimal" and rec.status == "feasible"
+    assert rec.cost >= opt.cost - 1e-9 * max(1.0, opt.cost)
+
+
+@pytest.mark.parametrize("engine", ["pyvrp", "lkh"])
+def test_relaxed_engines_are_restored_on_relay_instances(engine):
+    """Agents 0 cannot meet are postponed and re-informed: the result is still verified."""
+    for inst in (only_via_relay_instance(), partly_parallel_instance()):
+        rec = solve_b(inst, "gtsp", time_limit_s=0.5, engine=engine)
+        assert rec.status == "feasible"
+
+
+@pytest.mark.parametrize(("engine", "module", "package"),
+                         [("pyvrp", "pyvrp", "pyvrp"), ("lkh", "elkai", "elkai")])
+def test_missing_engine_package_is_a_clear_error(monkeypatch, engine, module, package):
+    """Without the engine's package the record is an error naming the package to install."""
+    monkeypatch.setitem(sys.modules, module, None)  # makes ``import module`` fail
+    rec = solve(generate("uniform", 6, 0), "propagation", "gtsp", time_limit_s=1,
+                seed=0, options={"engine": engine})
+    assert rec.status == "error"
+    assert f"pip install {package}" in rec.message and engine in rec.message
+
+
+@pytest.mark.parametrize(("options", "text"), [
+    ({"engine": "concorde"}, "engine must be one of"),
+    ({"engine_time_share": 0.0}, "engine_time_share must be in (0, 1]"),
+    ({"candidates_per_cluster": 0}, "candidates_per_cluster must be >= 1"),
+    ({"stall_rounds": 0}, "stall_rounds must be >= 1"),
+    ({"full_candidates_max_n": 0}, "full_candidates_max_n must be >= 1"),
+])
+def test_bad_options_are_one_line_errors(options, text):
+    """A bad option gives an error record that names it."""
+    rec = solve(generate("uniform", 5, 0), "propagation", "gtsp", time_limit_s=1, seed=0,
+                options=options)
+    assert rec.status == "error" and text in rec.message and "\n" not in rec.message
+
+
+def test_reduced_clusters_still_give_verified_solutions():
+    """Above full_candidates_max_n the clusters are reduced and the result stays verified."""
+    rec = solve_b(generate("uniform", 14, 2), "gtsp", time_limit_s=1.0,
+                  full_candidates_max_n=5, candidates_per_cluster=2)
+    assert rec.status == "feasible" and rec.stats["nodes"] <= 13 * 3
