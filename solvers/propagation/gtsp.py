@@ -32,6 +32,7 @@ verifier's rules before it leaves the solver.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -53,11 +54,30 @@ class GtspEngine(str, Enum):
     ORTOOLS = "ortools"
 
 
-#: Largest n at which each engine gets every candidate meeting by default.  The GLNS
-#: insertion handles all n^2 nodes (an insertion is O(n^2)); the model-building engines
-#: need the reduced clusters beyond a few hundred nodes.
-FULL_CANDIDATES_MAX_N = {GtspEngine.GLNS: 100_000, GtspEngine.PYVRP: 30, GtspEngine.LKH: 30,
-                         GtspEngine.ORTOOLS: 16}
+@dataclass(frozen=True)
+class CandidateDefaults:
+    """An engine's default cluster sizes.
+
+    Attributes
+    ----------
+    full_candidates_max_n : int
+        Up to this n every candidate meeting is a node.
+    candidates_per_cluster : int
+        Informers kept per cluster above it.
+    """
+
+    full_candidates_max_n: int
+    candidates_per_cluster: int
+
+
+#: Default cluster sizes per engine.  A GLNS insertion is O(n * candidates): every
+#: candidate is affordable at n = 100, but at n = 500 forty per cluster found a 17 % shorter
+#: path in 30 s than all 499 (more iterations); the model-building engines need small
+#: clusters beyond a few hundred nodes.
+CANDIDATE_DEFAULTS = {GtspEngine.GLNS: CandidateDefaults(150, 40),
+                      GtspEngine.PYVRP: CandidateDefaults(30, 5),
+                      GtspEngine.LKH: CandidateDefaults(30, 5),
+                      GtspEngine.ORTOOLS: CandidateDefaults(16, 5)}
 
 #: Largest n whose start is the look-ahead greedy with exact informers (O(n^3) with a
 #: large constant, 10 s at n = 500); above it the plain nearest-meeting greedy starts.
@@ -93,10 +113,11 @@ class PropagationGTSP(BaseSolver):
         Share of the time limit given to the engine (0 < share <= 1); the rest polishes.
     full_candidates_max_n : int or None
         Up to this n every candidate meeting is a node; above it clusters are reduced.
-        None takes the engine's default (:data:`FULL_CANDIDATES_MAX_N`: every candidate
-        for ``glns``, n <= 30 for ``pyvrp`` and ``lkh``, n <= 16 for ``ortools``).
-    candidates_per_cluster : int
-        Informers kept per cluster on larger instances.
+        None takes the engine's default (:data:`CANDIDATE_DEFAULTS`: n <= 150 for
+        ``glns``, n <= 30 for ``pyvrp`` and ``lkh``, n <= 16 for ``ortools``).
+    candidates_per_cluster : int or None
+        Informers kept per cluster on larger instances; None takes the engine's default
+        (40 for ``glns``, 5 for the others).
     stall_rounds : int
         The polish stops after this many rounds without improvement.
     """
@@ -106,7 +127,8 @@ class PropagationGTSP(BaseSolver):
                       anytime=True)
 
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
-                 full_candidates_max_n: int | None = None, candidates_per_cluster: int = 5,
+                 full_candidates_max_n: int | None = None,
+                 candidates_per_cluster: int | None = None,
                  stall_rounds: int = 20) -> None:
         self.engine = engine
         self.engine_time_share = engine_time_share
@@ -122,12 +144,11 @@ class PropagationGTSP(BaseSolver):
             raise ValueError(f"gtsp: engine must be one of {names}, got {self.engine!r}") from None
         if not 0.0 < float(self.engine_time_share) <= 1.0:
             raise ValueError(f"gtsp: engine_time_share must be in (0, 1], got {self.engine_time_share}")
-        if self.full_candidates_max_n is not None and int(self.full_candidates_max_n) < 1:
-            raise ValueError(f"gtsp: full_candidates_max_n must be >= 1 or null, got "
-                             f"{self.full_candidates_max_n}")
-        for opt in ("candidates_per_cluster", "stall_rounds"):
-            if int(getattr(self, opt)) < 1:
-                raise ValueError(f"gtsp: {opt} must be >= 1, got {getattr(self, opt)}")
+        for opt in ("full_candidates_max_n", "candidates_per_cluster"):
+            if getattr(self, opt) is not None and int(getattr(self, opt)) < 1:
+                raise ValueError(f"gtsp: {opt} must be >= 1 or null, got {getattr(self, opt)}")
+        if int(self.stall_rounds) < 1:
+            raise ValueError(f"gtsp: stall_rounds must be >= 1, got {self.stall_rounds}")
         return engine
 
     def _solve(self, problem, *, time_limit_s, seed):
@@ -140,11 +161,12 @@ class PropagationGTSP(BaseSolver):
             start = greedy_sequence(arrays, breadth=8, reoptimise_informers=True)
         else:
             start = greedy_sequence(arrays, breadth=1, reoptimise_informers=False)
-        full_max_n = self.full_candidates_max_n
-        if full_max_n is None:
-            full_max_n = FULL_CANDIDATES_MAX_N[engine]
-        full = arrays.n <= int(full_max_n)
-        reduction = build_reduction(arrays, start, None if full else int(self.candidates_per_cluster))
+        defaults = CANDIDATE_DEFAULTS[engine]
+        full_max_n = (defaults.full_candidates_max_n if self.full_candidates_max_n is None
+                      else int(self.full_candidates_max_n))
+        per_cluster = (defaults.candidates_per_cluster if self.candidates_per_cluster is None
+                       else int(self.candidates_per_cluster))
+        reduction = build_reduction(arrays, start, None if arrays.n <= full_max_n else per_cluster)
         stats: dict = {"engine": engine.value, "nodes": reduction.num_nodes - 1,
                        "start_cost": start.cost, "engine_path_length": None,
                        "restored_cost": None}
