@@ -12,8 +12,9 @@ Solvers
     Exact: dynamic programming over (informed set, current meeting point), compiled with
     numba, pruned by a heuristic upper bound and an admissible lower bound.
 ``gtsp`` (:mod:`.gtsp`)
-    The generalized-TSP reduction solved by OR-Tools routing (one disjunction per cluster,
-    precedence as model constraints), repaired and polished by exact informer choice.
+    The generalized-TSP reduction (one cluster per informee) solved by a GTSP engine
+    (GLNS-style search with precedence by default; PyVRP, Noon-Bean + LKH or OR-Tools as
+    options), restored by exact informer choice and polished by iterated local search.
 ``greedy`` / ``greedy-lookahead`` (:mod:`.greedy`)
     Nearest meeting point that informs someone new; the look-ahead variant also weighs the
     best next leg.

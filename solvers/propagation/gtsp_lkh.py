@@ -13,8 +13,8 @@ inside a cluster other than the cycle are forbidden (cost ``FORBIDDEN``).
 
 LKH takes integers and multiplies them by its internal precision, so the lengths are
 scaled to keep every entry far below 2^31 (:func:`arc_scale`); a path's length moves by at
-most ``(n - 1) / (2 * scale)`` through rounding.  The time limit is LKH's ``TIME_LIMIT``
-(which excludes its preprocessing, so the caller passes a share of its budget).  A tour
+most ``(n - 1) / (2 * scale)`` through rounding.  The time limit is LKH's ``TIME_LIMIT``,
+which excludes its preprocessing, so it gets half the budget.  A tour
 that splits a cluster anyway (possible for a heuristic) is decoded by first visits.
 """
 
@@ -24,6 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solvers.propagation.gtsp_reduction import GtspReduction
+
+#: Share of the budget given to LKH's search (its preprocessing takes the rest).
+PREPROCESSING_SHARE = 0.5
+#: Iterations of LKH's subgradient ascent before it must improve (LKH's default is n / 2).
+INITIAL_PERIOD = 50
+#: LKH trials (kicks of its local search) per run; the default, one per node, can outlast
+#: the time limit, which LKH checks only between trials.
+MAX_TRIALS = 50
 
 #: Largest integer arc cost given to LKH (it multiplies by its precision, 100 by default).
 MAX_ENTRY = 10**6
@@ -82,8 +90,13 @@ def solve_gtsp_lkh(reduction: GtspReduction, *, time_limit_s: float, seed: int,
     size = matrix.shape[0]
     if size < 3:  # LKH refuses tiny instances; a single cluster needs no search
         return [node_map[q] for q in range(1, size)]
+    # LKH's TIME_LIMIT leaves out its preprocessing (the subgradient ascent on the 2x
+    # symmetric transform), which at a few hundred nodes takes as long again: it gets half
+    # the budget, and the ascent is cut short by INITIAL_PERIOD.
+    search_s = max(0.01, PREPROCESSING_SHARE * float(time_limit_s))
     params = (f"RUNS = 1\nTRACE_LEVEL = 0\nSEED = {int(seed) % 2**31 + 1}\n"
-              f"TIME_LIMIT = {max(0.01, float(time_limit_s)):.3f}\nPROBLEM_FILE = :stdin:\n")
+              f"INITIAL_PERIOD = {INITIAL_PERIOD}\nMAX_TRIALS = {MAX_TRIALS}\n"
+              f"TIME_LIMIT = {search_s:.3f}\nPROBLEM_FILE = :stdin:\n")
     rows = "\n".join(" ".join(map(str, row)) for row in matrix.tolist())
     problem = (f"TYPE : ATSP\nDIMENSION : {size}\nEDGE_WEIGHT_TYPE : EXPLICIT\n"
                f"EDGE_WEIGHT_FORMAT : FULL_MATRIX\nEDGE_WEIGHT_SECTION\n{rows}\nEOF\n")

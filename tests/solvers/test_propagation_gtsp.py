@@ -31,6 +31,14 @@ from tests.solvers._propagation_helpers import (
 )
 
 ENGINES = [e.value for e in GtspEngine]
+#: Import name of the optional package each engine needs (the others need nothing extra).
+ENGINE_PACKAGE = {"pyvrp": "pyvrp", "lkh": "elkai"}
+
+
+def _needs(engine: str) -> None:
+    """Skip the test when the engine's optional package is not installed here."""
+    if engine in ENGINE_PACKAGE:
+        pytest.importorskip(ENGINE_PACKAGE[engine])
 
 
 def _arrays(instance) -> MeetingArrays:
@@ -144,6 +152,7 @@ def test_noon_bean_tour_pays_the_gtsp_path_plus_constants():
 @pytest.mark.parametrize("engine", ENGINES)
 def test_each_engine_returns_a_gtsp_path(engine):
     """Every engine's raw answer visits each cluster exactly once."""
+    _needs(engine)
     arrays = _arrays(generate("uniform", 8, 4))
     start = _start(arrays)
     red = build_reduction(arrays, start, None)
@@ -196,6 +205,7 @@ def test_glns_needs_a_start():
 @pytest.mark.parametrize("engine", ENGINES)
 def test_solver_runs_every_engine(engine):
     """``--option engine=...``: each engine gives a verified solution within a loose limit."""
+    _needs(engine)
     rec = solve_b(generate("clustered", 9, 1), "gtsp", time_limit_s=1.0, engine=engine)
     assert rec.status == "feasible"
     assert rec.stats["engine"] == engine
@@ -215,6 +225,7 @@ def test_never_below_the_optimum_on_every_family(family):
 @pytest.mark.parametrize("engine", ["pyvrp", "lkh"])
 def test_relaxed_engines_are_restored_on_relay_instances(engine):
     """Agents 0 cannot meet are postponed and re-informed: the result is still verified."""
+    _needs(engine)
     for inst in (only_via_relay_instance(), partly_parallel_instance()):
         rec = solve_b(inst, "gtsp", time_limit_s=0.5, engine=engine)
         assert rec.status == "feasible"
