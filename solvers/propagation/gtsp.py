@@ -31,9 +31,9 @@ verifier's rules before it leaves the solver.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
+from typing import Protocol
 
 import numpy as np
 
@@ -83,8 +83,15 @@ CANDIDATE_DEFAULTS = {GtspEngine.GLNS: CandidateDefaults(150, 40),
 #: large constant, 10 s at n = 500); above it the plain nearest-meeting greedy starts.
 LOOKAHEAD_START_MAX_N = 150
 
-#: Engine signature: ``engine(reduction, *, time_limit_s, seed, initial_path) -> path | None``.
-EngineFunction = Callable[..., "list[int] | None"]
+class EngineFunction(Protocol):
+    """A GTSP engine: a path through one node per cluster (origin left out), or None.
+
+    ``initial_path`` is a valid meeting sequence's path (the greedy start) that an engine
+    may start from; engines that keep the precedence return valid sequences only.
+    """
+
+    def __call__(self, reduction: GtspReduction, *, time_limit_s: float, seed: int,
+                 initial_path: list[int] | None = None) -> list[int] | None: ...
 
 
 def engine_function(engine: GtspEngine) -> EngineFunction:
@@ -171,10 +178,11 @@ class PropagationGTSP(BaseSolver):
                        "start_cost": start.cost, "engine_path_length": None,
                        "restored_cost": None}
         best = start
+        stats["start_s"] = deadline.elapsed()
         engine_s = max(0.01, float(self.engine_time_share) * deadline.remaining())
         path = solve_engine(reduction, time_limit_s=engine_s, seed=int(seed),
                             initial_path=reduction.path_of(start))
-        stats["engine_s"] = deadline.elapsed()
+        stats["engine_s"] = deadline.elapsed() - stats["start_s"]
         if path is not None:
             stats["engine_path_length"] = reduction.path_length(path)
             restored = restore(arrays, reduction.informee_order(path))

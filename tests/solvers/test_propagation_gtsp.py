@@ -261,3 +261,12 @@ def test_reduced_clusters_still_give_verified_solutions():
     rec = solve_b(generate("uniform", 14, 2), "gtsp", time_limit_s=1.0,
                   full_candidates_max_n=5, candidates_per_cluster=2)
     assert rec.status == "feasible" and rec.stats["nodes"] <= 13 * 3
+
+
+def test_large_instances_get_the_engines_reduced_clusters():
+    """At n = 200 glns keeps 40 informers per cluster (plus the start's) and stays near its limit."""
+    rec = solve_b(generate("uniform", 200, 0), "gtsp", time_limit_s=2.0)
+    assert rec.status == "feasible"
+    assert 199 * 40 <= rec.stats["nodes"] <= 199 * 41
+    assert rec.cost <= rec.stats["start_cost"]
+    assert rec.runtime_s < 20.0  # loose: numba loading and a shared machine add overhead
