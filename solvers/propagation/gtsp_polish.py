@@ -61,7 +61,7 @@ def polish(arrays: MeetingArrays, start: Sequence, deadline: Deadline, rng: np.r
             best, stall = current, 0
         else:
             stall += 1
-        if stall >= stall_rounds:
+        if stall >= stall_rounds or deadline.expired():
             break
         current = restore(arrays, double_bridge(best.order, rng))
     return best, rounds
@@ -101,6 +101,8 @@ def _descend_reinsertion(arrays, seq: Sequence, deadline, rng, timing) -> Sequen
                 timing["step_s"] = max((time.perf_counter() - t0) / steps, 1e-9)
             moves_total += int(moves)
         cost = sequence_cost(arrays, informers, order)
+        if deadline.expired():
+            break  # the exact informer choice is O(n^3): seconds at n = 500
         better = best_informers(arrays, order)
         if better is not None and better.cost < cost * (1 - IMPROVEMENT_TOL_REL):
             informers, cost = better.informers.copy(), better.cost
