@@ -11,7 +11,7 @@ Measures, on seeded uniform instances (``orderbench.generate``), every cost from
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--replace] [--out results/benchmarks/gtsp.md]
+    .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--replace] [--out PATH.md]
 
 Every record is appended to a JSON-lines file next to the table as soon as it is measured
 (a crash loses nothing).  Without ``--replace`` an existing output is never overwritten:
@@ -56,7 +56,8 @@ QUICK = Plan((10, 13, 16), (0, 1), 1.0, ((100, 0),), 10.0)
 
 def contenders() -> list[tuple[str, str, dict]]:
     """(label, solver, options) of every heuristic measured."""
-    return [(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in ENGINES] + [("local-search", "local-search", {})]
+    engines = [(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in ENGINES]
+    return engines + [("local-search", "local-search", {})]
 
 
 def fresh_paths(out: Path, replace: bool) -> tuple[Path, Path]:
@@ -97,7 +98,8 @@ def pct(x: float) -> str:
 
 
 def part_small(plan: Plan, rec: Recorder, lines: list[str]) -> None:
-    lines += [f"## 1. Uniform n = {plan.small_sizes[0]}..{plan.small_sizes[-1]}: gap to the optimum (exact-dp)", "",
+    sizes = f"{plan.small_sizes[0]}..{plan.small_sizes[-1]}"
+    lines += [f"## 1. Uniform n = {sizes}: gap to the optimum (exact-dp)", "",
               f"Seeds {', '.join(map(str, plan.small_seeds))} per n; every heuristic gets "
               f"{plan.small_limit_s:g} s.", "",
               "| heuristic | mean gap | max gap | optimal | mean time | max time |",
@@ -116,7 +118,8 @@ def part_small(plan: Plan, rec: Recorder, lines: list[str]) -> None:
                 r = rec.run(inst, solver, plan.small_limit_s, label, **options)
                 gap = r.cost / opt.cost - 1
                 if gap < -1e-9:
-                    raise RuntimeError(f"{label} below the optimum on {inst.name}: {r.cost} < {opt.cost}")
+                    raise RuntimeError(f"{label} below the optimum on {inst.name}: "
+                                       f"{r.cost} < {opt.cost}")
                 per[label].append((gap, r.runtime_s))
                 cells.append(pct(gap))
             detail.append(f"| {inst.name} | {opt.cost:.6f} | " + " | ".join(cells) + " |")
@@ -125,7 +128,8 @@ def part_small(plan: Plan, rec: Recorder, lines: list[str]) -> None:
         gaps = [g for g, _ in rows]
         times = [t for _, t in rows]
         lines.append(f"| {label} | {pct(statistics.fmean(gaps))} | {pct(max(gaps))} | "
-                     f"{sum(g <= 1e-9 for g in gaps)}/{len(gaps)} | {statistics.fmean(times):.2f} s | "
+                     f"{sum(g <= 1e-9 for g in gaps)}/{len(gaps)} | "
+                     f"{statistics.fmean(times):.2f} s | "
                      f"{max(times):.2f} s |")
     lines += detail + [""]
 
@@ -134,7 +138,8 @@ def part_large(plan: Plan, rec: Recorder, lines: list[str]) -> None:
     lines += ["## 2. Large uniform instances: gap to the best value found", "",
               f"Every heuristic gets {plan.large_limit_s:g} s; the best known value is the "
               "least cost any of them found in this run.", "",
-              "| instance | best known | " + " | ".join(label for label, _, _ in contenders()) + " |",
+              "| instance | best known | "
+              + " | ".join(label for label, _, _ in contenders()) + " |",
               "| --- | --- | " + " | ".join("---" for _ in contenders()) + " |"]
     for n, seed in plan.large_cases:
         inst = generate("uniform", n, seed)

@@ -150,7 +150,8 @@ class PropagationGTSP(BaseSolver):
             names = ", ".join(repr(e.value) for e in GtspEngine)
             raise ValueError(f"gtsp: engine must be one of {names}, got {self.engine!r}") from None
         if not 0.0 < float(self.engine_time_share) <= 1.0:
-            raise ValueError(f"gtsp: engine_time_share must be in (0, 1], got {self.engine_time_share}")
+            raise ValueError(f"gtsp: engine_time_share must be in (0, 1], "
+                             f"got {self.engine_time_share}")
         for opt in ("full_candidates_max_n", "candidates_per_cluster"):
             if getattr(self, opt) is not None and int(getattr(self, opt)) < 1:
                 raise ValueError(f"gtsp: {opt} must be >= 1 or null, got {getattr(self, opt)}")

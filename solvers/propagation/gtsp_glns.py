@@ -190,7 +190,8 @@ def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf
     return cur_cost, best_cost, accepted
 
 
-def candidate_table(reduction: GtspReduction, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def candidate_table(reduction: GtspReduction,
+                    n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """``cand[j, :ncand[j]]``: the informers of cluster j's nodes."""
     ncand = np.bincount(reduction.informees, minlength=n).astype(np.int64)
     cand = np.zeros((n, max(1, int(ncand.max()))), dtype=np.int64)

@@ -76,7 +76,8 @@ def solve_gtsp_ortools(reduction: GtspReduction, *, time_limit_s: float, seed: i
             if int(reduction.informers[q]) == i:
                 dim.CumulVar(manager.NodeToIndex(routing_node(q + 1))).SetMin(1)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    metaheuristics = routing_enums_pb2.LocalSearchMetaheuristic
+    params.local_search_metaheuristic = metaheuristics.GUIDED_LOCAL_SEARCH
     for op in EXTRA_OPERATORS:
         setattr(params.local_search_operators, op, BOOL_TRUE)
     # A limit before closing too: OR-Tools warns about guided local search without one.

@@ -24,7 +24,12 @@ import time
 import numpy as np
 
 from orderbench.solvers.propagation.common import Deadline, MeetingArrays, Sequence, sequence_cost
-from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
+from orderbench.solvers.propagation.layered import (
+    best_informers,
+    layered_suffix,
+    new_table,
+    repair_order,
+)
 from orderbench.solvers.propagation.local_search import descend, double_bridge, reinsert_descent
 
 #: Largest n whose moves are scored exactly (the layered evaluation is O(n^3)).
@@ -95,8 +100,9 @@ def _descend_reinsertion(arrays, seq: Sequence, deadline, rng, timing) -> Sequen
         while not converged and not deadline.expired():
             budget = _slice(deadline, timing["step_s"])
             t0 = time.perf_counter()
-            steps, moves, converged = reinsert_descent(arrays.points, arrays.can_meet, order,
-                                                       informers, budget, int(rng.integers(len(order))))
+            steps, moves, converged = reinsert_descent(
+                arrays.points, arrays.can_meet, order, informers, budget,
+                int(rng.integers(len(order))))
             if steps >= 8:
                 timing["step_s"] = max((time.perf_counter() - t0) / steps, 1e-9)
             moves_total += int(moves)

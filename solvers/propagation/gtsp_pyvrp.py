@@ -34,7 +34,8 @@ def solve_gtsp_pyvrp(reduction: GtspReduction, *, time_limit_s: float, seed: int
         import pyvrp
         from pyvrp.stop import MaxRuntime
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("gtsp: engine 'pyvrp' needs the package pyvrp (pip install pyvrp)") from exc
+        raise ImportError("gtsp: engine 'pyvrp' needs the package pyvrp "
+                          "(pip install pyvrp)") from exc
     dist = integer_arc_costs(reduction.arc_lengths(), MAX_ARC_COST).costs
     m = reduction.num_nodes - 1
     locations = [pyvrp.Location(float(x), float(y)) for x, y in reduction.points.tolist()]

@@ -59,7 +59,8 @@ def _relaxation_optimum(arrays: MeetingArrays) -> float:
         prev_cost = np.zeros(1)
         for j in order:
             pts = arrays.points[np.flatnonzero(arrays.can_meet[:, j]), j]
-            legs = np.hypot(pts[:, None, 0] - prev_pts[None, :, 0], pts[:, None, 1] - prev_pts[None, :, 1])
+            legs = np.hypot(pts[:, None, 0] - prev_pts[None, :, 0],
+                            pts[:, None, 1] - prev_pts[None, :, 1])
             prev_cost = np.min(prev_cost[None, :] + legs, axis=1)
             prev_pts = pts
         best = min(best, float(prev_cost.min()))
@@ -264,7 +265,7 @@ def test_reduced_clusters_still_give_verified_solutions():
 
 
 def test_large_instances_get_the_engines_reduced_clusters():
-    """At n = 200 glns keeps 40 informers per cluster (plus the start's) and stays near its limit."""
+    """At n = 200 glns keeps 40 informers per cluster (plus the start's), near its limit."""
     rec = solve_b(generate("uniform", 200, 0), "gtsp", time_limit_s=2.0)
     assert rec.status == "feasible"
     assert 199 * 40 <= rec.stats["nodes"] <= 199 * 41
