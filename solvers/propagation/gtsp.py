@@ -6,16 +6,20 @@ Reduction (:mod:`.gtsp_reduction`)
     node of every cluster; its length is the input polyline.  Every valid meeting sequence
     is such a path, so the GTSP is a **relaxation**: it drops the rule that an informer is
     informed before it informs.  For n above ``full_candidates_max_n`` each cluster keeps
-    only ``candidates_per_cluster`` informers near the look-ahead greedy's route (plus the
-    greedy's own), which keeps the engines fast and no longer relaxes problem B.
+    only ``candidates_per_cluster`` informers near the greedy start's route (plus the
+    start's own), which keeps the engines fast and no longer relaxes problem B.
 Engine (option ``engine``)
-    ``"pyvrp"`` (default): PyVRP's iterated local search, one required mutually exclusive
-    client group per cluster (:mod:`.gtsp_pyvrp`).  ``"lkh"``: the Noon-Bean transformation
-    to an asymmetric TSP solved by LKH through elkai (:mod:`.gtsp_lkh`).  ``"ortools"``:
+    ``"glns"`` (default): a GLNS-style removal and insertion search whose every state keeps
+    the informer precedence, so nothing is relaxed (:mod:`.gtsp_glns`).  ``"pyvrp"``:
+    PyVRP's iterated local search, one required mutually exclusive client group per
+    cluster (:mod:`.gtsp_pyvrp`; relaxed).  ``"lkh"``: the Noon-Bean transformation to an
+    asymmetric TSP solved by LKH through elkai (:mod:`.gtsp_lkh`; relaxed).  ``"ortools"``:
     OR-Tools routing with one disjunction per cluster and the informer precedence as
-    routing dimensions, so nothing is relaxed (:mod:`.gtsp_ortools`).  The engine gets
-    ``engine_time_share`` of the time limit and the greedy route as a warm start where it
-    takes one.
+    routing dimensions (:mod:`.gtsp_ortools`; nothing relaxed).  The engine gets
+    ``engine_time_share`` of the time limit and the greedy start's path as a warm start
+    where it takes one.  The start is the look-ahead greedy with exact informers up to
+    n = ``LOOKAHEAD_START_MAX_N`` and the plain greedy above (the look-ahead takes 10 s
+    at n = 500).
 Restoration and polish (:mod:`.gtsp_polish`)
     The engine's informee order gets its exact best informers by the layered shortest path
     (informees that nobody informed can meet yet are postponed first), which makes any
@@ -24,8 +28,8 @@ Restoration and polish (:mod:`.gtsp_polish`)
     by iterated local search with the propagation local search's moves until
     ``stall_rounds`` rounds bring nothing or the time is up.
 
-The engines are heuristics and the relaxation is lost in the restoration, so the solver
-reports ``feasible`` with no bound.  Every returned sequence is checked with the
+The engines are heuristics (and the relaxed ones' optimum is lost in the restoration), so
+the solver reports ``feasible`` with no bound.  Every returned sequence is checked with the
 verifier's rules before it leaves the solver.
 """
 
