@@ -54,9 +54,13 @@ FULL = Plan((10, 12, 14, 16, 18, 20), (0, 1, 2), 5.0, ((100, 0), (100, 1), (500,
 QUICK = Plan((10, 13, 16), (0, 1), 1.0, ((100, 0),), 10.0)
 
 
+#: The engines and reference heuristics measured (``--engines`` narrows the engines).
+SELECTED_ENGINES: list[str] = list(ENGINES)
+
+
 def contenders() -> list[tuple[str, str, dict]]:
     """(label, solver, options) of every heuristic measured."""
-    engines = [(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in ENGINES]
+    engines = [(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in SELECTED_ENGINES]
     return engines + [("local-search", "local-search", {})]
 
 
@@ -158,7 +162,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="results/benchmarks/gtsp.md", help="table path (markdown)")
     ap.add_argument("--replace", action="store_true", help="overwrite existing output files")
     ap.add_argument("--parts", default="12", help="which parts to run (default 12)")
+    ap.add_argument("--engines", default=",".join(ENGINES),
+                    help=f"comma-separated gtsp engines to measure (default {','.join(ENGINES)})")
     args = ap.parse_args(argv)
+    chosen = [e for e in args.engines.split(",") if e]
+    unknown = sorted(set(chosen) - set(ENGINES))
+    if unknown or not chosen:
+        ap.error(f"--engines: unknown engine(s) {', '.join(unknown) or '(none given)'}; "
+                 f"choose from {', '.join(ENGINES)}")
+    SELECTED_ENGINES[:] = chosen
     plan = QUICK if args.quick else FULL
     out, jsonl = fresh_paths(Path(args.out), args.replace)
     rec = Recorder(jsonl)
