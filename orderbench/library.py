@@ -120,8 +120,9 @@ _ALL_SIZES = (SizeTier("all", 1, 10**9, 10.0),)
 SUITES: dict[str, Suite] = {s.name: s for s in (
     Suite("quick", "CI and smoke tests: 20 instances, n = 4..12, every family, proven "
           "references for both problems.", "quick", _ALL_SIZES),
-    Suite("small", "The library up to n = 30 (every family, 3 seeds): all references proven "
-          "for both problems.", "standard", (SizeTier("small", 1, 30, 10.0),)),
+    Suite("small", "The library up to n = 30 (every family, 3 seeds): references proven for "
+          "both problems up to n = 20, best-known for propagation at n = 25 and 30.", "standard",
+          (SizeTier("small", 1, 30, 10.0),)),
     Suite("main", "The README's main job: one seed per family at n = 10, 20, 30, 100 and 200, "
           "where the exact solvers stop proving within the limit and the heuristics' gaps "
           "differ; about five minutes on 2 cores.", "standard",

@@ -31,9 +31,11 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any
 
-#: A bound may exceed a value by this relative amount (float rounding of two sums of the
-#: same legs in another order, MIP tolerances already rounded down by the solvers).
-BOUND_TOLERANCE_REL = 1e-9
+#: Relative tolerance between a bound and a value: a bound may exceed a value by this much
+#: (float sums of the same legs in another order, MIP tolerances), and a value within it
+#: of a bound counts as proven optimal.  It is the solve gate's tolerance
+#: (``orderbench.solve.BOUND_TOLERANCE_REL``), so the library accepts what the gate accepts.
+BOUND_TOLERANCE_REL = 1e-6
 
 
 class ReferenceStatus(str, Enum):
