@@ -34,6 +34,10 @@ from numpy.typing import NDArray
 
 from orderbench.solvers.tsp.construct import _nearest_neighbour
 from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.lk_alpha import alpha_lists
+from orderbench.solvers.tsp.lk_kicks import KICK_RANDOMS, kick_positions, swap_after_cuts
+from orderbench.solvers.tsp.lk_moves import LK_MAX_DEPTH, local_search
+from orderbench.solvers.tsp.lk_tour import push
 from orderbench.solvers.tsp.tours import (
     TspResult,
     check_distance_matrix,
@@ -50,216 +54,31 @@ from orderbench.solvers.tsp.tours import (
 SMALL_N = 8
 #: Longest segment a double-bridge kick moves.
 KICK_SEGMENT_MAX = 50
-
-_I64 = nb.int64
-_F64 = nb.float64
-
-
-@nb.njit(cache=True, inline="always")
-def _succ(t, pos, a):
-    p = pos[a] + 1
-    return t[0] if p == t.shape[0] else t[p]
-
-
-@nb.njit(cache=True, inline="always")
-def _pred(t, pos, a):
-    p = pos[a] - 1
-    return t[t.shape[0] - 1] if p < 0 else t[p]
-
-
-@nb.njit(cache=True)
-def _reverse_path(t, pos, x, y):
-    """Reverse the forward path x..y, or its complement when that is shorter (same tour)."""
-    m = t.shape[0]
-    i = pos[x]
-    j = pos[y]
-    length = (j - i) % m + 1
-    if 2 * length > m:
-        i = (pos[y] + 1) % m
-        j = (pos[x] - 1) % m
-        length = m - length
-    for s in range(length // 2):
-        ii = (i + s) % m
-        jj = (j - s) % m
-        ci = t[ii]
-        cj = t[jj]
-        t[ii] = cj
-        pos[cj] = ii
-        t[jj] = ci
-        pos[ci] = jj
-
-
-@nb.njit(cache=True)
-def _move2(t, pos, a, b, c, d):
-    """Replace tour edges (a, b), (c, d) by (a, c), (b, d); a->b ... c->d in one direction."""
-    if _succ(t, pos, a) == b:
-        _reverse_path(t, pos, b, c)
-    else:
-        _reverse_path(t, pos, c, b)
-
-
-@nb.njit(cache=True, inline="always")
-def _push(queue, inq, state, c):
-    # state[0] = head, state[1] = count; the ring buffer holds each node at most once.
-    if not inq[c]:
-        m = queue.shape[0]
-        queue[(state[0] + state[1]) % m] = c
-        state[1] += 1
-        inq[c] = True
-
-
-@nb.njit(cache=True)
-def _try_2opt(dist, neigh, t, pos, a, eps):
-    for direction in range(2):
-        b = _succ(t, pos, a) if direction == 0 else _pred(t, pos, a)
-        d_ab = dist[a, b]
-        for k in range(neigh.shape[1]):
-            c = neigh[a, k]
-            g1 = d_ab - dist[a, c]
-            if g1 <= eps:
-                break
-            d = _succ(t, pos, c) if direction == 0 else _pred(t, pos, c)
-            if c == b or d == a:
-                continue
-            delta = dist[a, c] + dist[b, d] - d_ab - dist[c, d]
-            if delta < -eps:
-                _move2(t, pos, a, b, c, d)
-                return delta, b, c, d
-    return 0.0, -1, -1, -1
-
-
-@nb.njit(cache=True)
-def _try_oropt(dist, neigh, t, pos, a, eps, touched):
-    m = t.shape[0]
-    for seglen in range(1, 4):
-        if m < seglen + 4:
-            break
-        for placement in range(2):
-            if placement == 1 and seglen == 1:
-                continue
-            s1 = a
-            if placement == 1:
-                for _ in range(seglen - 1):
-                    s1 = _pred(t, pos, s1)
-            s2 = s1
-            for _ in range(seglen - 1):
-                s2 = _succ(t, pos, s2)
-            p = _pred(t, pos, s1)
-            nx = _succ(t, pos, s2)
-            g_rem = dist[p, s1] + dist[s2, nx] - dist[p, nx]
-            if g_rem <= eps:
-                continue
-            base = pos[s1]
-            for end in range(2):
-                x = s1 if end == 0 else s2
-                for k in range(neigh.shape[1]):
-                    c = neigh[x, k]
-                    if dist[x, c] >= g_rem - eps:
-                        break
-                    if (pos[c] - base) % m < seglen:
-                        continue
-                    for side in range(2):
-                        if side == 0:
-                            u = c
-                            v = _succ(t, pos, c)
-                        else:
-                            u = _pred(t, pos, c)
-                            v = c
-                        if (pos[v] - base) % m < seglen or (pos[u] - base) % m < seglen:
-                            continue
-                        if v == p:
-                            continue
-                        fwd = dist[u, s1] + dist[s2, v]
-                        rev = dist[u, s2] + dist[s1, v]
-                        add = min(fwd, rev) - dist[u, v]
-                        delta = add - g_rem
-                        if delta < -eps:
-                            _move2(t, pos, p, s1, u, v)
-                            if u != nx:
-                                _move2(t, pos, p, u, nx, s2)
-                            if fwd <= rev and seglen > 1:
-                                _move2(t, pos, u, s2, s1, v)
-                            touched[0] = p
-                            touched[1] = nx
-                            touched[2] = s1
-                            touched[3] = s2
-                            touched[4] = u
-                            touched[5] = v
-                            return delta
-    return 0.0
-
-
-@nb.njit(cache=True)
-def _local_search(dist, neigh, t, pos, queue, inq, state, eps):
-    """Run 2-opt + Or-opt from the queued nodes until none improves; returns the change."""
-    m = t.shape[0]
-    total = 0.0
-    touched = np.empty(6, dtype=np.int64)
-    while state[1] > 0:
-        a = queue[state[0]]
-        state[0] = (state[0] + 1) % m
-        state[1] -= 1
-        inq[a] = False
-        delta, b, c, d = _try_2opt(dist, neigh, t, pos, a, eps)
-        if delta < 0.0:
-            total += delta
-            _push(queue, inq, state, a)
-            _push(queue, inq, state, b)
-            _push(queue, inq, state, c)
-            _push(queue, inq, state, d)
-            continue
-        delta = _try_oropt(dist, neigh, t, pos, a, eps, touched)
-        if delta < 0.0:
-            total += delta
-            _push(queue, inq, state, a)
-            for q in range(6):
-                _push(queue, inq, state, touched[q])
-    return total
-
+#: Default fraction of random-walk kicks.
+WALK_SHARE = 1.0
 
 @nb.njit(cache=True)
 def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks,
-               cur_len, eps, seg_max):
-    """Apply ``len(kicks)`` kick + local search steps; returns (length, accepted kicks)."""
+               cur_len, eps, seg_max, max_depth, walk_share):
+    """Apply ``len(kicks)`` kick + local search steps; returns (length, accepted kicks).
+
+    Row r of ``kicks`` holds the random numbers of kick r; its first entry also decides
+    between a random-walk kick (below ``walk_share``) and a segment kick.
+    """
     m = t.shape[0]
     accepted = 0
     buf = np.empty(m, dtype=np.int64)
     for r in range(kicks.shape[0]):
-        lmax = min(seg_max, (m - 2) // 2)
-        p1 = int(kicks[r, 0] * m) % m
-        l1 = 1 + int(kicks[r, 1] * lmax) % lmax
-        l2 = 1 + int(kicks[r, 2] * lmax) % lmax
-        # Edges (A, B0), (B1, C0), (C1, D) become (A, C0), (C1, B0), (B1, D).
-        ia = p1
-        ib0 = (p1 + 1) % m
-        ib1 = (p1 + l1) % m
-        ic0 = (p1 + l1 + 1) % m
-        ic1 = (p1 + l1 + l2) % m
-        idd = (p1 + l1 + l2 + 1) % m
-        A = t[ia]
-        B0 = t[ib0]
-        B1 = t[ib1]
-        C0 = t[ic0]
-        C1 = t[ic1]
-        D = t[idd]
-        kick = (dist[A, C0] + dist[C1, B0] + dist[B1, D]
-                - dist[A, B0] - dist[B1, C0] - dist[C1, D])
-        for s in range(l1 + l2):
-            buf[s] = t[(p1 + 1 + s) % m]
-        w = 0
-        for s in range(l1, l1 + l2):
-            q = (p1 + 1 + w) % m
-            t[q] = buf[s]
-            pos[buf[s]] = q
-            w += 1
-        for s in range(l1):
-            q = (p1 + 1 + w) % m
-            t[q] = buf[s]
-            pos[buf[s]] = q
-            w += 1
-        for c in (A, B0, B1, C0, C1, D):
-            _push(queue, inq, state, c)
-        delta = kick + _local_search(dist, neigh, t, pos, queue, inq, state, eps)
+        walk = kicks[r, KICK_RANDOMS] < walk_share
+        i1, i2, i3 = kick_positions(t, pos, neigh, kicks[r], walk, seg_max)
+        if i1 < 0:
+            continue
+        a, b, c, d, e, f = swap_after_cuts(t, pos, buf, i1, i2, i3)
+        kick = (dist[a, d] + dist[e, b] + dist[c, f]
+                - dist[a, b] - dist[c, d] - dist[e, f])
+        for v in (a, b, c, d, e, f):
+            push(queue, inq, state, v)
+        delta = kick + local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth)
         if delta <= 0.0:
             cur_len += delta
             accepted += 1
@@ -286,6 +105,42 @@ def neighbour_lists(dist: NDArray[np.float64], k: int) -> NDArray[np.int64]:
     return np.ascontiguousarray(part[rows, order], dtype=np.int64)
 
 
+def _by_distance(dist: NDArray[np.float64], lists: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Each row of ``lists`` re-sorted nearest first (the moves stop scanning at the first
+    candidate too far to give a gain, which needs this order)."""
+    rows = np.arange(lists.shape[0])[:, None]
+    order = np.argsort(dist[rows, lists], axis=1, kind="stable")
+    return np.ascontiguousarray(lists[rows, order], dtype=np.int64)
+
+
+def candidate_lists(dist: NDArray[np.float64], start: int | None, k: int, kind: str,
+                    upper_bound: float) -> NDArray[np.int64]:
+    """Candidate lists for the work matrix (with the dummy node ``n`` when ``start`` is set).
+
+    ``kind`` is ``"alpha"`` (the ``k`` alpha-nearest, :mod:`~orderbench.solvers.tsp.lk_alpha`)
+    or ``"nearest"``; each list is sorted nearest first.  For an open path the lists are
+    computed on the n real nodes and the dummy is added in front of ``start``'s list (its
+    only useful edge costs 0), and the dummy's list is ``start`` and ``start``'s candidates.
+    """
+    n = dist.shape[0]
+    if kind == "alpha" and n >= 3:
+        base = _by_distance(dist, alpha_lists(dist, k + 1, upper_bound))
+    elif kind in ("alpha", "nearest"):
+        base = neighbour_lists(dist, k + 1)
+    else:
+        raise ValueError(f"candidates must be 'alpha' or 'nearest', got {kind!r}")
+    if start is None:
+        return np.ascontiguousarray(base[:, :k] if base.shape[1] > k else base)
+    width = base.shape[1]
+    out = np.empty((n + 1, width), dtype=np.int64)
+    out[:n] = base
+    out[start, 0] = n
+    out[start, 1:] = base[start, :width - 1]
+    out[n, 0] = start
+    out[n, 1:] = base[start, :width - 1]
+    return out
+
+
 class _TourState:
     """Arrays of one ILS run (tour, positions, the accepted copy and the work queue)."""
 
@@ -302,7 +157,7 @@ class _TourState:
 
     def queue_all(self) -> None:
         for c in self.t:
-            _push(self.queue, self.inq, self.state, c)
+            push(self.queue, self.inq, self.state, c)
 
 
 def iterated_local_search(
@@ -314,6 +169,9 @@ def iterated_local_search(
     max_kicks: int | None = None,
     neighbours: int = 10,
     initial: tuple[int, ...] | None = None,
+    max_depth: int = LK_MAX_DEPTH,
+    walk_share: float = WALK_SHARE,
+    candidates: str = "alpha",
 ) -> TspResult:
     """Shortest open path from ``start`` (closed tour for ``start=None``) by ILS.
 
@@ -333,6 +191,14 @@ def iterated_local_search(
         Length of the neighbour lists.
     initial : tuple of int, optional
         Starting order (a path from ``start`` or a tour); nearest neighbour otherwise.
+    max_depth : int
+        Longest Lin-Kernighan chain (1 gives 2-opt + Or-opt only).
+    candidates : str
+        ``"alpha"`` (alpha-nearness after a subgradient ascent, O(n^2) per step) or
+        ``"nearest"`` candidate lists of length ``neighbours``.
+    walk_share : float
+        Fraction of random-walk kicks (the others are segment kicks); see
+        :mod:`orderbench.solvers.tsp.lk_kicks`.
 
     Returns
     -------
@@ -359,12 +225,13 @@ def iterated_local_search(
     else:
         path = _nearest_neighbour(d, first)
         tour = path if start is None else path_to_tour(path, n)
-    neigh = neighbour_lists(work, neighbours)
+    ub = order_length(d, path if initial is None else init, start)
+    neigh = candidate_lists(d, start, neighbours, candidates, ub)
     st = _TourState(tour)
     cur = order_length(work, st.t, None)
     eps = 1e-12 * max(cur / m, 1e-300) + 4e-16 * float(work.max())
     st.queue_all()
-    cur += _local_search(work, neigh, st.t, st.pos, st.queue, st.inq, st.state, eps)
+    cur += local_search(work, neigh, st.t, st.pos, st.queue, st.inq, st.state, eps, max_depth)
     st.saved_t[:] = st.t
     st.saved_pos[:] = st.pos
     kicks_done = accepted = 0
@@ -374,10 +241,11 @@ def iterated_local_search(
         if now >= deadline:
             break
         size = chunk if max_kicks is None else min(chunk, max_kicks - kicks_done)
-        kicks = rng.random((size, 3))
+        kicks = rng.random((size, KICK_RANDOMS + 1))
         t0 = time.perf_counter()
         cur, acc = _ils_chunk(work, neigh, st.t, st.pos, st.saved_t, st.saved_pos, st.queue,
-                              st.inq, st.state, kicks, cur, eps, KICK_SEGMENT_MAX)
+                              st.inq, st.state, kicks, cur, eps, KICK_SEGMENT_MAX,
+                              max_depth, walk_share)
         elapsed = time.perf_counter() - t0
         kicks_done += size
         accepted += acc

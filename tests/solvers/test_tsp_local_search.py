@@ -39,9 +39,9 @@ def test_ils_improves_on_its_start_and_keeps_the_start_node():
 
 def test_ils_same_seed_same_result_and_seeds_matter():
     """With a kick budget the result depends on the seed only."""
-    d = euclidean(120, 9)
+    d = euclidean(400, 9)
     runs = [iterated_local_search(d, 0, time_limit_s=60, rng=np.random.default_rng(s),
-                                  max_kicks=300).order for s in (4, 4, 5)]
+                                  max_kicks=30).order for s in (4, 4, 5)]
     assert runs[0] == runs[1]
     assert runs[0] != runs[2]
 

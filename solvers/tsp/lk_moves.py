@@ -1,0 +1,251 @@
+"""Improving moves of the local search: Lin-Kernighan chains and Or-opt (numba).
+
+**Lin-Kernighan (LK) chains.**  A chain from a base node ``t1`` removes a tour edge
+``(t1, t2)`` and then repeats one step: add ``(t2, t3)`` for a candidate ``t3`` of ``t2``,
+remove the edge ``(t3, t4)`` whose removal leaves a Hamiltonian path, and close the tour
+with ``(t4, t1)``.  Each step is one 2-opt move on the array tour (reverse the path
+``t2 .. t4``), so after every step the array is a valid tour and its length is known:
+the original length minus the chain's *closing gain* ``G - d(t4, t1)``, where ``G`` sums
+removed minus added edges.  The next step starts from ``t2 := t4``.  This is the
+Johnson-McGeoch form of LK (standard flips only).  The search follows Lin and Kernighan's
+rules: the partial gain ``G - d(t2, t3)`` must stay positive, an added edge is never
+removed and a removed edge never added again, ``t3`` is taken from the neighbour lists in
+order of ``d(t3, t4) - d(t2, t3)``, the first :data:`LK_BREADTH` levels try several
+candidates (backtracking), deeper levels one, down to ``max_depth`` steps.  When a chain
+ends, the tour is rolled back to the prefix of the chain with the largest closing gain;
+the move is made if that gain is positive.  Depth 1 is exactly 2-opt, depth 2 the
+sequential 3-opt moves reachable by two flips, deeper chains the LK moves.
+
+**Or-opt.**  A segment of 1-3 nodes is moved between two other adjacent nodes, in either
+orientation ("or-3opt": a segment insertion, possibly reversed, is a pure 3-opt move that
+the flip-only chain misses), carried out as two or three 2-opt moves.
+
+References
+----------
+S. Lin and B. W. Kernighan, "An effective heuristic algorithm for the traveling-salesman
+problem", Operations Research 21, 1973.  D. S. Johnson and L. A. McGeoch, "The traveling
+salesman problem: a case study in local optimization", 1997.  K. Helsgaun, "An effective
+implementation of the Lin-Kernighan traveling salesman heuristic", EJOR 126, 2000.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from orderbench.solvers.tsp.lk_tour import move2, pop, pred, push, succ
+
+#: Candidates tried at the first levels of an LK chain (5 then 3, as in LKH's
+#: and Johnson-McGeoch's breadth schedules); deeper levels take the best one only.
+LK_BREADTH = (5, 3)
+#: Default longest LK chain (number of 2-opt steps).
+LK_MAX_DEPTH = 10
+
+
+@nb.njit(cache=True)
+def _is_edge_in(list_a, list_b, count, x, y):
+    for i in range(count):
+        if (list_a[i] == x and list_b[i] == y) or (list_a[i] == y and list_b[i] == x):
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _lk_candidates(dist, neigh, t, pos, t1, t2, gain, depth, t2s, t3s, t4s, eps, breadth,
+                   out_t3, out_t4, out_g):
+    """Up to ``breadth`` steps from ``t2``, best ``d(t3, t4) - d(t2, t3)`` first; the count."""
+    fwd = succ(t, pos, t1) == t2
+    count = 0
+    for k in range(neigh.shape[1]):
+        t3 = neigh[t2, k]
+        g1 = gain - dist[t2, t3]
+        if g1 <= eps:
+            break  # neighbour lists are sorted: no later t3 keeps the gain positive
+        t4 = pred(t, pos, t3) if fwd else succ(t, pos, t3)
+        if t3 == t1 or t4 == t2:
+            continue
+        # Added edges so far are (t2s[i], t3s[i]), removed ones (t3s[i], t4s[i]) (and
+        # (t1, t2s[0]), which t3 != t1 already excludes).
+        if _is_edge_in(t2s, t3s, depth, t3, t4):
+            continue
+        if _is_edge_in(t3s, t4s, depth, t2, t3):
+            continue
+        g = g1 + dist[t3, t4]
+        # Insertion into the short sorted list of the best candidates.
+        j = count if count < breadth else breadth
+        if j == breadth and g <= out_g[breadth - 1]:
+            continue
+        if j == breadth:
+            j = breadth - 1
+        while j > 0 and out_g[j - 1] < g:
+            out_t3[j] = out_t3[j - 1]
+            out_t4[j] = out_t4[j - 1]
+            out_g[j] = out_g[j - 1]
+            j -= 1
+        out_t3[j] = t3
+        out_t4[j] = t4
+        out_g[j] = g
+        if count < breadth:
+            count += 1
+    return count
+
+
+@nb.njit(cache=True)
+def lk_move(dist, neigh, t, pos, t1, eps, max_depth, touched):
+    """Make the best LK chain from base ``t1`` found (see the module docstring).
+
+    Returns the decrease of the tour length (0.0 when no improving chain exists, the tour
+    then unchanged) and the number of nodes written to ``touched`` (size >= 3 * max_depth + 1).
+    """
+    bmax = LK_BREADTH[0]
+    t2s = np.empty(max_depth + 1, dtype=np.int64)
+    t3s = np.empty(max_depth + 1, dtype=np.int64)
+    t4s = np.empty(max_depth + 1, dtype=np.int64)
+    gains = np.empty(max_depth + 1, dtype=np.float64)
+    closes = np.empty(max_depth + 1, dtype=np.float64)
+    cand_t3 = np.empty((max_depth + 1, bmax), dtype=np.int64)
+    cand_t4 = np.empty((max_depth + 1, bmax), dtype=np.int64)
+    cand_g = np.empty((max_depth + 1, bmax), dtype=np.float64)
+    ncand = np.zeros(max_depth + 1, dtype=np.int64)
+    nexti = np.zeros(max_depth + 1, dtype=np.int64)
+    for direction in range(2):
+        t2 = succ(t, pos, t1) if direction == 0 else pred(t, pos, t1)
+        t2s[0] = t2
+        gains[0] = dist[t1, t2]
+        breadth = LK_BREADTH[0]
+        ncand[0] = _lk_candidates(dist, neigh, t, pos, t1, t2, gains[0], 0, t2s, t3s, t4s,
+                                  eps, breadth, cand_t3[0], cand_t4[0], cand_g[0])
+        nexti[0] = 0
+        depth = 0
+        while depth >= 0:
+            if nexti[depth] >= ncand[depth]:
+                # Level exhausted: undo the step that led here and try the next sibling.
+                depth -= 1
+                if depth >= 0:
+                    move2(t, pos, t1, t4s[depth], t2s[depth], t3s[depth])
+                continue
+            c = nexti[depth]
+            nexti[depth] += 1
+            t2 = t2s[depth]
+            t3 = cand_t3[depth, c]
+            t4 = cand_t4[depth, c]
+            move2(t, pos, t1, t2, t4, t3)
+            t3s[depth] = t3
+            t4s[depth] = t4
+            gain = gains[depth] - dist[t2, t3] + dist[t3, t4]
+            closes[depth] = gain - dist[t4, t1]
+            leaf = depth + 1 >= max_depth
+            if not leaf:
+                nd = depth + 1
+                t2s[nd] = t4
+                gains[nd] = gain
+                breadth = LK_BREADTH[nd] if nd < len(LK_BREADTH) else 1
+                ncand[nd] = _lk_candidates(dist, neigh, t, pos, t1, t4, gain, nd, t2s, t3s,
+                                           t4s, eps, breadth, cand_t3[nd], cand_t4[nd],
+                                           cand_g[nd])
+                nexti[nd] = 0
+                if ncand[nd] > 0:
+                    depth = nd
+                    continue
+            # End of a chain: keep its best prefix if that improves the tour.
+            best = 0
+            for i in range(1, depth + 1):
+                if closes[i] > closes[best]:
+                    best = i
+            if closes[best] > eps:
+                for i in range(depth, best, -1):
+                    move2(t, pos, t1, t4s[i], t2s[i], t3s[i])
+                touched[0] = t1
+                w = 1
+                for i in range(best + 1):
+                    touched[w] = t2s[i]
+                    touched[w + 1] = t3s[i]
+                    touched[w + 2] = t4s[i]
+                    w += 3
+                return closes[best], w
+            move2(t, pos, t1, t4, t2, t3)
+    return 0.0, 0
+
+
+@nb.njit(cache=True)
+def or_move(dist, neigh, t, pos, a, eps, touched):
+    """Move a segment of 1-3 nodes at ``a`` (either orientation) to a better place.
+
+    Returns the decrease of the tour length (0.0 if none) and writes the six end nodes of
+    the changed edges to ``touched``.
+    """
+    m = t.shape[0]
+    for seglen in range(1, 4):
+        if m < seglen + 4:
+            break
+        for placement in range(2):
+            if placement == 1 and seglen == 1:
+                continue
+            s1 = a
+            if placement == 1:
+                for _ in range(seglen - 1):
+                    s1 = pred(t, pos, s1)
+            s2 = s1
+            for _ in range(seglen - 1):
+                s2 = succ(t, pos, s2)
+            p = pred(t, pos, s1)
+            nx = succ(t, pos, s2)
+            g_rem = dist[p, s1] + dist[s2, nx] - dist[p, nx]
+            if g_rem <= eps:
+                continue
+            base = pos[s1]
+            for end in range(2):
+                x = s1 if end == 0 else s2
+                for k in range(neigh.shape[1]):
+                    c = neigh[x, k]
+                    if dist[x, c] >= g_rem - eps:
+                        break
+                    if (pos[c] - base) % m < seglen:
+                        continue
+                    for side in range(2):
+                        if side == 0:
+                            u = c
+                            v = succ(t, pos, c)
+                        else:
+                            u = pred(t, pos, c)
+                            v = c
+                        if (pos[v] - base) % m < seglen or (pos[u] - base) % m < seglen:
+                            continue
+                        if v == p:
+                            continue
+                        fwd = dist[u, s1] + dist[s2, v]
+                        rev = dist[u, s2] + dist[s1, v]
+                        delta = min(fwd, rev) - dist[u, v] - g_rem
+                        if delta < -eps:
+                            move2(t, pos, p, s1, u, v)
+                            if u != nx:
+                                move2(t, pos, p, u, nx, s2)
+                            if fwd <= rev and seglen > 1:
+                                move2(t, pos, u, s2, s1, v)
+                            touched[0] = p
+                            touched[1] = nx
+                            touched[2] = s1
+                            touched[3] = s2
+                            touched[4] = u
+                            touched[5] = v
+                            return -delta
+    return 0.0
+
+
+@nb.njit(cache=True)
+def local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth):
+    """LK chains + Or-opt from the queued nodes until none improves; returns the change."""
+    total = 0.0
+    touched = np.empty(3 * max_depth + 7, dtype=np.int64)
+    while state[1] > 0:
+        a = pop(queue, inq, state)
+        gain, count = lk_move(dist, neigh, t, pos, a, eps, max_depth, touched)
+        if gain <= 0.0:
+            gain = or_move(dist, neigh, t, pos, a, eps, touched)
+            count = 6 if gain > 0.0 else 0
+        if gain > 0.0:
+            total -= gain
+            push(queue, inq, state, a)
+            for q in range(count):
+                push(queue, inq, state, touched[q])
+    return total
