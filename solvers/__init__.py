@@ -38,5 +38,6 @@ for _name, _target in (
     ("cheapest-insertion", "orderbench.solvers.no_propagation.greedy:CheapestInsertionSolver"),
     ("local-search", "orderbench.solvers.no_propagation.local_search:LocalSearchSolver"),
     ("held-karp", "orderbench.solvers.no_propagation.held_karp:HeldKarpSolver"),
+    ("lkh", "orderbench.solvers.no_propagation.lkh:LkhSolver"),
 ):
     _register(_name, _target)

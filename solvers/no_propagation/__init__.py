@@ -12,7 +12,8 @@ name                   algorithm                                      kind
 =====================  =============================================  =========
 ``milp``               LP cutting planes + reduced-cost fixing + MILP exact
 ``held-karp``          dynamic programming, n <= 16                   exact
-``local-search``       ILS: 2-opt + Or-opt, neighbour lists           heuristic
+``local-search``       ILS: LK chains + Or-opt, alpha candidates      heuristic
+``lkh``                LKH-3 through elkai (optional extra ``lkh``)   heuristic
 ``ortools``            OR-Tools routing, guided local search          heuristic
 ``greedy``             nearest neighbour from agent 0                 heuristic
 ``cheapest-insertion`` cheapest insertion from agent 0                heuristic
