@@ -1,4 +1,4 @@
-"""``local-search``: iterated 2-opt + Or-opt with neighbour lists (numba)."""
+"""``local-search``: chained Lin-Kernighan + Or-opt on alpha-nearness candidates (numba)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,11 @@ class LocalSearchSolver(TspCoreSolver):
     Parameters
     ----------
     neighbours : int
-        Length of the neighbour lists (default 10).
+        Length of the candidate lists (default 6 alpha-nearest).
+    max_depth : int
+        Longest Lin-Kernighan chain (default 10; 1 gives 2-opt + Or-opt).
+    candidates : str
+        ``"alpha"`` (default) or ``"nearest"``.
     max_kicks : int, optional
         Stop after this many kicks; with it the result depends only on the seed, not on
         the machine's speed (the time limit still applies).
@@ -26,16 +30,20 @@ class LocalSearchSolver(TspCoreSolver):
     name = "local-search"
     tags = SolverTags(problems=NO_PROPAGATION, exact=False, deterministic=False, anytime=True)
 
-    def __init__(self, neighbours: int = 10, max_kicks: int | None = None) -> None:
+    version = "2"
+
+    def __init__(self, neighbours: int = 6, max_kicks: int | None = None, max_depth: int = 10,
+                 candidates: str = "alpha") -> None:
         self.neighbours = neighbours
         self.max_kicks = max_kicks
+        self.max_depth = max_depth
+        self.candidates = candidates
 
     def solve_matrix(self, dist: NDArray[np.float64], start: int | None, *,
                      time_limit_s: float, seed: int) -> TspResult:
-        if self.neighbours < 1:
-            raise ValueError(f"neighbours must be >= 1, got {self.neighbours}")
         # Keep a little time for the caller's conversion and verification.
         budget = max(time_limit_s - min(0.02, 0.05 * time_limit_s), 1e-3)
         return iterated_local_search(dist, start, time_limit_s=budget,
                                      rng=rng_from_seed(seed), max_kicks=self.max_kicks,
-                                     neighbours=self.neighbours)
+                                     neighbours=self.neighbours, max_depth=self.max_depth,
+                                     candidates=self.candidates)

@@ -23,12 +23,17 @@ minimum spanning trees: part II", Mathematical Programming 1, 1971.
 
 from __future__ import annotations
 
+import math
+import time
+
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-#: Subgradient steps of the ascent (each O(n^2)).
+#: Subgradient steps of the ascent (each O(n^2): about 5 ms at n = 1000).
 ASCENT_STEPS = 60
+#: Steps between two looks at the clock.
+ASCENT_CHUNK = 10
 
 
 @nb.njit(cache=True)
@@ -83,37 +88,38 @@ def _one_tree(dist, pi, parent, order, degree):
 
 
 @nb.njit(cache=True)
-def _ascent(dist, upper_bound, steps):
-    """Node penalties ``pi`` from a subgradient ascent (Polyak steps, halving when stuck)."""
+def _ascent(dist, upper_bound, steps, pi, best_pi, state):
+    """``steps`` subgradient steps on ``pi`` (Polyak steps, halving when stuck).
+
+    ``state`` = [step factor, steps without improvement, best bound, done flag] carries
+    the ascent over calls; ``best_pi`` holds the penalties of the best bound so far.
+    """
     n = dist.shape[0]
-    pi = np.zeros(n)
-    best_pi = pi.copy()
     parent = np.empty(n, dtype=np.int64)
     order = np.empty(n - 1, dtype=np.int64)
     degree = np.empty(n, dtype=np.int64)
-    best_w = -np.inf
-    lam = 2.0
-    stall = 0
     for _ in range(steps):
+        if state[3] != 0.0:
+            break
         w = _one_tree(dist, pi, parent, order, degree)
-        if w > best_w + 1e-12 * abs(w):
-            best_w = w
+        if w > state[2] + 1e-12 * abs(w):
+            state[2] = w
             best_pi[:] = pi
-            stall = 0
+            state[1] = 0.0
         else:
-            stall += 1
-            if stall >= 5:
-                lam *= 0.5
-                stall = 0
+            state[1] += 1.0
+            if state[1] >= 5.0:
+                state[0] *= 0.5
+                state[1] = 0.0
         norm = 0.0
         for v in range(n):
             norm += (degree[v] - 2) ** 2
         if norm == 0:
-            break  # the 1-tree is a tour: an optimal one
-        step = lam * max(upper_bound - w, 1e-9 * abs(upper_bound)) / norm
+            state[3] = 1.0  # the 1-tree is a tour: an optimal one
+            break
+        step = state[0] * max(upper_bound - w, 1e-9 * abs(upper_bound)) / norm
         for v in range(n):
             pi[v] += step * (degree[v] - 2)
-    return best_pi
 
 
 @nb.njit(cache=True)
@@ -189,7 +195,7 @@ def _alpha_lists(dist, pi, k):
 
 
 def alpha_lists(dist: NDArray[np.float64], k: int, upper_bound: float,
-                steps: int = ASCENT_STEPS) -> NDArray[np.int64]:
+                steps: int = ASCENT_STEPS, time_limit_s: float = math.inf) -> NDArray[np.int64]:
     """The ``k`` alpha-nearest other nodes of every node, shape (n, k), best first.
 
     Parameters
@@ -202,9 +208,21 @@ def alpha_lists(dist: NDArray[np.float64], k: int, upper_bound: float,
         Length of some tour, for the ascent's step sizes.
     steps : int
         Subgradient steps (0: alpha on the plain costs).
+    time_limit_s : float
+        The ascent stops after the chunk of steps that reaches this wall-clock time (so
+        a short solve is not spent on candidates); without it the result depends only
+        on the arguments.
     """
+    deadline = time.perf_counter() + time_limit_s
     d = np.ascontiguousarray(dist, dtype=np.float64)
     n = d.shape[0]
     k = max(1, min(k, n - 1))
-    pi = _ascent(d, float(upper_bound), steps) if steps > 0 else np.zeros(n)
-    return _alpha_lists(d, pi, k)
+    pi = np.zeros(n)
+    best_pi = np.zeros(n)
+    state = np.array([2.0, 0.0, -np.inf, 0.0])
+    done = 0
+    while done < steps and state[3] == 0.0 and time.perf_counter() < deadline:
+        chunk = min(ASCENT_CHUNK, steps - done)
+        _ascent(d, float(upper_bound), chunk, pi, best_pi, state)
+        done += chunk
+    return _alpha_lists(d, best_pi, k)

@@ -1,31 +1,44 @@
-"""Iterated local search: 2-opt and Or-opt with neighbour lists and don't-look bits.
+"""Iterated local search: chained Lin-Kernighan + Or-opt on alpha-nearness candidates.
 
-The tour is an array with a position index (``tour[pos[c]] == c``).  A 2-opt move reverses
-the shorter of the two paths it may reverse; an Or-opt move (a segment of 1-3 nodes moved
-elsewhere, possibly reversed) is carried out as two or three 2-opt moves.  Moves are only
-searched between a node and its ``neighbours`` nearest nodes, and nodes whose surroundings
-did not change are skipped ("don't-look bits", a FIFO queue of active nodes).  The outer
-loop is an iterated local search: a segment-local double-bridge kick (swap two adjacent
-short segments), local search from the kicked nodes, and acceptance unless the tour got
-longer.  Open paths run on the dummy-node matrix of :mod:`orderbench.solvers.tsp.tours`.
+The tour is an array with a position index (:mod:`~orderbench.solvers.tsp.lk_tour`).
+The local search (:mod:`~orderbench.solvers.tsp.lk_moves`) takes active nodes from a
+queue (don't-look bits) and tries, from each, a Lin-Kernighan chain of 2-opt flips
+(breadth 5 and 3 at the first two levels, depth :data:`~orderbench.solvers.tsp.lk_moves.LK_MAX_DEPTH`;
+depth 1 is 2-opt, depth 2 the sequential 3-opt moves) and then an Or-opt move (a
+segment of 1-3 nodes reinserted in either orientation).  Moves look only at each node's
+candidate list: its ``neighbours`` alpha-nearest nodes (Helsgaun's measure, after a
+Held-Karp subgradient ascent, :mod:`~orderbench.solvers.tsp.lk_alpha`) or its nearest ones.
+The outer loop is an iterated local search (chained LK): a double-bridge segment-swap
+kick (:mod:`~orderbench.solvers.tsp.lk_kicks`), local search from the kicked nodes, and
+acceptance unless the tour got longer.  Open paths run on the dummy-node matrix of
+:mod:`orderbench.solvers.tsp.tours`.
 
-Why numba: the inner loops are branchy scalar code (neighbour scans, early exits, array
-reversals) that numpy cannot vectorise.  Measured on 1000 uniform points (open path, shared
-2-core machine): the compiled kernels do about 96,000 kicks per second, the same code
-interpreted (``NUMBA_DISABLE_JIT=1``) about 800, 120 times fewer.  The kernels are
-compiled with ``cache=True`` and warmed up when this module is imported (about 5 s the
-first time on a machine, 0.8 s from the on-disk cache), so compilation happens before any
-solver's clock starts.
+Measured on TSPLIB rat783 / pr1002 (closed tours, a shared 2-core machine at load 5-7,
+so every run got well under a core): with 10 s, 0.0-0.07 % / 0.29-0.55 % above the
+optimum, where 2-opt + Or-opt ended 0.13 % / 0.29 % above on a quieter machine.  The
+random-walk kick (near in space instead of in the tour) ended 0.7-0.85 % above on pr1002
+with 2 s where segment kicks ended 0.5-0.58 %, so it is off by default
+(``walk_share``).
+
+Why numba: the inner loops are branchy scalar code (candidate scans, early exits, array
+reversals) that numpy cannot vectorise.  The kernels are compiled with ``cache=True`` and
+warmed up when this module is imported (several seconds the first time on a machine,
+about a second from the on-disk cache), so compilation happens before any solver's
+clock starts.
 
 References
 ----------
-O. Martin, S. W. Otto, E. W. Felten, "Large-step Markov chains for the traveling salesman
-problem", Complex Systems 5, 1991.  D. S. Johnson and L. A. McGeoch, "The traveling
-salesman problem: a case study in local optimization", 1997 (neighbour lists, don't-look bits).
+S. Lin and B. W. Kernighan, "An effective heuristic algorithm for the traveling-salesman
+problem", Operations Research 21, 1973.  O. Martin, S. W. Otto, E. W. Felten, "Large-step
+Markov chains for the traveling salesman problem", Complex Systems 5, 1991.  D. S. Johnson
+and L. A. McGeoch, "The traveling salesman problem: a case study in local optimization",
+1997.  K. Helsgaun, "An effective implementation of the Lin-Kernighan traveling salesman
+heuristic", EJOR 126, 2000.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numba as nb
@@ -54,8 +67,10 @@ from orderbench.solvers.tsp.tours import (
 SMALL_N = 8
 #: Longest segment a double-bridge kick moves.
 KICK_SEGMENT_MAX = 50
+#: Most of the time limit the alpha ascent may take.
+ASCENT_SHARE = 0.1
 #: Default fraction of random-walk kicks.
-WALK_SHARE = 1.0
+WALK_SHARE = 0.0
 
 @nb.njit(cache=True)
 def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks,
@@ -114,17 +129,19 @@ def _by_distance(dist: NDArray[np.float64], lists: NDArray[np.int64]) -> NDArray
 
 
 def candidate_lists(dist: NDArray[np.float64], start: int | None, k: int, kind: str,
-                    upper_bound: float) -> NDArray[np.int64]:
+                    upper_bound: float, time_limit_s: float = math.inf) -> NDArray[np.int64]:
     """Candidate lists for the work matrix (with the dummy node ``n`` when ``start`` is set).
 
     ``kind`` is ``"alpha"`` (the ``k`` alpha-nearest, :mod:`~orderbench.solvers.tsp.lk_alpha`)
     or ``"nearest"``; each list is sorted nearest first.  For an open path the lists are
     computed on the n real nodes and the dummy is added in front of ``start``'s list (its
     only useful edge costs 0), and the dummy's list is ``start`` and ``start``'s candidates.
+    ``time_limit_s`` caps the alpha ascent (see :func:`~orderbench.solvers.tsp.lk_alpha.alpha_lists`).
     """
     n = dist.shape[0]
     if kind == "alpha" and n >= 3:
-        base = _by_distance(dist, alpha_lists(dist, k + 1, upper_bound))
+        base = _by_distance(dist, alpha_lists(dist, k + 1, upper_bound,
+                                              time_limit_s=time_limit_s))
     elif kind in ("alpha", "nearest"):
         base = neighbour_lists(dist, k + 1)
     else:
@@ -167,7 +184,7 @@ def iterated_local_search(
     time_limit_s: float,
     rng: np.random.Generator,
     max_kicks: int | None = None,
-    neighbours: int = 10,
+    neighbours: int = 6,
     initial: tuple[int, ...] | None = None,
     max_depth: int = LK_MAX_DEPTH,
     walk_share: float = WALK_SHARE,
@@ -186,9 +203,11 @@ def iterated_local_search(
     rng : numpy.random.Generator
         Source of the kicks.
     max_kicks : int, optional
-        Stop after this many kicks (makes the result independent of machine speed).
+        Stop after this many kicks: the result then depends on the seed only, as long as
+        the time limit is not reached (nor the alpha ascent's cap of
+        :data:`ASCENT_SHARE` of it).
     neighbours : int
-        Length of the neighbour lists.
+        Length of the candidate lists.
     initial : tuple of int, optional
         Starting order (a path from ``start`` or a tour); nearest neighbour otherwise.
     max_depth : int
@@ -206,6 +225,14 @@ def iterated_local_search(
         Never proven optimal (except for n < :data:`SMALL_N`, solved by Held-Karp).
     """
     deadline = time.perf_counter() + time_limit_s
+    if max_depth < 1:
+        raise ValueError(f"max_depth must be >= 1, got {max_depth}")
+    if not 0.0 <= walk_share <= 1.0:
+        raise ValueError(f"walk_share must be in [0, 1], got {walk_share}")
+    if neighbours < 1:
+        raise ValueError(f"neighbours must be >= 1, got {neighbours}")
+    if candidates not in ("alpha", "nearest"):
+        raise ValueError(f"candidates must be 'alpha' or 'nearest', got {candidates!r}")
     d = check_distance_matrix(dist)
     n = d.shape[0]
     check_start(n, start)
@@ -226,7 +253,8 @@ def iterated_local_search(
         path = _nearest_neighbour(d, first)
         tour = path if start is None else path_to_tour(path, n)
     ub = order_length(d, path if initial is None else init, start)
-    neigh = candidate_lists(d, start, neighbours, candidates, ub)
+    neigh = candidate_lists(d, start, neighbours, candidates, ub,
+                            time_limit_s=ASCENT_SHARE * time_limit_s)
     st = _TourState(tour)
     cur = order_length(work, st.t, None)
     eps = 1e-12 * max(cur / m, 1e-300) + 4e-16 * float(work.max())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import time
 
 import numpy as np
@@ -16,10 +17,15 @@ from tests.conftest import FAMILY_NAMES, small_instance
 
 KIND = "no-propagation"
 EXACT = ["milp", "held-karp"]
-HEURISTIC = ["local-search", "ortools", "greedy", "cheapest-insertion"]
+#: ``lkh`` is an optional extra (elkai); its own tests say when it is skipped.
+HAS_LKH = importlib.util.find_spec("elkai") is not None
+HEURISTIC = ["local-search", "ortools", "greedy", "cheapest-insertion"] + (["lkh"] if HAS_LKH
+                                                                         else [])
 ALL = EXACT + HEURISTIC
-#: Fast settings for unit tests (the kick budget makes local search independent of speed).
-FAST = {"local-search": ({"max_kicks": 200}, 5.0), "ortools": ({}, 0.2)}
+#: Fast settings for unit tests (the kick budget makes local search independent of speed;
+#: the trial budget does the same for LKH).
+FAST = {"local-search": ({"max_kicks": 200}, 5.0), "ortools": ({}, 0.2),
+        "lkh": ({"max_trials": 50}, 10.0)}
 
 
 def run(inst, name, seed=0, time_limit_s=None, **options):
@@ -48,6 +54,19 @@ def test_exact_solvers_agree_with_held_karp(family):
             assert got.cost == pytest.approx(ref.cost, rel=1e-7)
             assert got.bound <= got.cost * (1 + 1e-9)
             assert got.bound >= ref.cost * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_local_search_agrees_with_held_karp_on_small_instances(family):
+    """local-search (and lkh when installed) reach Held-Karp's optimum at n = 8..10."""
+    for n in (8, 9, 10):
+        for seed in range(2):
+            inst = small_instance(family, n, seed)
+            ref = run(inst, "held-karp")
+            for name in ["local-search"] + (["lkh"] if HAS_LKH else []):
+                got = run(inst, name, seed=seed)
+                assert got.status in ("optimal", "feasible"), got.message
+                assert got.cost == pytest.approx(ref.cost, rel=1e-9), (name, n, seed)
 
 
 @pytest.mark.parametrize("family", FAMILY_NAMES)
@@ -101,7 +120,7 @@ def test_agent_with_agent_0s_orientation_is_infeasible(name):
 
 
 @pytest.mark.parametrize("name", ["milp", "held-karp", "greedy", "cheapest-insertion",
-                                  "local-search"])
+                                  "local-search"] + (["lkh"] if HAS_LKH else []))
 def test_same_seed_same_result(name):
     """Two runs with one seed give the same meetings (local search with a kick budget)."""
     inst = generate("clustered", 40 if name != "held-karp" else 12, 3)

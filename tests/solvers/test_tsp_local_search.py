@@ -68,3 +68,147 @@ def test_ils_open_path_never_separates_the_dummy_on_huge_coordinates():
         for j in range(i + 1, 59):
             delta = d[o[i - 1], o[j]] + d[o[i], o[j + 1]] - d[o[i - 1], o[i]] - d[o[j], o[j + 1]]
             assert delta > -1e-9 * res.length
+
+
+def _random_tour_state(n, seed):
+    from orderbench.solvers.tsp.local_search import _TourState
+
+    rng = np.random.default_rng(seed)
+    return _TourState(rng.permutation(n).astype(np.int64))
+
+
+@pytest.mark.parametrize("max_depth", [1, 3, 10])
+def test_local_search_reports_the_true_change_and_leaves_no_2opt_move(max_depth):
+    """From a random tour, the returned change equals the recomputed one; 2-opt stable."""
+    from orderbench.solvers.tsp.lk_moves import local_search
+    from orderbench.solvers.tsp.local_search import neighbour_lists
+    from orderbench.solvers.tsp.tours import tour_length
+
+    n = 80
+    d = euclidean(n, 31)
+    st = _random_tour_state(n, 2)
+    before = tour_length(d, st.t)
+    st.queue_all()
+    change = local_search(d, neighbour_lists(d, n - 1), st.t, st.pos, st.queue, st.inq,
+                          st.state, 1e-12, max_depth)
+    assert is_permutation(st.t, n) and np.array_equal(st.t[st.pos], np.arange(n))
+    assert before + change == pytest.approx(tour_length(d, st.t), rel=1e-9)
+    t = st.t
+    for i in range(n):  # full neighbour lists: no improving 2-opt move is left anywhere
+        for j in range(i + 2, n if i > 0 else n - 1):
+            a, b, c, e = t[i], t[i + 1], t[j], t[(j + 1) % n]
+            assert d[a, c] + d[b, e] - d[a, b] - d[c, e] > -1e-9
+
+
+def test_lk_chains_beat_plain_2opt_with_or_opt():
+    """Depth-10 LK chains end shorter than depth 1 (2-opt + Or-opt) from the same tours."""
+    from orderbench.solvers.tsp.lk_moves import local_search
+    from orderbench.solvers.tsp.local_search import neighbour_lists
+    from orderbench.solvers.tsp.tours import tour_length
+
+    d = euclidean(300, 4)
+    neigh = neighbour_lists(d, 8)
+    totals = {}
+    for depth in (1, 10):
+        lengths = []
+        for seed in range(3):
+            st = _random_tour_state(300, seed)
+            st.queue_all()
+            local_search(d, neigh, st.t, st.pos, st.queue, st.inq, st.state, 1e-12, depth)
+            lengths.append(tour_length(d, st.t))
+        totals[depth] = sum(lengths)
+    assert totals[10] < totals[1]
+
+
+def test_segment_swap_replaces_exactly_three_edges():
+    """swap_after_cuts turns a|b..c|d..e|f into a|d..e|b..c|f and keeps pos consistent."""
+    from orderbench.solvers.tsp.lk_kicks import swap_after_cuts
+
+    for cuts in [(2, 5, 9), (0, 1, 2), (3, 10, 11), (1, 7, 11)]:
+        t = np.arange(12, dtype=np.int64)
+        pos = np.arange(12, dtype=np.int64)
+        a, b, c, d, e, f = swap_after_cuts(t, pos, np.empty(12, dtype=np.int64), *cuts)
+        assert np.array_equal(t[pos], np.arange(12)) and is_permutation(t, 12)
+        edges = {frozenset((int(t[k]), int(t[(k + 1) % 12]))) for k in range(12)}
+        old = {frozenset((k, (k + 1) % 12)) for k in range(12)}
+        removed = {frozenset((a, b)), frozenset((c, d)), frozenset((e, f))}
+        added = {frozenset((a, d)), frozenset((e, b)), frozenset((c, f))}
+        assert len(removed) == 3 and edges == (old - removed) | added
+
+
+def _kruskal_cost(d, nodes, forced=None):
+    """Minimum spanning tree cost on ``nodes`` containing edge ``forced`` (Kruskal)."""
+    parent = {v: v for v in nodes}
+
+    def root(v):
+        while parent[v] != v:
+            v = parent[v]
+        return v
+
+    total = 0.0
+    edges = sorted((d[i, j], i, j) for i in nodes for j in nodes if i < j)
+    if forced is not None:
+        edges.insert(0, (d[forced], *forced))
+    for w, i, j in edges:
+        ri, rj = root(i), root(j)
+        if ri != rj:
+            parent[ri] = rj
+            total += w
+    return total
+
+
+def test_alpha_lists_match_the_definition_on_a_small_matrix():
+    """Without ascent, alpha(i, j) = (shortest 1-tree with edge ij) - (shortest 1-tree)."""
+    from orderbench.solvers.tsp.lk_alpha import alpha_lists
+
+    n = 8
+    d = euclidean(n, 12)
+    rest = list(range(1, n))
+    tree = _kruskal_cost(d, rest)
+    c0 = sorted(d[0, 1:])
+    best = tree + c0[0] + c0[1]
+    alpha = np.full((n, n), np.inf)
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            if 0 in (i, j):
+                other = i + j
+                second = [w for w in sorted(d[0, 1:]) if w != d[0, other]][0]
+                alpha[i, j] = tree + d[0, other] + second - best
+            else:
+                alpha[i, j] = (_kruskal_cost(d, rest, (min(i, j), max(i, j)))
+                               + c0[0] + c0[1] - best)
+    lists = alpha_lists(d, n - 1, upper_bound=10.0, steps=0)
+    for i in range(n):
+        expected = sorted((j for j in range(n) if j != i), key=lambda j: (round(alpha[i, j], 12),
+                                                                          d[i, j]))
+        assert list(lists[i]) == expected, i
+
+
+def test_alpha_candidates_hold_most_optimal_edges_of_pcb442_with_six_per_node():
+    """The default 6 alpha-nearest candidates contain >= 99 % of an optimal tour's edges."""
+    from pathlib import Path
+
+    from orderbench.solvers.tsp.construct import nearest_neighbour
+    from orderbench.solvers.tsp.lk_alpha import alpha_lists
+    from orderbench.solvers.tsp.tsplib import read_tsplib
+
+    folder = Path(__file__).resolve().parents[2] / "instances" / "tsplib"
+    d = read_tsplib(folder / "pcb442.tsp").distance_matrix()
+    text = (folder / "pcb442.opt.tour").read_text().split("TOUR_SECTION")[1].split()
+    tour = [int(x) - 1 for x in text if x.isdigit()]
+    lists = [set(row) for row in alpha_lists(d, 6, nearest_neighbour(d, None).length).tolist()]
+    covered = sum(b in lists[a] or a in lists[b]
+                  for a, b in zip(tour, tour[1:] + tour[:1], strict=True))
+    assert covered >= 0.99 * len(tour)
+
+
+def test_bad_options_are_refused_with_their_name():
+    """max_depth, walk_share and candidates are checked with a message naming them."""
+    d = euclidean(20, 1)
+    rng = np.random.default_rng(0)
+    for kwargs, word in [({"max_depth": 0}, "max_depth"), ({"walk_share": 2.0}, "walk_share"),
+                         ({"candidates": "quadrant"}, "candidates")]:
+        with pytest.raises(ValueError, match=word):
+            iterated_local_search(d, 0, time_limit_s=1, rng=rng, max_kicks=1, **kwargs)

@@ -1,0 +1,141 @@
+"""LKH-3 through elkai: the symmetric dummy matrix, the integer scaling bound, solutions."""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.lkh import (
+    COST_UNITS,
+    _open_path,
+    integer_costs,
+    lkh_matrix,
+    lkh_parameters,
+    solve_tsp_lkh,
+)
+from orderbench.solvers.tsp.tours import is_permutation, order_length
+from tests.solvers._tsp_helpers import euclidean
+
+needs_elkai = pytest.mark.skipif(importlib.util.find_spec("elkai") is None,
+                                 reason="elkai (extra 'lkh') is not installed")
+
+
+def _adversarial(n: int, seed: int) -> np.ndarray:
+    """Points whose distances span about nine orders of magnitude (1e-9 .. 1)."""
+    rng = np.random.default_rng(seed)
+    x = np.concatenate([10.0 ** -rng.uniform(0, 9, n // 2), rng.random(n - n // 2)])
+    p = np.column_stack([x, rng.random(n) * 1e-12])
+    return np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+
+
+def test_integer_scaling_bounds_the_error_of_every_path():
+    """|length - scaled length / scale| <= (n - 1) * 0.5 / scale on an adversarial matrix."""
+    d = _adversarial(60, 1)
+    assert d[d > 0].min() < 1e-7 * d.max()  # seven orders of magnitude or more
+    costs, scale = integer_costs(d)
+    assert costs.max() == COST_UNITS
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        order = rng.permutation(60)
+        exact = order_length(d, order, 0)
+        scaled = int(costs[order[:-1], order[1:]].sum()) / scale
+        assert abs(exact - scaled) <= 59 * 0.5 / scale
+        assert abs(exact - scaled) <= 5e-9 * 60 * d.max()
+
+
+def test_the_dummy_matrix_is_symmetric_with_one_free_edge_to_start():
+    """Dummy row: 0 to start, max + 1 to every other node; costs unchanged elsewhere."""
+    costs, _ = integer_costs(euclidean(7, 3))
+    m = lkh_matrix(costs, 2)
+    assert m.shape == (8, 8) and np.array_equal(m, m.T)
+    assert m[7, 2] == 0 and m[7, 7] == 0
+    assert set(m[7, [0, 1, 3, 4, 5, 6]].tolist()) == {int(costs.max()) + 1}
+    assert np.array_equal(m[:7, :7], costs)
+    assert lkh_matrix(costs, None) is costs
+
+
+def test_open_path_is_read_off_either_orientation_and_a_misplaced_dummy():
+    """The path starts at start whichever way round; a dummy off start is cut at start."""
+    assert _open_path([3, 0, 1, 2], 0, 3) == (0, 1, 2)
+    assert _open_path([1, 0, 3, 2], 0, 3) == (0, 1, 2)
+    assert _open_path([1, 2, 3, 0], 2, 3) == (2, 1, 0)
+    assert _open_path([0, 1, 4, 2, 3], 0, 4) == (0, 1, 2, 3)  # dummy between 1 and 2
+
+
+def test_parameters_never_seed_from_the_clock_and_keep_a_search_time():
+    """SEED is never 0 (LKH's clock seed); TIME_LIMIT is at least the minimum search."""
+    text = lkh_parameters(seed=2_147_483_646, runs=1, max_trials=None, time_limit_s=-5)
+    assert "SEED = 2147483647" in text and "TIME_LIMIT = 0.050" in text
+    assert "PRECISION = 1" in text and "MAX_TRIALS" not in text
+    assert "SEED = 1\n" in lkh_parameters(seed=0, runs=1, max_trials=3, time_limit_s=1)
+
+
+@needs_elkai
+@pytest.mark.parametrize("start", [0, 4, None])
+def test_lkh_finds_held_karp_optimum(start):
+    """Open paths from any start and closed tours at n = 9..12 are optimal."""
+    for n in (9, 12):
+        d = euclidean(n, 40 + n)
+        res = solve_tsp_lkh(d, start, time_limit_s=10, seed=1, max_trials=50)
+        assert is_permutation(res.order, n) and not res.optimal
+        assert start is None or res.order[0] == start
+        assert res.length == pytest.approx(held_karp(d, start).length, rel=1e-9)
+
+
+@needs_elkai
+def test_lkh_scaled_length_matches_on_an_adversarial_matrix():
+    """LKH's integer length / scale is within the stated bound of the float64 length."""
+    d = _adversarial(40, 5)
+    res = solve_tsp_lkh(d, 0, time_limit_s=10, seed=3, max_trials=40)
+    assert res.order[0] == 0 and is_permutation(res.order, 40)
+    bound = 39 * 0.5 / res.stats["scale"]
+    assert abs(res.length - res.stats["length_scaled"] / res.stats["scale"]) <= bound
+
+
+@needs_elkai
+def test_lkh_reaches_the_tsplib_optimum_of_eil51_and_returns_near_its_limit():
+    """A closed tour of eil51 of length 426 (the published optimum) well within 2 s + slack."""
+    from orderbench.solvers.tsp.tsplib import read_tsplib
+
+    path = Path(__file__).resolve().parents[2] / "instances" / "tsplib" / "eil51.tsp"
+    d = read_tsplib(path).distance_matrix()
+    t0 = time.perf_counter()
+    res = solve_tsp_lkh(d, None, time_limit_s=2.0, seed=0)
+    assert time.perf_counter() - t0 <= 2.0 * 3 + 5  # loose: LKH's clock is CPU time
+    assert res.order[0] == 0 and res.length == 426
+
+
+@needs_elkai
+def test_same_seed_and_trial_budget_same_tour():
+    """With max_trials (and a limit not reached) the tour depends on the seed only."""
+    d = euclidean(150, 8)
+    a, b = (solve_tsp_lkh(d, 0, time_limit_s=30, seed=7, max_trials=5).order for _ in range(2))
+    assert a == b
+
+
+def test_lkh_is_left_out_with_the_reason_when_elkai_is_missing(monkeypatch):
+    """Without elkai the harness leaves lkh out naming elkai, and refuses it by name."""
+    from orderbench.harness.jobs import HarnessError, resolve_solvers
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "elkai" else real(name, *a))
+    choices, notes = resolve_solvers(None, ["no-propagation"])
+    assert "lkh" not in {c.name for c in choices}
+    assert any(note.startswith("lkh (no-propagation) left out: missing elkai") for note in notes)
+    with pytest.raises(HarnessError, match="elkai"):
+        resolve_solvers(["lkh"], ["no-propagation"])
+
+
+def test_bad_options_are_refused_with_their_name():
+    """runs and max_trials below 1 raise ValueError naming the option."""
+    d = euclidean(10, 0)
+    with pytest.raises(ValueError, match="runs"):
+        solve_tsp_lkh(d, 0, time_limit_s=1, seed=0, runs=0)
+    with pytest.raises(ValueError, match="max_trials"):
+        solve_tsp_lkh(d, 0, time_limit_s=1, seed=0, max_trials=0)
