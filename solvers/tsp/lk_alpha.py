@@ -187,10 +187,25 @@ def _alpha_lists(dist, pi, k):
             for j in range(1, n):
                 alpha[j] = max(cost[j] - beta[j], 0.0)
         alpha[i] = np.inf
-        # Sort by alpha, then by cost, with one lexicographic argsort on a combined key.
-        idx = np.argsort(cost, kind="mergesort")
-        idx = idx[np.argsort(alpha[idx], kind="mergesort")]
-        out[i, :] = idx[:k]
+        # The k best by (alpha, cost), kept sorted by insertion: O(n k), not a full sort.
+        best_a = np.full(k, np.inf)
+        best_c = np.full(k, np.inf)
+        for j in range(n):
+            if j == i:
+                continue
+            a = alpha[j]
+            c = cost[j]
+            if a > best_a[k - 1] or (a == best_a[k - 1] and c >= best_c[k - 1]):
+                continue
+            q = k - 1
+            while q > 0 and (best_a[q - 1] > a or (best_a[q - 1] == a and best_c[q - 1] > c)):
+                best_a[q] = best_a[q - 1]
+                best_c[q] = best_c[q - 1]
+                out[i, q] = out[i, q - 1]
+                q -= 1
+            best_a[q] = a
+            best_c[q] = c
+            out[i, q] = j
     return out
 
 

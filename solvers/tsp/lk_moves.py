@@ -11,7 +11,7 @@ Johnson-McGeoch form of LK (standard flips only).  The search follows Lin and Ke
 rules: the partial gain ``G - d(t2, t3)`` must stay positive, an added edge is never
 removed and a removed edge never added again, ``t3`` is taken from the neighbour lists in
 order of ``d(t3, t4) - d(t2, t3)``, the first :data:`LK_BREADTH` levels try several
-candidates (backtracking), deeper levels one, down to ``max_depth`` steps.  When a chain
+candidates (backtracking; configurable), deeper levels one, down to ``max_depth`` steps.  When a chain
 ends, the tour is rolled back to the prefix of the chain with the largest closing gain;
 the move is made if that gain is positive.  Depth 1 is exactly 2-opt, depth 2 the
 sequential 3-opt moves reachable by two flips, deeper chains the LK moves.
@@ -35,7 +35,7 @@ import numpy as np
 
 from orderbench.solvers.tsp.lk_tour import move2, pop, pred, push, succ
 
-#: Candidates tried at the first levels of an LK chain (5 then 3, as in LKH's
+#: Default candidates tried at the first levels of an LK chain (5 then 3, as in LKH's
 #: and Johnson-McGeoch's breadth schedules); deeper levels take the best one only.
 LK_BREADTH = (5, 3)
 #: Default longest LK chain (number of 2-opt steps).
@@ -91,13 +91,16 @@ def _lk_candidates(dist, neigh, t, pos, t1, t2, gain, depth, t2s, t3s, t4s, eps,
 
 
 @nb.njit(cache=True)
-def lk_move(dist, neigh, t, pos, t1, eps, max_depth, touched):
+def lk_move(dist, neigh, t, pos, t1, eps, max_depth, breadths, touched):
     """Make the best LK chain from base ``t1`` found (see the module docstring).
 
     Returns the decrease of the tour length (0.0 when no improving chain exists, the tour
     then unchanged) and the number of nodes written to ``touched`` (size >= 3 * max_depth + 1).
+    ``breadths[i]`` candidates are tried at level i (1 beyond the array).
     """
-    bmax = LK_BREADTH[0]
+    bmax = 1
+    for b in breadths:
+        bmax = max(bmax, b)
     t2s = np.empty(max_depth + 1, dtype=np.int64)
     t3s = np.empty(max_depth + 1, dtype=np.int64)
     t4s = np.empty(max_depth + 1, dtype=np.int64)
@@ -112,7 +115,7 @@ def lk_move(dist, neigh, t, pos, t1, eps, max_depth, touched):
         t2 = succ(t, pos, t1) if direction == 0 else pred(t, pos, t1)
         t2s[0] = t2
         gains[0] = dist[t1, t2]
-        breadth = LK_BREADTH[0]
+        breadth = breadths[0] if breadths.shape[0] > 0 else 1
         ncand[0] = _lk_candidates(dist, neigh, t, pos, t1, t2, gains[0], 0, t2s, t3s, t4s,
                                   eps, breadth, cand_t3[0], cand_t4[0], cand_g[0])
         nexti[0] = 0
@@ -139,7 +142,7 @@ def lk_move(dist, neigh, t, pos, t1, eps, max_depth, touched):
                 nd = depth + 1
                 t2s[nd] = t4
                 gains[nd] = gain
-                breadth = LK_BREADTH[nd] if nd < len(LK_BREADTH) else 1
+                breadth = breadths[nd] if nd < breadths.shape[0] else 1
                 ncand[nd] = _lk_candidates(dist, neigh, t, pos, t1, t4, gain, nd, t2s, t3s,
                                            t4s, eps, breadth, cand_t3[nd], cand_t4[nd],
                                            cand_g[nd])
@@ -233,13 +236,20 @@ def or_move(dist, neigh, t, pos, a, eps, touched):
 
 
 @nb.njit(cache=True)
-def local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth):
-    """LK chains + Or-opt from the queued nodes until none improves; returns the change."""
+def local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth, breadths,
+                 max_pops=-1):
+    """LK chains + Or-opt from the queued nodes until none improves; returns the change.
+
+    With ``max_pops >= 0`` it returns after searching that many nodes, the queue kept, so
+    a caller can look at the clock between calls.
+    """
     total = 0.0
     touched = np.empty(3 * max_depth + 7, dtype=np.int64)
-    while state[1] > 0:
+    pops = 0
+    while state[1] > 0 and pops != max_pops:
+        pops += 1
         a = pop(queue, inq, state)
-        gain, count = lk_move(dist, neigh, t, pos, a, eps, max_depth, touched)
+        gain, count = lk_move(dist, neigh, t, pos, a, eps, max_depth, breadths, touched)
         if gain <= 0.0:
             gain = or_move(dist, neigh, t, pos, a, eps, touched)
             count = 6 if gain > 0.0 else 0

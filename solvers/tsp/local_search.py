@@ -49,7 +49,7 @@ from orderbench.solvers.tsp.construct import _nearest_neighbour
 from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.tsp.lk_alpha import alpha_lists
 from orderbench.solvers.tsp.lk_kicks import KICK_RANDOMS, kick_positions, swap_after_cuts
-from orderbench.solvers.tsp.lk_moves import LK_MAX_DEPTH, local_search
+from orderbench.solvers.tsp.lk_moves import LK_BREADTH, LK_MAX_DEPTH, local_search
 from orderbench.solvers.tsp.lk_tour import push
 from orderbench.solvers.tsp.tours import (
     TspResult,
@@ -67,6 +67,8 @@ from orderbench.solvers.tsp.tours import (
 SMALL_N = 8
 #: Longest segment a double-bridge kick moves.
 KICK_SEGMENT_MAX = 50
+#: Nodes searched between two looks at the clock during the first descent.
+DESCENT_SLICE = 200
 #: Most of the time limit the alpha ascent may take.
 ASCENT_SHARE = 0.1
 #: Default fraction of random-walk kicks.
@@ -74,7 +76,7 @@ WALK_SHARE = 0.0
 
 @nb.njit(cache=True)
 def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks,
-               cur_len, eps, seg_max, max_depth, walk_share):
+               cur_len, eps, seg_max, max_depth, breadths, walk_share):
     """Apply ``len(kicks)`` kick + local search steps; returns (length, accepted kicks).
 
     Row r of ``kicks`` holds the random numbers of kick r; its first entry also decides
@@ -93,7 +95,8 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks
                 - dist[a, b] - dist[c, d] - dist[e, f])
         for v in (a, b, c, d, e, f):
             push(queue, inq, state, v)
-        delta = kick + local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth)
+        delta = kick + local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth,
+                                    breadths)
         if delta <= 0.0:
             cur_len += delta
             accepted += 1
@@ -187,6 +190,7 @@ def iterated_local_search(
     neighbours: int = 6,
     initial: tuple[int, ...] | None = None,
     max_depth: int = LK_MAX_DEPTH,
+    breadth: tuple[int, ...] = LK_BREADTH,
     walk_share: float = WALK_SHARE,
     candidates: str = "alpha",
 ) -> TspResult:
@@ -212,6 +216,8 @@ def iterated_local_search(
         Starting order (a path from ``start`` or a tour); nearest neighbour otherwise.
     max_depth : int
         Longest Lin-Kernighan chain (1 gives 2-opt + Or-opt only).
+    breadth : tuple of int
+        Candidates tried at the first levels of a chain (one beyond).
     candidates : str
         ``"alpha"`` (alpha-nearness after a subgradient ascent, O(n^2) per step) or
         ``"nearest"`` candidate lists of length ``neighbours``.
@@ -231,6 +237,8 @@ def iterated_local_search(
         raise ValueError(f"walk_share must be in [0, 1], got {walk_share}")
     if neighbours < 1:
         raise ValueError(f"neighbours must be >= 1, got {neighbours}")
+    if any(int(b) < 1 for b in breadth):
+        raise ValueError(f"breadth entries must be >= 1, got {tuple(breadth)}")
     if candidates not in ("alpha", "nearest"):
         raise ValueError(f"candidates must be 'alpha' or 'nearest', got {candidates!r}")
     d = check_distance_matrix(dist)
@@ -259,7 +267,12 @@ def iterated_local_search(
     cur = order_length(work, st.t, None)
     eps = 1e-12 * max(cur / m, 1e-300) + 4e-16 * float(work.max())
     st.queue_all()
-    cur += local_search(work, neigh, st.t, st.pos, st.queue, st.inq, st.state, eps, max_depth)
+    widths = np.array(breadth, dtype=np.int64)
+    # The first descent (from nearest neighbour) is the longest: run it in slices of
+    # DESCENT_SLICE searched nodes so that a large instance still stops at the limit.
+    while st.state[1] > 0 and time.perf_counter() < deadline:
+        cur += local_search(work, neigh, st.t, st.pos, st.queue, st.inq, st.state, eps,
+                            max_depth, widths, DESCENT_SLICE)
     st.saved_t[:] = st.t
     st.saved_pos[:] = st.pos
     kicks_done = accepted = 0
@@ -273,7 +286,7 @@ def iterated_local_search(
         t0 = time.perf_counter()
         cur, acc = _ils_chunk(work, neigh, st.t, st.pos, st.saved_t, st.saved_pos, st.queue,
                               st.inq, st.state, kicks, cur, eps, KICK_SEGMENT_MAX,
-                              max_depth, walk_share)
+                              max_depth, widths, walk_share)
         elapsed = time.perf_counter() - t0
         kicks_done += size
         accepted += acc

@@ -90,7 +90,7 @@ def test_local_search_reports_the_true_change_and_leaves_no_2opt_move(max_depth)
     before = tour_length(d, st.t)
     st.queue_all()
     change = local_search(d, neighbour_lists(d, n - 1), st.t, st.pos, st.queue, st.inq,
-                          st.state, 1e-12, max_depth)
+                          st.state, 1e-12, max_depth, np.array([5, 3]))
     assert is_permutation(st.t, n) and np.array_equal(st.t[st.pos], np.arange(n))
     assert before + change == pytest.approx(tour_length(d, st.t), rel=1e-9)
     t = st.t
@@ -114,7 +114,8 @@ def test_lk_chains_beat_plain_2opt_with_or_opt():
         for seed in range(3):
             st = _random_tour_state(300, seed)
             st.queue_all()
-            local_search(d, neigh, st.t, st.pos, st.queue, st.inq, st.state, 1e-12, depth)
+            local_search(d, neigh, st.t, st.pos, st.queue, st.inq, st.state, 1e-12, depth,
+                         np.array([5, 3]))
             lengths.append(tour_length(d, st.t))
         totals[depth] = sum(lengths)
     assert totals[10] < totals[1]
