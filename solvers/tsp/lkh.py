@@ -68,8 +68,10 @@ LKH_CLOCK_SHARE = 0.9
 #: seconds, about ``PREPROCESS_CPU_S * (m / 1000) ** 3`` for m nodes: measured 0.04 s at
 #: m = 201, 0.8 s at m = 784 and 1.8 s at m = 1003 on the project's 2-core machine.
 PREPROCESS_CPU_S = 1.8
-#: The least search time LKH is given (it then always makes at least one trial).
-MIN_SEARCH_S = 0.05
+#: The least search time (LKH CPU seconds) LKH is given: it checks its limit before every
+#: trial, so a limit shorter than building the initial tour gives no tour at all.  At 0.05 s
+#: a 1000-node run under load returned none; 0.5 s is about 100 trials at n = 1000.
+MIN_SEARCH_S = 0.5
 
 
 class LkhUnavailableError(ImportError):

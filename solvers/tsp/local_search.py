@@ -18,7 +18,9 @@ so every run got well under a core): with 10 s, 0.0-0.07 % / 0.29-0.55 % above t
 optimum, where 2-opt + Or-opt ended 0.13 % / 0.29 % above on a quieter machine.  The
 random-walk kick (near in space instead of in the tour) ended 0.7-0.85 % above on pr1002
 with 2 s where segment kicks ended 0.5-0.58 %, so it is off by default
-(``walk_share``).
+(``walk_share``); so is keeping tours slightly longer than the best (``accept_slack``),
+which ended 0.29-0.57 % above on pr1002 with 10 s at slack 0.1 and 0.3 average edges,
+against 0.19-0.34 % without.
 
 Why numba: the inner loops are branchy scalar code (candidate scans, early exits, array
 reversals) that numpy cannot vectorise.  The kernels are compiled with ``cache=True`` and
@@ -71,13 +73,18 @@ KICK_SEGMENT_MAX = 50
 DESCENT_SLICE = 200
 #: Most of the time limit the alpha ascent may take.
 ASCENT_SHARE = 0.1
+#: Default acceptance slack, in average edge lengths above the best tour.
+ACCEPT_SLACK = 0.0
 #: Default fraction of random-walk kicks.
 WALK_SHARE = 0.0
 
 @nb.njit(cache=True)
-def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks,
-               cur_len, eps, seg_max, max_depth, breadths, walk_share):
+def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq, state,
+               kicks, cur_len, eps, seg_max, max_depth, breadths, walk_share, slack):
     """Apply ``len(kicks)`` kick + local search steps; returns (length, accepted kicks).
+
+    A kicked and re-optimised tour is kept when it is not longer than the current one, or
+    not longer than the best so far (``best[0]``, tour ``best_t``) plus ``slack``.
 
     Row r of ``kicks`` holds the random numbers of kick r; its first entry also decides
     between a random-walk kick (below ``walk_share``) and a segment kick.
@@ -97,11 +104,15 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, queue, inq, state, kicks
             push(queue, inq, state, v)
         delta = kick + local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth,
                                     breadths)
-        if delta <= 0.0:
-            cur_len += delta
+        new_len = cur_len + delta
+        if delta <= 0.0 or new_len <= best[0] + slack:
+            cur_len = new_len
             accepted += 1
             saved_t[:] = t
             saved_pos[:] = pos
+            if new_len < best[0] - eps:
+                best[0] = new_len
+                best_t[:] = t
         else:
             t[:] = saved_t
             pos[:] = saved_pos
@@ -193,6 +204,7 @@ def iterated_local_search(
     breadth: tuple[int, ...] = LK_BREADTH,
     walk_share: float = WALK_SHARE,
     candidates: str = "alpha",
+    accept_slack: float = ACCEPT_SLACK,
 ) -> TspResult:
     """Shortest open path from ``start`` (closed tour for ``start=None``) by ILS.
 
@@ -221,6 +233,10 @@ def iterated_local_search(
     candidates : str
         ``"alpha"`` (alpha-nearness after a subgradient ascent, O(n^2) per step) or
         ``"nearest"`` candidate lists of length ``neighbours``.
+    accept_slack : float
+        A kicked tour is also kept when it is at most this many average edge lengths
+        longer than the best tour so far (0: only tours that are not longer); the best
+        tour is returned.
     walk_share : float
         Fraction of random-walk kicks (the others are segment kicks); see
         :mod:`orderbench.solvers.tsp.lk_kicks`.
@@ -233,6 +249,8 @@ def iterated_local_search(
     deadline = time.perf_counter() + time_limit_s
     if max_depth < 1:
         raise ValueError(f"max_depth must be >= 1, got {max_depth}")
+    if not accept_slack >= 0.0:
+        raise ValueError(f"accept_slack must be >= 0, got {accept_slack}")
     if not 0.0 <= walk_share <= 1.0:
         raise ValueError(f"walk_share must be in [0, 1], got {walk_share}")
     if neighbours < 1:
@@ -275,6 +293,11 @@ def iterated_local_search(
                             max_depth, widths, DESCENT_SLICE)
     st.saved_t[:] = st.t
     st.saved_pos[:] = st.pos
+    best_t = st.t.copy()
+    best = np.array([cur])
+    # The slack is measured on the real edges (an open path's tour has one penalty edge).
+    real_len = cur - (0.0 if start is None else float(work[n, :n].max()))
+    slack = accept_slack * max(real_len, 0.0) / m
     kicks_done = accepted = 0
     chunk = 16
     while max_kicks is None or kicks_done < max_kicks:
@@ -284,16 +307,16 @@ def iterated_local_search(
         size = chunk if max_kicks is None else min(chunk, max_kicks - kicks_done)
         kicks = rng.random((size, KICK_RANDOMS + 1))
         t0 = time.perf_counter()
-        cur, acc = _ils_chunk(work, neigh, st.t, st.pos, st.saved_t, st.saved_pos, st.queue,
-                              st.inq, st.state, kicks, cur, eps, KICK_SEGMENT_MAX,
-                              max_depth, widths, walk_share)
+        cur, acc = _ils_chunk(work, neigh, st.t, st.pos, st.saved_t, st.saved_pos, best_t,
+                              best, st.queue, st.inq, st.state, kicks, cur, eps,
+                              KICK_SEGMENT_MAX, max_depth, widths, walk_share, slack)
         elapsed = time.perf_counter() - t0
         kicks_done += size
         accepted += acc
         # Aim at chunks of about 10 ms so the deadline is overshot by little.
         rate = size / max(elapsed, 1e-6)
         chunk = int(min(max(rate * 0.01, 1), 100_000))
-    order = rotate_tour(st.t, 0) if start is None else tour_to_path(st.t, start, n)
+    order = rotate_tour(best_t, 0) if start is None else tour_to_path(best_t, start, n)
     length = order_length(d, order, start)
     return TspResult(order, length, None, False, {"kicks": kicks_done, "accepted": accepted})
 

@@ -70,7 +70,7 @@ def test_open_path_is_read_off_either_orientation_and_a_misplaced_dummy():
 def test_parameters_never_seed_from_the_clock_and_keep_a_search_time():
     """SEED is never 0 (LKH's clock seed); TIME_LIMIT is at least the minimum search."""
     text = lkh_parameters(seed=2_147_483_646, runs=1, max_trials=None, time_limit_s=-5)
-    assert "SEED = 2147483647" in text and "TIME_LIMIT = 0.050" in text
+    assert "SEED = 2147483647" in text and "TIME_LIMIT = 0.500" in text
     assert "PRECISION = 1" in text and "MAX_TRIALS" not in text
     assert "SEED = 1\n" in lkh_parameters(seed=0, runs=1, max_trials=3, time_limit_s=1)
 

@@ -213,3 +213,17 @@ def test_bad_options_are_refused_with_their_name():
                          ({"candidates": "quadrant"}, "candidates")]:
         with pytest.raises(ValueError, match=word):
             iterated_local_search(d, 0, time_limit_s=1, rng=rng, max_kicks=1, **kwargs)
+
+
+def test_accept_slack_still_returns_the_best_tour_seen():
+    """With a slack the walk may get worse, but the result is never above the descent's."""
+    d = euclidean(200, 6)
+    rng = np.random.default_rng(0)
+    descent = iterated_local_search(d, 0, time_limit_s=30, rng=rng, max_kicks=0)
+    slack = iterated_local_search(d, 0, time_limit_s=30, rng=np.random.default_rng(1),
+                                  max_kicks=300, accept_slack=2.0)
+    assert slack.order[0] == 0 and is_permutation(slack.order, 200)
+    assert slack.length <= descent.length
+    assert slack.length == pytest.approx(path_length(d, slack.order))
+    with pytest.raises(ValueError, match="accept_slack"):
+        iterated_local_search(d, 0, time_limit_s=1, rng=rng, max_kicks=1, accept_slack=-1.0)
