@@ -196,8 +196,13 @@ def main(argv: list[str] | None = None) -> str:
     md_path, jsonl_path = _out_paths(args.replace)
     meta = machine()
     rec = Recorder(jsonl_path, meta)
-    # Compile (or load from numba's cache) the local search before any clock starts.
-    import orderbench.solvers.tsp.local_search  # noqa: F401
+    # Warm up before timing: one short solve per solver on a small instance, so imports,
+    # numba compilation or cache loading never fall inside a measured run.
+    for cfg in cfgs:
+        _, cls = find_solver_class(cfg.solver, KIND)
+        cls().solve_matrix(read_tsplib(TSPLIB_DIR / "eil51.tsp").distance_matrix(), None,
+                           time_limit_s=0.5, seed=0)
+        solve(generate("uniform", 60, 0), KIND, cfg.solver, time_limit_s=0.5, seed=0)
 
     optima = read_optima(TSPLIB_DIR / "optima.csv")
     references: dict[str, float] = {name: float(optima[name].length) for name in TSPLIB_NAMES}

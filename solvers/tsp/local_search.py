@@ -313,9 +313,11 @@ def iterated_local_search(
         elapsed = time.perf_counter() - t0
         kicks_done += size
         accepted += acc
-        # Aim at chunks of about 10 ms so the deadline is overshot by little.
+        # Aim at chunks of about 10 ms so the deadline is overshot by little.  Growing at
+        # most twofold per chunk: kicks vary in cost (an LK chain may be long or absent),
+        # and one cheap chunk must not size the next to seconds of work.
         rate = size / max(elapsed, 1e-6)
-        chunk = int(min(max(rate * 0.01, 1), 100_000))
+        chunk = int(min(max(rate * 0.01, 1), 2 * size, 100_000))
     order = rotate_tour(best_t, 0) if start is None else tour_to_path(best_t, start, n)
     length = order_length(d, order, start)
     return TspResult(order, length, None, False, {"kicks": kicks_done, "accepted": accepted})
