@@ -15,7 +15,7 @@ best known value with 10 s and at most 0.5 % with 2 s, on TSPLIB rat783 and pr10
 
 Every run is flushed to a JSONL file as it finishes, with the instance's SHA-256 and the
 machine's load.  Run: ``.venv/bin/python benchmarks/bench_tsp_heuristics.py [--quick]``
-(about 5 min on a quiet machine, 1 min with ``--quick``: one seed, half the limits); it
+(about 8 min on a quiet machine, 2 min with ``--quick``: one seed, half the limits); it
 writes ``results/benchmarks/tsp_heuristics.md`` and ``.jsonl`` if they do not exist, else
 new files with the UTC time in the name, unless ``--replace``.
 """
@@ -47,7 +47,8 @@ OUT_DIR = ROOT / "results" / "benchmarks"
 TSPLIB_DIR = ROOT / "instances" / "tsplib"
 TSPLIB_NAMES = ("rat783", "pr1002")
 UNIFORM_N = 1000
-#: Time limit of the LKH reference run on each uniform instance (not a table row).
+#: Time limit of the LKH reference run on each uniform instance (not a table row; halved
+#: with ``--quick``).
 REFERENCE_LIMIT_S = 60.0
 
 
@@ -140,7 +141,7 @@ def _gap(cost: float | None, ref: float) -> float:
 
 
 def table(runs: list[Run], cfgs: list[Config], references: dict[str, float],
-          meta: dict[str, Any], command: str) -> str:
+          meta: dict[str, Any], command: str, reference_s: float) -> str:
     """The Markdown report: mean and per-seed gap, mean and max runtime per setting."""
     lines = ["# No-propagation heuristics at n ~ 1000", "",
              f"Command: `{command}`; machine: {meta['platform']}, {meta['cpus']} CPUs, "
@@ -149,7 +150,7 @@ def table(runs: list[Run], cfgs: list[Config], references: dict[str, float],
              "when the load is above the CPU count).", "",
              "Gap = 100 (cost - reference) / reference.  References: TSPLIB published optima; "
              f"uniform: the best verified cost of any run on the instance, including an "
-             f"`lkh` reference run with {REFERENCE_LIMIT_S:g} s (not a row).", "",
+             f"`lkh` reference run with {reference_s:g} s (not a row).", "",
              "| instance | reference | setting | mean gap % | gaps % (per seed) | "
              "mean time s | max time s |",
              "|---|---|---|---|---|---|---|"]
@@ -210,7 +211,8 @@ def main(argv: list[str] | None = None) -> str:
         for seed in seeds:
             for cfg in cfgs:
                 run_tsplib(rec, name, cfg, seed)
-    reference_cfg = Config(f"lkh reference {REFERENCE_LIMIT_S:g} s", "lkh", REFERENCE_LIMIT_S)
+    reference_s = REFERENCE_LIMIT_S * (0.5 if args.quick else 1.0)
+    reference_cfg = Config(f"lkh reference {reference_s:g} s", "lkh", reference_s)
     for seed in seeds:
         for cfg in cfgs:
             run_uniform(rec, seed, cfg)
@@ -221,7 +223,7 @@ def main(argv: list[str] | None = None) -> str:
     command = "python benchmarks/bench_tsp_heuristics.py" + (" --quick" if args.quick else "")
     if args.seeds != 3 and not args.quick:
         command += f" --seeds {args.seeds}"
-    text = table(rec.runs, cfgs, references, meta, command)
+    text = table(rec.runs, cfgs, references, meta, command, reference_s)
     md_path.write_text(text)
     print(text)
     print(f"wrote {md_path} and {jsonl_path}")
