@@ -227,3 +227,14 @@ def test_accept_slack_still_returns_the_best_tour_seen():
     assert slack.length == pytest.approx(path_length(d, slack.order))
     with pytest.raises(ValueError, match="accept_slack"):
         iterated_local_search(d, 0, time_limit_s=1, rng=rng, max_kicks=1, accept_slack=-1.0)
+
+
+def test_random_walk_kicks_give_valid_improving_paths():
+    """walk_share=1 (every kick a random-walk kick) still returns a valid, improved path."""
+    d = euclidean(200, 7)
+    descent = iterated_local_search(d, 3, time_limit_s=30, rng=np.random.default_rng(0),
+                                    max_kicks=0)
+    walk = iterated_local_search(d, 3, time_limit_s=30, rng=np.random.default_rng(0),
+                                 max_kicks=300, walk_share=1.0)
+    assert walk.order[0] == 3 and is_permutation(walk.order, 200)
+    assert walk.length <= descent.length and walk.stats["kicks"] == 300
