@@ -43,6 +43,7 @@ import numpy as np
 
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.propagation.common import MeetingArrays, is_valid_sequence
@@ -155,14 +156,11 @@ class PropagationGTSP(BaseSolver):
         except ValueError:
             names = ", ".join(repr(e.value) for e in GtspEngine)
             raise ValueError(f"gtsp: engine must be one of {names}, got {self.engine!r}") from None
-        if not 0.0 < float(self.engine_time_share) <= 1.0:
-            raise ValueError(f"gtsp: engine_time_share must be in (0, 1], "
-                             f"got {self.engine_time_share}")
+        options.number(self.name, "engine_time_share", self.engine_time_share, minimum=0.0,
+                       maximum=1.0, minimum_exclusive=True)
         for opt in ("full_candidates_max_n", "candidates_per_cluster"):
-            if getattr(self, opt) is not None and int(getattr(self, opt)) < 1:
-                raise ValueError(f"gtsp: {opt} must be >= 1 or null, got {getattr(self, opt)}")
-        if int(self.stall_rounds) < 1:
-            raise ValueError(f"gtsp: stall_rounds must be >= 1, got {self.stall_rounds}")
+            options.optional_integer(self.name, opt, getattr(self, opt), minimum=1)
+        options.integer(self.name, "stall_rounds", self.stall_rounds, minimum=1)
         return engine
 
     def _solve(self, problem, *, time_limit_s, seed):

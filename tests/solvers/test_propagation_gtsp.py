@@ -247,7 +247,7 @@ def test_missing_engine_package_is_a_clear_error(monkeypatch, engine, module, pa
 
 @pytest.mark.parametrize(("options", "text"), [
     ({"engine": "concorde"}, "engine must be one of"),
-    ({"engine_time_share": 0.0}, "engine_time_share must be in (0, 1]"),
+    ({"engine_time_share": 0.0}, "engine_time_share must be > 0 and <= 1"),
     ({"candidates_per_cluster": 0}, "candidates_per_cluster must be >= 1"),
     ({"stall_rounds": 0}, "stall_rounds must be >= 1"),
     ({"full_candidates_max_n": 0}, "full_candidates_max_n must be >= 1"),
