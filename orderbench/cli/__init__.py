@@ -33,7 +33,9 @@ COMMAND_MODULES: tuple[str, ...] = (
 def build_parser() -> argparse.ArgumentParser:
     from orderbench import __version__
 
-    parser = argparse.ArgumentParser(
+    from orderbench.cli.conventions import SuggestingParser
+
+    parser = SuggestingParser(
         prog="orderbench",
         description="Benchmark suite for information passing among uniformly controlled agents.",
     )
@@ -43,13 +45,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    parser.set_defaults(_subcommands=sub.choices)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (tests call this directly)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, stray = parser.parse_known_args(argv)
+    if stray:
+        # Reported by the sub-command's own parser, so the user sees its usage line.
+        owner = args._subcommands.get(args.command, parser) if args.command else parser
+        owner.error(f"unrecognized arguments: {' '.join(stray)}")
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):
@@ -61,7 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"orderbench: error: {exc}", file=sys.stderr)
         return exc.exit_status
     except KeyboardInterrupt:
-        print("orderbench: interrupted", file=sys.stderr)
+        hint = ("; finished jobs are stored: the same command with --resume runs only the "
+                "rest" if args.command == "run" else "")
+        print(f"orderbench: interrupted{hint}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return 0

@@ -19,10 +19,13 @@ RUN_FLAGS: dict[str, str] = {
 
 if TYPE_CHECKING:  # the report package is imported by the commands that use it
     from orderbench.report.analysis import Analysis
+    from orderbench.report.load import ResultsData
+    from orderbench.report.selection import Selection
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the benchmark sub-commands to the ``orderbench`` parser."""
+    from orderbench.cli.conventions import add_output_argument, add_problem_argument
     from orderbench.harness.run import DEFAULT_RESULTS_DIR, DEFAULT_TIME_LIMIT_S
 
     p = sub.add_parser(
@@ -33,10 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "problems, every registered solver that applies.")
     p.add_argument("--instances", nargs="+", default=[], metavar="PATH_OR_GLOB",
                    help="instance files, directories or glob patterns (default instances/quick)")
-    p.add_argument("--problem", action="append", default=[], dest="problems",
-                   choices=("no-propagation", "propagation"), help="problem (may repeat; default both)")
-    p.add_argument("--solvers", default=None, metavar="A,B,C",
-                   help="comma-separated solver names or path/to/file.py:Class (default: all)")
+    add_problem_argument(p, action="append", default=[], dest="problems",
+                         help="no-propagation (A) or propagation (B); may repeat (default both)")
+    p.add_argument("--solver", action="append", default=[], dest="solvers", metavar="NAME",
+                   help="solver name or path/to/file.py:Class, may repeat or be a comma list "
+                        "(default: every registered solver)")
+    p.add_argument("--solvers", action="append", dest="solvers", help=argparse.SUPPRESS)
     p.add_argument("--option", action="append", default=[], metavar="SOLVER:KEY=VALUE",
                    help="a solver option (JSON value), may repeat")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="S",
@@ -49,7 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address (with --executor dask)")
     p.add_argument("--results", default=DEFAULT_RESULTS_DIR, metavar="DIR", dest="results_dir",
-                   help=f"results directory (default {DEFAULT_RESULTS_DIR}/)")
+                   help=f"results directory (default {DEFAULT_RESULTS_DIR}/); one per instance "
+                        "set keeps their reports apart")
     p.add_argument("--resume", action="store_true",
                    help="skip jobs already stored (otherwise they are re-run and replaced)")
     p.add_argument("--schedule-seed", type=int, default=None, metavar="SEED",
@@ -66,24 +72,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-report", action="store_true", help="do not write the report at the end")
     p.set_defaults(func=cmd_run)
 
-    r = sub.add_parser("report", help="summarise a results store",
-                       description="Tables per solver and problem and per instance size, written "
-                                   "to RESULTS/report.{md,tex} or report_*.csv and printed.")
-    r.add_argument("--results", default=DEFAULT_RESULTS_DIR, metavar="DIR", dest="results_dir")
-    r.add_argument("--format", choices=("md", "latex", "csv"), default="md", dest="fmt")
+    r = sub.add_parser("report", help="summarise a results store (or a selection of it)",
+                       description="Tables per instance, per instance size and per solver and "
+                                   "problem (the summary, last), written to RESULTS/report.{md,"
+                                   "tex,html} or report_*.csv and printed. The selection "
+                                   "options keep part of the store; references, wins and "
+                                   "profiles are computed over that part.")
+    _add_store_arguments(r, DEFAULT_RESULTS_DIR)
+    r.add_argument("--format", choices=("md", "latex", "csv", "html"), default="md", dest="fmt",
+                   help="md (default), latex, csv, or html: one self-contained page with the "
+                        "tables and the figures")
+    r.add_argument("--baseline", default=None, metavar="DIR",
+                   help="compare with the results store in DIR: per instance better / worse / "
+                        "tie and a Wilcoxon signed-rank test (the same selection applies)")
+    add_output_argument(r, metavar="DIR", default=None,
+                        help="directory the report files go to (default RESULTS)")
     r.set_defaults(func=cmd_report)
 
     q = sub.add_parser("plot", help="performance profiles, gap and runtime vs n",
-                       description="Write the figures of a results store to RESULTS/plots/.")
-    q.add_argument("--results", default=DEFAULT_RESULTS_DIR, metavar="DIR", dest="results_dir")
-    q.add_argument("--out", default=None, metavar="DIR", help="output directory (default RESULTS/plots)")
+                       description="Write the figures of a results store (or a selection of "
+                                   "it) to RESULTS/plots/.")
+    _add_store_arguments(q, DEFAULT_RESULTS_DIR)
+    add_output_argument(q, metavar="DIR", default=None,
+                        help="output directory (default RESULTS/plots)")
     q.add_argument("--format", choices=("png", "pdf", "svg"), default="png", dest="fmt")
     q.set_defaults(func=cmd_plot)
 
     e = sub.add_parser("export", help="write every stored job as CSV and Parquet",
-                       description="RESULTS/jobs.{csv,parquet} and references.{csv,parquet}.")
-    e.add_argument("--results", default=DEFAULT_RESULTS_DIR, metavar="DIR", dest="results_dir")
-    e.add_argument("--out", default=None, metavar="DIR", help="output directory (default RESULTS)")
+                       description="RESULTS/jobs.{csv,parquet} and references.{csv,parquet}, of "
+                                   "the whole store or a selection. In Python: "
+                                   "pandas.read_csv('results/jobs.csv').")
+    _add_store_arguments(e, DEFAULT_RESULTS_DIR)
+    add_output_argument(e, metavar="DIR", default=None,
+                        help="output directory (default RESULTS)")
     e.add_argument("--format", choices=("csv", "parquet", "both"), default="both", dest="fmt")
     e.set_defaults(func=cmd_export)
 
@@ -93,20 +114,46 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "meetings marked (as in the paper's Figs. 3-4).")
     s.add_argument("instance", help="instance file (SPEC 4)")
     s.add_argument("result", help="solve-result JSON (SPEC 5) or a bare list of meetings")
-    s.add_argument("--problem", choices=("no-propagation", "propagation"), default=None,
-                   help="problem (default: the result file's 'problem')")
-    s.add_argument("-o", "--out", default=None, metavar="FILE",
-                   help="output image: .png, .svg or .pdf (default RESULT.png)")
+    add_problem_argument(s, default=None,
+                         help="problem, A or B (default: the result file's 'problem')")
+    add_output_argument(s, metavar="FILE", default=None,
+                        help="output image: .png, .svg or .pdf (default RESULT.png)")
     s.set_defaults(func=cmd_plot_solution)
 
 
-def _solver_list(text: str | None) -> list[str] | None:
-    if text is None:
-        return None
-    items = [s.strip() for s in text.split(",") if s.strip()]
+def _add_store_arguments(parser: argparse.ArgumentParser, default_dir: str) -> None:
+    """``--results`` and the selection options that report, plot and export share."""
+    from orderbench.cli.conventions import add_problem_argument
+
+    parser.add_argument("--results", default=default_dir, metavar="DIR", dest="results_dir",
+                        help=f"results directory (default {default_dir}/)")
+    chosen = parser.add_argument_group("selection (each may repeat; default: everything)")
+    chosen.add_argument("--run", action="append", type=int, default=[], dest="runs",
+                        metavar="ID", help="only jobs of this run (ids: the report's header)")
+    chosen.add_argument("--instances", action="extend", nargs="+", default=[], metavar="GLOB",
+                        help="only instances whose name or file path matches, e.g. "
+                             "'my-set/*.json' or 'uniform-*'")
+    add_problem_argument(chosen, action="append", default=[], dest="problems",
+                         help="only this problem (A or B accepted)")
+    chosen.add_argument("--solver", action="append", default=[], dest="solvers", metavar="NAME",
+                        help="only this solver (registered name; a glob or a comma list)")
+
+
+def _solver_list(items: list[str] | None) -> list[str] | None:
+    """``--solver`` values (repeated and/or comma lists) as one list; None when not given."""
     if not items:
-        raise OrderbenchError("--solvers: no solver named")
-    return items
+        return None
+    names = [s.strip() for text in items for s in text.split(",") if s.strip()]
+    if not names:
+        raise OrderbenchError("--solver: no solver named")
+    return names
+
+
+def _selection(args: argparse.Namespace) -> Selection:
+    from orderbench.report.selection import Selection
+
+    return Selection(runs=tuple(args.runs), instances=tuple(args.instances),
+                     problems=tuple(args.problems), solvers=tuple(_solver_list(args.solvers) or ()))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -139,7 +186,8 @@ def _run(args: argparse.Namespace) -> int:
                               grace_s=args.grace_s, warmup=not args.no_warmup)
     config = RunConfig(
         instances=args.instances, problems=args.problems, solvers=_solver_list(args.solvers),
-        options=parse_solver_options(args.option), time_limit_s=args.time_limit_s,
+        options=_typed_run_options(parse_solver_options(args.option)),
+        time_limit_s=args.time_limit_s,
         seeds=args.seeds,
         workers=args.workers if args.workers is not None else os.cpu_count() or 1, executor=args.executor,
         scheduler=args.scheduler, results_dir=args.results_dir, resume=args.resume,
@@ -153,21 +201,71 @@ def _run(args: argparse.Namespace) -> int:
     return status
 
 
-def _analyse_store(results_dir: str) -> Analysis:
-    """Load the store of ``results_dir`` and analyse it: the one step report, export and
-    plot share (a missing store is a one-line error from the loader)."""
-    from orderbench.report import analyse, load_results
+def _typed_run_options(options: dict[str, dict[str, object]]) -> dict[str, dict[str, object]]:
+    """``run --option`` values converted to each solver's parameter types."""
+    from orderbench.cli.solving import typed_options
+    from orderbench.errors import SolverNotFoundError
 
-    return analyse(load_results(results_dir))
+    out = {}
+    for solver, items in options.items():
+        try:
+            out[solver] = typed_options(solver, None, items)
+        except SolverNotFoundError:
+            out[solver] = items  # the harness names the solver that is not in the run
+    return out
 
 
-def _report(results_dir: str, fmt: str) -> int:
+def _load_selected(results_dir: str, selection: Selection | None = None) -> ResultsData:
+    """The store of ``results_dir``, the selection kept (a missing store, or a selection
+    that keeps nothing, is a one-line error)."""
+    from orderbench.report import load_results
+    from orderbench.report.selection import select
+
+    results = load_results(results_dir)
+    if selection is not None:
+        try:
+            results = select(results, selection)
+        except ParameterError as exc:
+            raise OrderbenchError(f"{results_dir}: {exc.detail}") from None
+    return results
+
+
+def _analyse_store(results_dir: str, selection: Selection | None = None) -> Analysis:
+    """Load, select and analyse: the one step report, export and plot share."""
+    from orderbench.report import analyse
+
+    return analyse(_load_selected(results_dir, selection))
+
+
+def _report(results_dir: str, fmt: str, selection: Selection | None = None,
+            baseline_dir: str | None = None, out_dir: str | None = None) -> int:
     from orderbench.report import build_report, render, write_report
+    from orderbench.report.comparison import compare
 
-    report = build_report(_analyse_store(results_dir))
-    paths = write_report(report, results_dir, fmt)
-    print(render(report, fmt))
-    print(f"report written to {', '.join(str(p) for p in paths)}")
+    from orderbench.report import analyse
+
+    results = _load_selected(results_dir, selection)
+    analysis = analyse(results)
+    comparison = None
+    if baseline_dir is not None:
+        comparison = compare(analysis, _analyse_store(baseline_dir, selection), baseline_dir)
+        if not len(comparison.cases):
+            raise OrderbenchError(f"--baseline {baseline_dir}: no case in common with "
+                                  f"{results_dir} (same instance content, problem and solver "
+                                  "configuration)")
+    report = build_report(analysis, comparison=comparison,
+                          selection=selection.describe() if selection is not None else "")
+    target = out_dir if out_dir is not None else results_dir
+    if fmt == "html":
+        from orderbench.plots.html_report import write_html_report
+
+        files = dict(zip(results.instances["sha256"], results.instances["path"]))
+        paths = [write_html_report(report, Path(target) / "report.html", files)]
+    else:
+        paths = write_report(report, target, fmt)
+        print(render(report, fmt))
+    # A message, not data: `report --format latex > table.tex` gets only the table.
+    print(f"report written to {', '.join(str(p) for p in paths)}", file=sys.stderr)
     if report.has_bugs:
         analysis = report.analysis
         print(f"orderbench: BUG: {len(analysis.bound_violations)} verified cost(s) and "
@@ -179,7 +277,7 @@ def _report(results_dir: str, fmt: str) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``orderbench report``."""
-    return _report(args.results_dir, args.fmt)
+    return _report(args.results_dir, args.fmt, _selection(args), args.baseline, args.output)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -187,8 +285,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     from orderbench.report.export import EXPORT_FORMATS, export_analysis
 
     formats = EXPORT_FORMATS if args.fmt == "both" else (args.fmt,)
-    out = args.out if args.out is not None else args.results_dir
-    for path in export_analysis(_analyse_store(args.results_dir), out, formats):
+    out = args.output if args.output is not None else args.results_dir
+    for path in export_analysis(_analyse_store(args.results_dir, _selection(args)), out, formats):
         print(path)
     return 0
 
@@ -197,8 +295,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     """``orderbench plot``: prints the files written."""
     from orderbench.plots.benchmark_figures import write_benchmark_figures
 
-    out = Path(args.out) if args.out else Path(args.results_dir) / "plots"
-    for path in write_benchmark_figures(_analyse_store(args.results_dir), out, fmt=args.fmt):
+    out = Path(args.output) if args.output else Path(args.results_dir) / "plots"
+    analysis = _analyse_store(args.results_dir, _selection(args))
+    for path in write_benchmark_figures(analysis, out, fmt=args.fmt):
         print(path)
     return 0
 
@@ -208,7 +307,7 @@ def cmd_plot_solution(args: argparse.Namespace) -> int:
     from orderbench.cli.figures import figure_path
     from orderbench.plots.solution import save_solution_figure
 
-    out = figure_path(args.out) if args.out else Path(args.result).with_suffix(".png")
+    out = figure_path(args.output) if args.output else Path(args.result).with_suffix(".png")
     path = save_solution_figure(args.instance, args.result, out, problem=args.problem)
     print(path)
     return 0

@@ -7,30 +7,71 @@ import json
 import math
 
 from orderbench.instance_io import read_instance
-from orderbench.problems import PROBLEM_KINDS
 from orderbench.registry import available_solvers
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from orderbench.cli.conventions import add_output_argument, add_problem_argument
+    from orderbench.harness.run import DEFAULT_TIME_LIMIT_S
+
     p = sub.add_parser("solve", help="solve one instance with one solver",
-                       description="Solve one instance; the reported cost is the verifier's.")
-    p.add_argument("instance", help="instance file (JSON, SPEC 4)")
-    p.add_argument("--problem", required=True, choices=PROBLEM_KINDS)
+                       description="Solve one instance; the reported cost is the verifier's. "
+                                   "The solver is warmed up (imports, JIT compilation) on a "
+                                   "tiny instance first, outside the timed solve.")
+    p.add_argument("instance", help="instance file (JSON, docs/spec.md §4)")
+    add_problem_argument(p, required=True, help="no-propagation (A) or propagation (B)")
     p.add_argument("--solver", required=True,
                    help="registered solver name, or path/to/module.py:ClassName")
-    p.add_argument("--time-limit", type=float, default=60.0, metavar="S", dest="time_limit_s",
-                   help="time limit in seconds (default 60)")
+    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="S",
+                   dest="time_limit_s",
+                   help=f"time limit in seconds (default {DEFAULT_TIME_LIMIT_S:g}, as for run)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                   help="solver option (JSON value), may repeat")
-    p.add_argument("--json", action="store_true", help="print the SPEC 5 result JSON")
+                   help="solver option, may repeat; the value is read as the option's type "
+                        "(orderbench solvers NAME lists them)")
+    p.add_argument("--json", action="store_true", help="print the docs/spec.md §5 result JSON")
+    add_output_argument(p, metavar="FILE", default=None,
+                        help="also write the docs/spec.md §5 result JSON to FILE")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="time the first call as it comes (imports and JIT compilation included)")
     p.set_defaults(func=cmd_solve)
 
-    q = sub.add_parser("solvers", help="list the registered solvers")
+    q = sub.add_parser("solvers", help="list the registered solvers, or describe one",
+                       description="Without NAME: every registered solver with its tags. With "
+                                   "NAME: its options (type, default, meaning) and tags.")
+    q.add_argument("name", nargs="?", default=None, metavar="NAME",
+                   help="describe this solver's options (a name or path/to/file.py:Class)")
     q.add_argument("--json", action="store_true", help="print as JSON")
     q.add_argument("--file", action="append", default=[], dest="files",
                    metavar="PATH.py:CLASS", help="also list a solver loaded from a file")
     q.set_defaults(func=cmd_solvers)
+
+
+def typed_options(solver: str, problem: str | None, items: dict[str, object]) -> dict[str, object]:
+    """Option values converted to the types of the solver's constructor.
+
+    Raises
+    ------
+    OrderbenchError
+        An option the solver does not take, or a value of the wrong type (naming the
+        option, exit status 2).
+    """
+    from orderbench.errors import OrderbenchError, ParameterError
+    from orderbench.registry import find_solver_class, find_solver_classes
+    from orderbench.solver_options import coerce_options
+
+    if not items:
+        return {}
+    classes = ([find_solver_class(solver, problem)] if problem is not None
+               else find_solver_classes(solver))
+    first_error: ParameterError | None = None
+    for _, cls in classes:  # one name may serve both problems with different classes
+        try:
+            return coerce_options(cls, items, solver=solver)
+        except ParameterError as exc:
+            first_error = first_error or exc
+    assert first_error is not None  # find_solver_classes never returns an empty list
+    raise OrderbenchError(f"--option {first_error.item}: {first_error.detail}")
 
 
 def parse_options(items: list[str], *, bare_strings: bool = True) -> dict[str, object]:
@@ -56,8 +97,24 @@ def parse_options(items: list[str], *, bare_strings: bool = True) -> dict[str, o
     return out
 
 
+def _warm_up(problem: str, solver: str, options: dict[str, object]) -> None:
+    """Solve a tiny instance once, untimed, as the harness's workers do, so that imports
+    and JIT compilation (or loading cached kernels) are not charged to the timed solve."""
+    from orderbench.generate import generate
+    from orderbench.harness.worker import WARMUP_N
+    from orderbench.registry import find_solver_class
+    from orderbench.solve import solve
+
+    cls = find_solver_class(solver, problem)[1]
+    n = WARMUP_N if not cls.tags.max_n else min(WARMUP_N, cls.tags.max_n)
+    solve(generate("uniform", n, seed=0), problem, cls(**options), time_limit_s=1.0, seed=0)
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from orderbench.errors import OrderbenchError
+    from orderbench.instance_io import atomic_write_text
     from orderbench.solve import solve
 
     # inf would be stored in the SPEC 5 record, which must stay valid JSON.
@@ -65,13 +122,21 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
+    if Path(args.instance).suffix.lower() == ".tsp":
+        raise OrderbenchError(f"{args.instance}: a TSPLIB file, not an orderbench instance; "
+                              f"solve its tour with: orderbench tsplib {args.instance} "
+                              f"--solver {args.solver}")
     instance = read_instance(args.instance)
-    options = parse_options(args.option)
+    options = typed_options(args.solver, args.problem, parse_options(args.option))
+    if not args.no_warmup:
+        _warm_up(args.problem, args.solver, options)
     try:
         record = solve(instance, args.problem, args.solver, time_limit_s=args.time_limit_s,
                        seed=args.seed, options=options)
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
+    if args.output is not None:
+        atomic_write_text(Path(args.output), record.to_json() + "\n")
     if args.json:
         print(record.to_json(indent=None))
     else:
@@ -86,12 +151,36 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0 if record.status.is_solved else 1
 
 
+def _core_dependencies() -> set[str]:
+    """Import names of orderbench's own required packages (always installed with it)."""
+    import re
+    from importlib.metadata import PackageNotFoundError, requires
+
+    try:
+        reqs = requires("orderbench") or []
+    except PackageNotFoundError:
+        return set()
+    names = {re.split(r"[\s<>=!~\[;]", r, maxsplit=1)[0].lower().replace("-", "_")
+             for r in reqs if "extra ==" not in r}
+    return names
+
+
+def _needs(deps: list[str], core: set[str]) -> str:
+    """The packages a solver needs beyond orderbench's own, marked when missing."""
+    import importlib.util
+
+    extra = [d for d in deps if d.lower() not in core]
+    return ",".join(d if importlib.util.find_spec(d) else f"{d}(missing)" for d in extra) or "-"
+
+
 def cmd_solvers(args: argparse.Namespace) -> int:
     import sys
     import warnings
 
     from orderbench.registry import load_file_solver, solver_name
 
+    if args.name is not None:
+        return _describe(args.name, as_json=args.json)
     # A broken plug-in is a warning, never a crash; print it as one clean line each.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -106,19 +195,64 @@ def cmd_solvers(args: argparse.Namespace) -> int:
         rows.append({"name": solver_name(entry, cls), "class": entry.target,
                      "origin": entry.origin, "source": entry.source.value,
                      "distribution": entry.distribution,
-                     "distribution_version": entry.distribution_version, **tags.to_dict()})
+                     "distribution_version": entry.distribution_version,
+                     "version": str(getattr(cls, "version", "")), **tags.to_dict()})
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
     if not rows:
         print("no solvers registered")
         return 0
-    header = f"{'name':<18} {'problems':<28} {'kind':<9} {'bound':<5} {'optional deps':<14} origin"
+    core = _core_dependencies()
+    header = (f"{'name':<18} {'problems':<28} {'kind':<9} {'anytime':<7} {'seeded':<6} "
+              f"{'bound':<5} {'max_n':>5}  {'needs':<10} origin")
     print(header)
     print("-" * len(header))
     for r in rows:
         kind = "exact" if r["exact"] else "heuristic"
-        deps = ",".join(r["optional_dependencies"]) or "-"
+        max_n = "-" if r["max_n"] is None else str(r["max_n"])
         print(f"{r['name']:<18} {','.join(r['problems']):<28} {kind:<9} "
-              f"{'yes' if r['returns_bound'] else 'no':<5} {deps:<14} {r['origin']} ({r['class']})")
+              f"{'yes' if r['anytime'] else 'no':<7} {'no' if r['deterministic'] else 'yes':<6} "
+              f"{'yes' if r['returns_bound'] else 'no':<5} {max_n:>5}  "
+              f"{_needs(r['optional_dependencies'], core):<10} {r['origin']} ({r['class']})")
+    print("\nseeded: the result depends on --seed (not deterministic); needs: packages "
+          "beyond orderbench's own; options: orderbench solvers NAME", file=sys.stderr)
+    return 0
+
+
+def _describe(name: str, *, as_json: bool) -> int:
+    """``orderbench solvers NAME``: each class of that name, its tags and its options."""
+    from orderbench.registry import find_solver_classes, solver_name
+    from orderbench.solver_options import describe_options
+
+    described = []
+    for entry, cls in find_solver_classes(name):
+        options = describe_options(cls)
+        described.append({
+            "name": solver_name(entry, cls), "class": entry.target, "origin": entry.origin,
+            "version": str(getattr(cls, "version", "")), **cls.tags.to_dict(),
+            "options": [{"name": o.name, "type": o.type_text, "default": o.default_text,
+                         "required": o.required, "description": o.description}
+                        for o in options]})
+    if as_json:
+        print(json.dumps(described, indent=1))
+        return 0
+    for k, d in enumerate(described):
+        kind = "exact" if d["exact"] else "heuristic"
+        facts = [kind, "anytime" if d["anytime"] else "not anytime",
+                 "deterministic" if d["deterministic"] else "seeded",
+                 "returns a bound" if d["returns_bound"] else "no bound",
+                 f"max_n {d['max_n']}" if d["max_n"] is not None else "any n"]
+        print(("\n" if k else "") + f"{d['name']} ({', '.join(d['problems'])}): "
+              f"{', '.join(facts)}; version {d['version'] or '-'}; {d['origin']} ({d['class']})")
+        if not d["options"]:
+            print("  no options")
+            continue
+        rows = [(o["name"], o["type"], o["default"], o["description"] or "-") for o in d["options"]]
+        widths = [max(len(r[c]) for r in rows + [("option", "type", "default", "")])
+                  for c in range(3)]
+        print("  " + "  ".join(h.ljust(w) for h, w in zip(("option", "type", "default"), widths))
+              + "  meaning")
+        for r in rows:
+            print("  " + "  ".join(v.ljust(w) for v, w in zip(r[:3], widths)) + "  " + r[3])
     return 0

@@ -11,11 +11,10 @@ from orderbench.plots.gap_vs_n import plot_gap_vs_n
 from orderbench.plots.profiles import plot_performance_profile
 from orderbench.plots.runtime_vs_n import plot_runtime_vs_n
 from orderbench.report.analysis import Analysis
-from orderbench.report.profiles import performance_profile
+from orderbench.report.profiles import common_cases, performance_profile
 
 
-def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
-                            fmt: str = "png") -> list[Path]:
+def benchmark_figures(analysis: Analysis) -> dict[str, Figure]:
     """Per problem kind: runtime and cost performance profiles, gap vs n, runtime vs n.
 
     Parameters
@@ -23,26 +22,22 @@ def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
     analysis : Analysis
         The analysed store; the figures draw its ``labelled_jobs`` (one curve per solver
         configuration).
-    out_dir : path
-        Created if missing.
-    fmt : str
-        Image format and file extension (``png``, ``pdf``, ``svg``).
 
     Returns
     -------
-    list of Path
-        The files written: ``profile_runtime_<problem>``, ``profile_cost_<problem>``,
-        ``gap_vs_n_<problem>``, ``runtime_vs_n_<problem>`` with the given extension.
+    dict of str to Figure
+        ``profile_runtime_<problem>``, ``profile_cost_<problem>``, ``gap_vs_n_<problem>``,
+        ``runtime_vs_n_<problem>``, in that order per problem.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
+    figures: dict[str, Figure] = {}
     for problem, g in analysis.labelled_jobs.groupby("problem", sort=True):
-        figures = {}
         for measure in ("runtime", "cost"):
             fig = Figure(figsize=(6, 4), layout="constrained")
+            cases = common_cases(g, measure)
             plot_performance_profile(performance_profile(g, measure), fig.subplots(),
-                                     measure=measure, title=f"{problem}: {measure} profile",
+                                     measure=measure,
+                                     title=f"{problem}: {measure} profile ({cases} cases all "
+                                           "solvers ran)",
                                      solvers=sorted(g["solver"].unique()))
             figures[f"profile_{measure}_{problem}"] = fig
         fig = Figure(figsize=(6, 4), layout="constrained")
@@ -51,8 +46,32 @@ def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
         fig = Figure(figsize=(6, 4), layout="constrained")
         plot_runtime_vs_n(g, fig.subplots(), title=f"{problem}: runtime vs n")
         figures[f"runtime_vs_n_{problem}"] = fig
-        for name, fig in figures.items():
-            path = out / f"{name}.{fmt}"
-            fig.savefig(path, dpi=120)
-            written.append(path)
+    return figures
+
+
+def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
+                            fmt: str = "png") -> list[Path]:
+    """Write :func:`benchmark_figures` to files (what ``orderbench plot`` does).
+
+    Parameters
+    ----------
+    analysis : Analysis
+        The analysed store.
+    out_dir : path
+        Created if missing.
+    fmt : str
+        Image format and file extension (``png``, ``pdf``, ``svg``).
+
+    Returns
+    -------
+    list of Path
+        The files written, ``<figure name>.<fmt>``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fig in benchmark_figures(analysis).items():
+        path = out / f"{name}.{fmt}"
+        fig.savefig(path, dpi=120)
+        written.append(path)
     return written

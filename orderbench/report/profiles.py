@@ -13,7 +13,8 @@ ratio is undefined, and counting them would charge every correct solver with a f
 the runtime profile keeps them (proving infeasibility takes time too).
 
 The value of a solver on a case is the median over its jobs there (several seeds), a
-failed job counting as +inf.  Runtimes are floored at :data:`RUNTIME_FLOOR_S` so that
+failed job counting as +inf.  Only the cases every solver of the table ran are compared
+(:func:`common_cases`): a case some solver was not run on says nothing about it.  Runtimes are floored at :data:`RUNTIME_FLOOR_S` so that
 timer noise on sub-millisecond jobs does not make huge ratios.
 """
 
@@ -48,7 +49,10 @@ def _values(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
         raise ValueError(f"measure must be 'runtime' or 'cost', got {measure!r}")
     table = df.pivot_table(index=["instance", "instance_sha256"], columns="solver", values="value",
                            aggfunc="median")
-    return table.replace(np.nan, np.inf)
+    # NaN: the solver has no job on that case (not run, or skipped above its max_n).  Such
+    # a case is left out for every solver: counting it as a failure would charge a solver
+    # for a case it was never given, and its curve would plateau below 1 for that reason.
+    return table.dropna(axis=0, how="any")
 
 
 def performance_ratios(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
@@ -61,6 +65,11 @@ def performance_ratios(jobs: pd.DataFrame, measure: str) -> pd.DataFrame:
         r = v.div(best, axis=0)
     r.loc[~np.isfinite(best)] = np.inf  # nobody solved the case: it counts against all
     return r.fillna(np.inf)
+
+
+def common_cases(jobs: pd.DataFrame, measure: str = "runtime") -> int:
+    """How many cases of one problem kind's jobs every solver ran (what a profile ranks)."""
+    return len(_values(jobs, measure))
 
 
 def performance_profile(jobs: pd.DataFrame, measure: str = "runtime") -> pd.DataFrame:

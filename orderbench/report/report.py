@@ -13,12 +13,21 @@ import pandas as pd
 
 from orderbench.instance_io import atomic_write_text
 from orderbench.report.analysis import Analysis
-from orderbench.report.formatting import latex_escape, to_latex, to_markdown
-from orderbench.report.tables import SGM_SHIFT_S, by_size_table, skipped_table, summary_table
+from orderbench.report.comparison import Comparison
+from orderbench.report.formatting import display_frame, latex_escape, to_latex, to_markdown
+from orderbench.report.tables import (
+    SGM_SHIFT_S,
+    by_size_table,
+    per_instance_table,
+    skipped_table,
+    summary_table,
+)
 from orderbench.solution import Status
 
 log = logging.getLogger(__name__)
 
+#: Formats :func:`render` writes; ``html`` (with the figures) is
+#: :func:`orderbench.plots.html_report.render_html`.
 FORMATS = ("md", "latex", "csv")
 _EXTENSIONS = {"md": "md", "latex": "tex"}
 #: Columns of the report's lists of invalid and failed jobs.
@@ -37,20 +46,30 @@ class Report:
         Per (problem, solver configuration): :data:`~orderbench.report.tables.SUMMARY_COLUMNS`.
     by_size : DataFrame
         Per (problem, solver configuration, n): :data:`~orderbench.report.tables.BY_SIZE_COLUMNS`.
+    per_instance : DataFrame
+        Per (problem, instance, solver configuration), the spread across seeds:
+        :data:`~orderbench.report.tables.PER_INSTANCE_COLUMNS`.
     skipped : DataFrame
         Skipped cells per (problem, solver, reason): cells and the n range.
     invalid : DataFrame
         Jobs the verifier rejected: problem, solver, instance, seed, message.
     errors : DataFrame
         Jobs that ended in an error, per (problem, solver): jobs and the first message.
+    comparison : Comparison or None
+        The store against a baseline store (``report --baseline``).
+    selection : str
+        The selection the report covers, in words (``""``: the whole store).
     """
 
     analysis: Analysis
     summary: pd.DataFrame
     by_size: pd.DataFrame
+    per_instance: pd.DataFrame
     skipped: pd.DataFrame
     invalid: pd.DataFrame
     errors: pd.DataFrame
+    comparison: Comparison | None = None
+    selection: str = ""
 
     @property
     def has_bugs(self) -> bool:
@@ -58,8 +77,19 @@ class Report:
         return self.analysis.has_bugs
 
 
-def build_report(analysis: Analysis) -> Report:
-    """All report tables of an analysed store (the bugs it flags are logged as errors)."""
+def build_report(analysis: Analysis, *, comparison: Comparison | None = None,
+                 selection: str = "") -> Report:
+    """All report tables of an analysed store (the bugs it flags are logged as errors).
+
+    Parameters
+    ----------
+    analysis : Analysis
+        The analysed (selected) store.
+    comparison : Comparison, optional
+        Its comparison with a baseline store (:func:`orderbench.report.comparison.compare`).
+    selection : str
+        The selection in words, shown in the report's header.
+    """
     if len(analysis.bound_violations):
         log.error("%d verified cost(s) below a proven bound: a solver claims a bound it does "
                   "not have, or an instance file's reference is wrong",
@@ -77,11 +107,13 @@ def build_report(analysis: Analysis) -> Report:
               .reset_index())
     return Report(
         analysis=analysis, summary=summary_table(jobs, analysis.skips), by_size=by_size_table(jobs),
-        skipped=skipped_table(analysis.skips), invalid=invalid, errors=errors,
+        per_instance=per_instance_table(jobs), skipped=skipped_table(analysis.skips),
+        invalid=invalid, errors=errors, comparison=comparison, selection=selection,
     )
 
 
-def _run_lines(report: Report) -> list[str]:
+def run_lines(report: Report) -> list[str]:
+    """The report's header lines: the selection, the runs, the machine, the settings."""
     runs = report.analysis.runs
     if runs is None or not len(runs):
         return []
@@ -91,8 +123,11 @@ def _run_lines(report: Report) -> list[str]:
     commit = (git.get("commit") or "unknown")[:12] + (" (dirty)" if git.get("dirty") else "")
     started = dt.datetime.fromtimestamp(float(last["started_at"]), dt.UTC)
     settings = meta.get("settings", {})
+    chosen = f"Selection: {report.selection}." if report.selection else "Selection: the whole store."
+    run_ids = ", ".join(str(int(r)) for r in runs["run_id"]) if "run_id" in runs else "?"
     return [
-        (f"{len(report.analysis.jobs)} stored jobs from {len(runs)} run(s); latest run "
+        chosen,
+        (f"{len(report.analysis.jobs)} jobs from {len(runs)} run(s) (run {run_ids}); latest run "
          f"{int(last['run_id'])} started {started:%Y-%m-%d %H:%M} UTC."),
         (f"Machine: {meta.get('cpu_model', '?')}, {meta.get('cpu_count', '?')} CPUs; Python "
          f"{meta.get('python', '?')}; orderbench {meta.get('orderbench_version', '?')} at git "
@@ -105,7 +140,8 @@ def _run_lines(report: Report) -> list[str]:
 
 
 def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
-    """(title, table, text before it) in report order."""
+    """(title, table, text before it) in report order: the bugs first, the detail, and the
+    summary last, so that it is what the terminal shows when the report has scrolled by."""
     out: list[tuple[str, pd.DataFrame, str]] = []
     analysis = report.analysis
     if len(analysis.reference_conflicts):
@@ -118,12 +154,10 @@ def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
                     ("These costs were recomputed by the verifier and lie below a lower bound "
                      "that a solver or an instance file claimed as proven. One of the two is "
                      "wrong.")))
-    legend = ("solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
-              "cost / best known - 1 over jobs with a verified cost; sgm = shifted geometric "
-              f"mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their time "
-              "limit); wins: lowest cost per instance, ties to the faster solver; skipped = "
-              "cells not run (see below).")
-    out.append(("Summary per solver and problem", report.summary, legend))
+    out.append(("Per instance", report.per_instance,
+                ("Verified cost across seeds (min, median, max), median gap to the best known "
+                 "value and median wall time, per instance and solver.")))
+    out.append(("Per instance size", report.by_size, ""))
     if len(report.skipped):
         out.append(("Skipped", report.skipped,
                     "Exact solvers are not run on instances above their max_n."))
@@ -132,8 +166,28 @@ def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
                     "Solutions the verifier rejected (the solver's claim is not counted)."))
     if len(report.errors):
         out.append(("Errors", report.errors, "Jobs that ended in an error, by solver."))
-    out.append(("Per instance size", report.by_size, ""))
+    if report.comparison is not None:
+        comparison = report.comparison
+        out.append((f"Against the baseline {comparison.baseline}: per instance", comparison.cases,
+                    ("Median verified cost over seeds here and in the baseline, per instance "
+                     "and solver; better / worse / tie within the relative tolerance of the "
+                     "wins.")))
+        out.append((f"Against the baseline {comparison.baseline}", comparison.summary,
+                    ("Cases paired by instance content, problem and solver configuration; "
+                     "Wilcoxon p: two-sided Wilcoxon signed-rank test of the paired cost "
+                     "differences (ties dropped; '-' when no pair differs).")))
+    legend = ("solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
+              "cost / best known - 1 over jobs with a verified cost; sgm time = shifted "
+              f"geometric mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their "
+              "time limit); wins: lowest cost per instance, ties to the faster solver; skipped "
+              "= cells not run (see above).")
+    out.append(("Summary per solver and problem", report.summary, legend))
     return out
+
+
+def sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
+    """The report's sections as shown: (title, table with readable headers, text)."""
+    return [(title, display_frame(table), text) for title, table, text in _sections(report)]
 
 
 def render(report: Report, fmt: str = "md") -> str:
@@ -145,16 +199,16 @@ def render(report: Report, fmt: str = "md") -> str:
     parts: list[str] = []
     if fmt == "md":
         parts.append("# orderbench report\n")
-        parts += [line + "  " for line in _run_lines(report)]
-        for title, table, text in _sections(report):
+        parts += [line + "  " for line in run_lines(report)]
+        for title, table, text in sections(report):
             parts.append(f"\n## {title}\n")
             if text:
                 parts.append(text + "\n")
             parts.append(to_markdown(table))
     else:
         parts.append("% orderbench report")
-        parts += [f"% {line}" for line in _run_lines(report)]
-        for title, table, text in _sections(report):
+        parts += [f"% {line}" for line in run_lines(report)]
+        for title, table, text in sections(report):
             parts.append(f"\n\\subsection*{{{latex_escape(title)}}}")
             if text:
                 parts.append(latex_escape(text) + "\n")
@@ -166,13 +220,18 @@ def write_report(report: Report, results_dir: str | os.PathLike[str], fmt: str =
     """Write the report into ``results_dir``; returns the files written.
 
     ``md`` -> ``report.md``, ``latex`` -> ``report.tex``, ``csv`` -> ``report_summary.csv``,
-    ``report_by_size.csv`` and ``report_flags.csv`` (bound violations).
+    ``report_by_size.csv``, ``report_per_instance.csv`` and ``report_flags.csv`` (bound
+    violations), plus ``report_baseline.csv`` with a comparison.
     """
     out_dir = Path(results_dir)
     if fmt == "csv":
         paths = [out_dir / "report_summary.csv", out_dir / "report_by_size.csv",
-                 out_dir / "report_flags.csv"]
-        tables = (report.summary, report.by_size, report.analysis.bound_violations)
+                 out_dir / "report_per_instance.csv", out_dir / "report_flags.csv"]
+        tables = [report.summary, report.by_size, report.per_instance,
+                  report.analysis.bound_violations]
+        if report.comparison is not None:
+            paths.append(out_dir / "report_baseline.csv")
+            tables.append(report.comparison.cases)
         for path, table in zip(paths, tables):
             atomic_write_text(path, table.to_csv(index=False))
         return paths

@@ -8,6 +8,8 @@ Definitions (also in docs/harness.md):
   (:mod:`orderbench.report.references`); mean and max in percent.
 - **sgm runtime**: shifted geometric mean of the wall time, ``exp(mean(log(t + s))) - s``
   with shift ``s = 1 s``; an unsolved job (timeout, error, invalid) counts at its time limit.
+- **per instance**: the spread across seeds of the verified cost (min / median / max) per
+  (problem, instance, solver), with the median gap and the median wall time.
 - **wins**: per (instance, problem), the solver with the lowest cost wins (costs within the
   relative tolerance tie, and the tie goes to the lower median runtime); on an infeasible
   instance the fastest solver that proves it wins.
@@ -36,6 +38,9 @@ SUMMARY_COLUMNS = ["problem", "solver", "jobs", "solved", "proven", "timeout", "
                    "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
 BY_SIZE_COLUMNS = ["problem", "solver", "n", "jobs", "solved", "proven", "mean_gap_pct",
                    "max_gap_pct", "sgm_runtime_s"]
+PER_INSTANCE_COLUMNS = ["problem", "instance", "n", "solver", "jobs", "solved", "best_known",
+                        "cost_min", "cost_median", "cost_max", "median_gap_pct",
+                        "median_runtime_s"]
 
 
 def shifted_geometric_mean(values: np.ndarray | list[float], shift: float = SGM_SHIFT_S) -> float:
@@ -124,6 +129,34 @@ def by_size_table(jobs: pd.DataFrame) -> pd.DataFrame:
     rows = [{"problem": p, "solver": s, "n": int(n), **_group_stats(g)}
             for (p, s, n), g in jobs.groupby(["problem", "solver", "n"], sort=True)]
     return pd.DataFrame(rows, columns=BY_SIZE_COLUMNS)
+
+
+def per_instance_table(jobs: pd.DataFrame) -> pd.DataFrame:
+    """Per (problem, instance, solver): the spread of the verified cost across seeds.
+
+    ``cost_min``, ``cost_median`` and ``cost_max`` are over the jobs with a verified cost
+    (one per seed); ``median_gap_pct`` is the median gap of those jobs, and
+    ``median_runtime_s`` the median wall time of all the jobs (seconds).  Columns:
+    :data:`PER_INSTANCE_COLUMNS`.
+    """
+    rows = []
+    for (p, inst, sha, s), g in jobs.groupby(["problem", "instance", "instance_sha256", "solver"],
+                                             sort=True):
+        costs = g["cost"].dropna()
+        gaps = g["gap"].dropna()
+        rows.append({
+            "problem": p, "instance": inst, "n": int(g["n"].iloc[0]), "solver": s,
+            "jobs": len(g), "solved": int(g["status"].isin(_SOLVED).sum()),
+            "best_known": float(g["best_known"].iloc[0]) if "best_known" in g else math.nan,
+            "cost_min": float(costs.min()) if len(costs) else math.nan,
+            "cost_median": float(costs.median()) if len(costs) else math.nan,
+            "cost_max": float(costs.max()) if len(costs) else math.nan,
+            "median_gap_pct": float(100 * gaps.median()) if len(gaps) else math.nan,
+            "median_runtime_s": float(g["wall_s"].median()),
+        })
+    table = pd.DataFrame(rows, columns=PER_INSTANCE_COLUMNS)
+    return table.sort_values(["problem", "n", "instance", "solver"], kind="stable").reset_index(
+        drop=True)
 
 
 def skipped_table(skips: pd.DataFrame) -> pd.DataFrame:

@@ -31,28 +31,34 @@ def report_from_store(results_dir: Path):
 
 
 def test_markdown_report_has_the_tables_and_the_skip(store_dir):
-    """The Markdown report shows the summary, the skipped cell and the per-size rows."""
+    """The Markdown report shows the per-instance and per-size rows, the skipped cell, and
+    the summary last, with readable headers."""
     text = render(report_from_store(store_dir), "md")
-    assert "## Summary per solver and problem" in text
-    assert "## Skipped" in text and "n above max_n = 7" in text
-    assert "## Per instance size" in text
+    titles = [line for line in text.splitlines() if line.startswith("## ")]
+    assert titles == ["## Per instance", "## Per instance size", "## Skipped",
+                      "## Summary per solver and problem"]
+    assert "n above max_n = 7" in text
     assert "BUG" not in text
-    header = next(line for line in text.splitlines() if line.startswith("| problem ") and "wins" in line)
-    row = next(line for line in text.splitlines() if line.startswith("| no-propagation | heur"))
+    lines = text.splitlines()
+    k = next(k for k, line in enumerate(lines) if line.startswith("| problem ") and "wins" in line)
+    header, row = lines[k], next(line for line in lines[k:] if line.startswith("| no-propagation | heur"))
     cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
     # heur's gaps: inst-a 5 / 4 - 1 = 25 %, inst-b 8.8 / 8 (file value) - 1 = 10 %
-    assert (cells["mean_gap_pct"], cells["max_gap_pct"], cells["jobs"]) == ("17.5", "25", "2")
+    assert (cells["mean gap %"], cells["max gap %"], cells["jobs"]) == ("17.5", "25", "2")
+    # sgm of 0.01 s and 0.02 s with a 1 s shift: about 15 ms, written with its unit
+    assert cells["sgm time"] == "15 ms"
 
 
 def test_latex_and_csv_formats(store_dir):
     """LaTeX uses booktabs and escapes underscores; CSV is the summary table."""
     report = report_from_store(store_dir)
     tex = render(report, "latex")
-    assert r"\toprule" in tex and r"mean\_gap\_pct" in tex
+    assert r"\toprule" in tex and r"mean gap \%" in tex
     csv_text = render(report, "csv")
     assert csv_text.splitlines()[0].startswith("problem,solver,jobs,solved,proven")
     paths = write_report(report, store_dir, "csv")
-    assert [p.name for p in paths] == ["report_summary.csv", "report_by_size.csv", "report_flags.csv"]
+    assert [p.name for p in paths] == ["report_summary.csv", "report_by_size.csv",
+                                       "report_per_instance.csv", "report_flags.csv"]
     assert len(pd.read_csv(paths[0])) == 2
 
 
