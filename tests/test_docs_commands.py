@@ -337,7 +337,7 @@ def test_documented_options_exist(parser, command):
 def _named_solvers(parser, command: DocCommand) -> list[str]:
     args = parser.parse_args(list(command.argv))
     if command.argv[0] == "run":
-        return [s.strip() for s in (args.solvers or "").split(",") if s.strip()]
+        return [s.strip() for text in args.solvers or [] for s in text.split(",") if s.strip()]
     if command.argv[0] == "check-solver":
         return [args.solver]
     name = getattr(args, "solver", None)

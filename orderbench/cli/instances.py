@@ -13,8 +13,23 @@ from orderbench.errors import OrderbenchError
 from orderbench.problems import PROBLEM_KINDS
 
 
+class _DirectoryPath(str):
+    """A ``generate`` output path given with the directory flag (``--out-dir``)."""
+
+
+def _as_directory(text: str) -> str:
+    return _DirectoryPath(text)
+
+
+def _output_is_directory(output: str) -> bool:
+    """``-o`` names a directory unless it names a ``.json`` file (or came as ``--out-dir``)."""
+    return isinstance(output, _DirectoryPath) or Path(output).is_dir() or \
+        Path(output).suffix.lower() != ".json"
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``generate``, ``info``, ``verify`` and ``plot-instance`` sub-commands."""
+    from orderbench.cli.conventions import add_problem_argument
     from orderbench.generate import FAMILIES
 
     g = sub.add_parser(
@@ -26,12 +41,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--n", type=int, default=None,
                    help="number of agents (default: the family's default)")
     g.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    where = g.add_mutually_exclusive_group(required=True)
-    where.add_argument("-o", "--output", metavar="FILE", help="write one instance to FILE")
-    where.add_argument("--out-dir", metavar="DIR",
-                       help="write instances to DIR/<name>.json (name from the generator)")
+    g.add_argument("-o", "--output", metavar="PATH", default=None,
+                   help="FILE.json: write one instance to it; any other path is a directory: "
+                        "write DIR/<name>.json (name from the generator)")
+    # Earlier releases' spelling of the directory form, kept as a hidden alias.
+    g.add_argument("--out-dir", "--output-dir", dest="output", metavar="DIR",
+                   type=_as_directory, help=argparse.SUPPRESS)
     g.add_argument("--count", type=int, default=1, metavar="K",
-                   help="with --out-dir: K instances, seeds S..S+K-1 (default 1)")
+                   help="with a directory: K instances, seeds S..S+K-1 (default 1)")
     g.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="family parameter (JSON value), may repeat: clusters, spread "
                    "(clustered), band_rad (near-parallel), radius (ring), jitter (paper)")
@@ -58,8 +75,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     v.add_argument("solution", metavar="SOLUTION",
                    help="solve-result JSON (SPEC 5; only 'meetings' is needed) or a bare "
                    "JSON list of [informer, informee] pairs")
-    v.add_argument("--problem", choices=PROBLEM_KINDS, default=None,
-                   help="problem to check against (default: the solution file's 'problem')")
+    add_problem_argument(v, default=None,
+                         help="problem to check against, A or B accepted (default: the "
+                              "solution file's 'problem')")
     v.add_argument("--json", action="store_true", help="print the verdict as JSON")
     v.set_defaults(func=cmd_verify)
 
@@ -125,8 +143,12 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     if args.count < 1:
         raise OrderbenchError(f"--count must be >= 1, got {args.count}")
-    if args.output is not None and args.count != 1:
-        raise OrderbenchError("--count needs --out-dir (-o writes a single file)")
+    if args.output is None:
+        raise OrderbenchError("generate needs -o FILE.json or -o DIR (where to write)")
+    to_directory = _output_is_directory(args.output)
+    if not to_directory and args.count != 1:
+        raise OrderbenchError(f"--count {args.count} needs a directory for -o "
+                              f"({args.output} names one .json file)")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
     from orderbench.cli.solving import parse_options
@@ -138,10 +160,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
             instance = generate(args.family, args.n, seed, **options)
         except ValueError as exc:
             raise OrderbenchError(str(exc)) from None
-        if args.output is not None:
+        if not to_directory:
             path = Path(args.output)
         else:
-            path = Path(args.out_dir) / f"{instance.name}.json"
+            path = Path(args.output) / f"{instance.name}.json"
         planned.append(_plan(path, dumps_instance(instance), instance.name, instance.n, args.force))
     for item in planned:
         if item.state != "unchanged":

@@ -15,6 +15,8 @@ DEFAULT_FIGURE_DIR = "results/figures"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from orderbench.cli.conventions import add_output_argument
+
     p = sub.add_parser("gather", help="one input that packs all agents into the smallest disc",
                        description="Solve the gathering SOCP (paper IV-C, SPEC 6.1): the input u "
                                    "minimising the radius r of the smallest disc containing "
@@ -58,8 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("paper", help="regenerate the paper's Figs. 1-7",
                        description="Draw figures in the spirit of the paper's Figs. 1-7 from the "
                                    "'paper' family instance.")
-    s.add_argument("-o", "--output-dir", default=DEFAULT_FIGURE_DIR, metavar="DIR",
-                   help=f"directory for the figures (default {DEFAULT_FIGURE_DIR}/)")
+    add_output_argument(s, metavar="DIR", default=DEFAULT_FIGURE_DIR,
+                        help=f"directory for the figures (default {DEFAULT_FIGURE_DIR}/)")
     s.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
                    help="image format (default png)")
     s.set_defaults(func=cmd_paper)
@@ -193,7 +195,7 @@ def cmd_unicycle(args: argparse.Namespace) -> int:
 def cmd_paper(args: argparse.Namespace) -> int:
     from orderbench.plots.paper_figures import write_paper_figures
 
-    target = Path(args.output_dir)
+    target = Path(args.output)
     if target.exists() and not target.is_dir():
         raise OrderbenchError(f"{target}: exists and is not a directory")
     try:

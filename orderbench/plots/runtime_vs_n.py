@@ -13,6 +13,17 @@ from orderbench.solution import Status
 
 #: Runtimes below this are timer noise and would distort the fit.
 FIT_FLOOR_S = 1e-3
+#: A job that ran past this share of its time limit was stopped by the limit (anytime
+#: solvers stop a little before it): its time measures the limit, not the growth.
+LIMIT_SHARE = 0.9
+
+
+def finished_before_limit(jobs: pd.DataFrame) -> pd.Series:
+    """Solved jobs that ended on their own, before :data:`LIMIT_SHARE` of their limit."""
+    solved = jobs["status"].isin(Status.members_where("is_solved"))
+    if "time_limit_s" not in jobs:
+        return solved
+    return solved & (jobs["wall_s"] < LIMIT_SHARE * jobs["time_limit_s"])
 
 
 @dataclass(frozen=True)
@@ -40,10 +51,14 @@ def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
                       title: str | None = None) -> Axes:
     """Median runtime of solved jobs per n and solver, with the fitted exponent in the legend.
 
+    The exponent is fitted on the jobs that finished before their time limit only
+    (:func:`finished_before_limit`); a solver with fewer than two sizes of those says so.
+
     Parameters
     ----------
     jobs : DataFrame
-        Jobs of one problem kind with columns ``solver, n, status, wall_s`` (seconds),
+        Jobs of one problem kind with columns ``solver, n, status, wall_s`` and
+        ``time_limit_s`` (seconds),
         e.g. a slice of :attr:`orderbench.report.analysis.Analysis.labelled_jobs`.
     """
     import matplotlib.pyplot as plt
@@ -51,11 +66,20 @@ def plot_runtime_vs_n(jobs: pd.DataFrame, ax: Axes | None = None, *,
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4))
     solved = jobs[jobs["status"].isin(Status.members_where("is_solved"))]
+    finished = finished_before_limit(jobs)
     for solver, g in solved.groupby("solver", sort=True):
         med = g.groupby("n")["wall_s"].median().clip(lower=FIT_FLOOR_S)
-        fit = fit_growth_exponent(g["n"].to_numpy(), g["wall_s"].to_numpy())
+        # Fit only the jobs that finished on their own: the time of a job stopped by its
+        # limit is the limit, and fitting it gives meaningless exponents (n^8.7).
+        own = g[finished.loc[g.index]]
+        fit = fit_growth_exponent(own["n"].to_numpy(), own["wall_s"].to_numpy())
         # "+ 0.0" turns a rounded -0.00 into 0.00 for flat (floored) curves.
-        label = f"{solver} (t ∝ n^{round(fit.exponent, 2) + 0.0:.2f})" if fit else str(solver)
+        if fit:
+            label = f"{solver} (t ∝ n^{round(fit.exponent, 2) + 0.0:.2f})"
+        elif len(own) < len(g):
+            label = f"{solver} (stopped by the time limit: no fit)"
+        else:
+            label = str(solver)
         (line,) = ax.plot(med.index, med.to_numpy(), marker="o", label=label)
         if fit:
             ns = np.array([med.index.min(), med.index.max()], dtype=float)

@@ -21,7 +21,8 @@ def instance_file(tmp_path: Path) -> Path:
 @pytest.mark.parametrize(("extra", "expected", "parameter"), [
     (["--executor", "dask"], "--scheduler is needed with the Dask executor", "scheduler"),
     (["--option", "nosuch:x=1"], "--option nosuch: no solver of this run", "options"),
-    (["--option", "greedy:colour=1"], "--option greedy: bad option for no-propagation", "options"),
+    (["--option", "greedy:colour=1"], "--option greedy:colour: solver 'greedy' has no option "
+     "'colour'", "options"),
     (["--option", "novalue"], "--option must be SOLVER:KEY=VALUE", "items"),
     (["--seeds", "0"], "--seeds must be at least 1, got 0", "seeds"),
     (["--time-limit", "inf"], "--time-limit must be a positive number of seconds", "time_limit_s"),

@@ -94,7 +94,7 @@ def test_generate_family_options(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--family", "uniform", "-o", "x.json", "--count", "2"], "--count needs --out-dir"),
+    (["--family", "uniform", "-o", "x.json", "--count", "2"], "--count 2 needs a directory for -o"),
     (["--family", "uniform", "--out-dir", ".", "--count", "0"], "--count must be >= 1"),
     (["--family", "paper", "--n", "5", "-o", "x.json"], "n = 4"),
     (["--family", "uniform", "--n", "0", "-o", "x.json"], "n must be >= 1"),
