@@ -36,8 +36,8 @@ def benchmark_figures(analysis: Analysis) -> dict[str, Figure]:
             cases = common_cases(g, measure)
             plot_performance_profile(performance_profile(g, measure), fig.subplots(),
                                      measure=measure,
-                                     title=f"{problem}: {measure} profile ({cases} cases all "
-                                           "solvers ran)",
+                                     title=f"{problem}: {measure} profile ({cases} "
+                                           f"case{'s' if cases != 1 else ''} all solvers ran)",
                                      solvers=sorted(g["solver"].unique()))
             figures[f"profile_{measure}_{problem}"] = fig
         fig = Figure(figsize=(6, 4), layout="constrained")
