@@ -1,0 +1,217 @@
+"""The command line's shared conventions: solver options you can discover and that are read
+by their type, the same flags everywhere, "did you mean", the sub-command's usage on stray
+arguments, A/B for the problems, messages on stderr, and the JIT warm-up of ``solve``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from orderbench.cli import main
+from orderbench.errors import ParameterError
+from orderbench.generate import generate
+from orderbench.instance_io import write_instance
+from orderbench.solver_options import coerce_options, coerce_value, describe_options
+
+
+@pytest.fixture
+def instance_file(tmp_path: Path) -> Path:
+    return write_instance(generate("uniform", 5, seed=0), tmp_path / "u5.json")
+
+
+class Documented:
+    """A solver-like class with a numpydoc Parameters section.
+
+    Parameters
+    ----------
+    rounds : int
+        How many rounds to run. More is slower.
+    rate, decay : float
+        Shared description of two options.
+    prune : bool
+        Prune with bounds.
+    backend : str, optional
+        Which backend; e.g. "x" or "y".
+    """
+
+    def __init__(self, rounds: int = 3, rate: float = 0.5, decay: float = 0.1,
+                 prune: bool = True, backend: str | None = None, limit=7) -> None:
+        self.rounds, self.rate, self.decay, self.prune, self.backend, self.limit = (
+            rounds, rate, decay, prune, backend, limit)
+
+
+def test_describe_options_reads_signature_and_docstring():
+    infos = {o.name: o for o in describe_options(Documented)}
+    assert list(infos) == ["rounds", "rate", "decay", "prune", "backend", "limit"]
+    assert (infos["rounds"].type_text, infos["rounds"].default_text,
+            infos["rounds"].description) == ("int", "3", "How many rounds to run.")
+    assert infos["decay"].description == "Shared description of two options."
+    assert infos["backend"].description == 'Which backend; e.g. "x" or "y".'
+    assert (infos["backend"].type_text, infos["backend"].default_text) == ("str | None", "null")
+    # Unannotated: the default's type is what values are read as.
+    assert (infos["limit"].type_text, infos["limit"].annotation) == ("-", int)
+
+
+@pytest.mark.parametrize(("key", "value", "expected"), [
+    ("prune", "False", False), ("prune", "true", True), ("prune", False, False),
+    ("rounds", 20, 20), ("rate", 1, 1.0), ("backend", "none", None), ("backend", "highs", "highs"),
+    ("limit", 9, 9),
+])
+def test_values_are_read_as_the_parameters_type(key, value, expected):
+    out = coerce_options(Documented, {key: value}, solver="doc")
+    assert out[key] == expected and type(out[key]) is type(expected)
+
+
+@pytest.mark.parametrize(("items", "words"), [
+    ({"rounds": "many"}, "option 'rounds' of solver 'doc' must be int, got 'many'"),
+    ({"prune": "maybe"}, "must be bool"),
+    ({"rate": True}, "must be float"),
+    ({"round": 3}, "has no option 'round'; did you mean 'rounds'?"),
+])
+def test_wrong_type_or_key_names_the_option(items, words):
+    with pytest.raises(ParameterError, match=words.replace("?", r"\?").replace("(", r"\(")) as err:
+        coerce_options(Documented, items, solver="doc")
+    assert err.value.item == f"doc:{next(iter(items))}"
+
+
+def test_coerce_value_passes_unchecked_generics_through():
+    assert coerce_value(list[int], [1, 2]) == [1, 2]
+
+
+def test_solvers_name_lists_each_option(capsys):
+    assert main(["solvers", "local-search"]) == 0
+    out = capsys.readouterr().out
+    line = next(line for line in out.splitlines() if line.strip().startswith("max_kicks"))
+    assert "int | None" in line and "null" in line and "Stop after this many kicks" in line
+    assert "local-search (propagation)" in out and "local-search (no-propagation)" in out
+    assert main(["solvers", "exact-dp", "--json"]) == 0
+    (described,) = json.loads(capsys.readouterr().out)
+    prune = next(o for o in described["options"] if o["name"] == "prune")
+    assert (prune["type"], prune["default"]) == ("bool", "true")
+    assert described["max_n"] == 20 and described["version"] == "1"
+
+
+def test_solvers_listing_shows_max_n_anytime_and_seeded(capsys):
+    assert main(["solvers"]) == 0
+    out = capsys.readouterr().out
+    header, _, *rows = out.splitlines()
+    assert {"anytime", "seeded", "max_n", "needs"} <= set(header.split())
+    held_karp = next(r for r in rows if r.startswith("held-karp"))
+    assert " 16 " in held_karp
+    # pulp, highspy and ortools are orderbench's own dependencies: no built-in "needs" more.
+    at = header.index("needs")
+    assert {r[at:at + 10].strip() for r in rows if r.strip()} == {"-"}
+
+
+def test_solve_option_false_is_a_boolean(instance_file, capsys):
+    """`prune=False` reaches the solver as False (the string 'False' is truthy)."""
+    assert main(["solve", str(instance_file), "--problem", "B", "--solver", "exact-dp",
+                 "--option", "prune=False", "--json", "--no-warmup"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["options"]["prune"] is False
+    assert record["stats"]["states_pruned"] == 0
+
+
+@pytest.mark.parametrize(("option", "words"), [
+    ("prune=maybe", "--option exact-dp:prune: option 'prune' of solver 'exact-dp' must be bool"),
+    ("prun=0", "has no option 'prun'; did you mean 'prune'?"),
+])
+def test_solve_bad_option_exits_2_naming_it(instance_file, capsys, option, words):
+    assert main(["solve", str(instance_file), "--problem", "propagation", "--solver",
+                 "exact-dp", "--option", option]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1
+
+
+def test_run_option_of_the_wrong_type_exits_2(instance_file, tmp_path, capsys):
+    assert main(["run", "--instances", str(instance_file), "--solver", "local-search",
+                 "--option", "local-search:neighbours=lots", "--results", str(tmp_path / "r"),
+                 "--no-progress"]) == 2
+    assert "--option local-search:neighbours:" in capsys.readouterr().err
+
+
+def test_solve_warms_up_outside_the_timed_solve(instance_file, monkeypatch, capsys):
+    """The first call to solve is the untimed warm-up on a tiny instance; --no-warmup skips it."""
+    import sys
+
+    solve_module = sys.modules["orderbench.solve"]  # the package exports the function too
+    calls = []
+    real = solve_module.solve
+
+    def spy(instance, problem, solver, **kwargs):
+        calls.append((instance.n, kwargs["time_limit_s"]))
+        return real(instance, problem, solver, **kwargs)
+
+    monkeypatch.setattr(solve_module, "solve", spy)
+    assert main(["solve", str(instance_file), "--problem", "A", "--solver", "greedy",
+                 "--time-limit", "3"]) == 0
+    assert calls == [(5, 1.0), (5, 3.0)]
+    calls.clear()
+    assert main(["solve", str(instance_file), "--problem", "A", "--solver", "greedy",
+                 "--no-warmup"]) == 0
+    assert calls == [(5, 10.0)]  # the harness's default time limit, as for run
+
+
+def test_solve_output_writes_the_result_json(instance_file, tmp_path, capsys):
+    out = tmp_path / "res.json"
+    assert main(["solve", str(instance_file), "--problem", "no-propagation", "--solver",
+                 "greedy", "-o", str(out), "--no-warmup"]) == 0
+    assert json.loads(out.read_text())["problem"] == "no-propagation"
+
+
+def test_solve_on_a_tsplib_file_points_to_the_tsplib_command(tmp_path, capsys):
+    tsp = tmp_path / "x.tsp"
+    tsp.write_text("NAME: x\n")
+    assert main(["solve", str(tsp), "--problem", "A", "--solver", "milp"]) == 2
+    assert f"orderbench tsplib {tsp} --solver milp" in capsys.readouterr().err
+
+
+def test_problem_letters_and_did_you_mean(instance_file, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", str(instance_file), "--problem", "C", "--solver", "greedy"])
+    assert exc.value.code == 2
+    assert "unknown problem 'C'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["solve", str(instance_file), "--problem", "A", "--solver", "greedy",
+              "--time-limt", "2"])
+    err = capsys.readouterr().err
+    assert "did you mean '--time-limit'?" in err
+    assert err.startswith("usage: orderbench solve")  # the sub-command's usage, not the top's
+    with pytest.raises(SystemExit):
+        main(["reprot"])
+    assert "did you mean 'report'?" in capsys.readouterr().err
+
+
+def test_stray_argument_shows_the_subcommands_usage(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["report", "extra"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: orderbench report") and "unrecognized arguments: extra" in err
+
+
+def test_old_output_spellings_are_hidden_aliases(tmp_path, capsys):
+    from orderbench.cli import build_parser
+
+    parser = build_parser()
+    for argv in (["plot", "--out", "d"], ["export", "--out", "d"], ["paper", "--output-dir", "d"],
+                 ["plot-solution", "i.json", "r.json", "--out", "f.png"]):
+        assert parser.parse_args(argv).output == "d" or argv[-1] == "f.png"
+    assert main(["generate", "--family", "uniform", "--n", "4", "-o", str(tmp_path / "set")]) == 0
+    assert (tmp_path / "set" / "uniform-n4-s0.json").is_file()
+    help_text = parser._subcommands["plot"].format_help() if hasattr(parser, "_subcommands") \
+        else build_parser().parse_args(["plot"])._subcommands["plot"].format_help()
+    assert "--out " not in help_text and "-o OUTPUT" not in help_text and "-o DIR" in help_text
+
+
+def test_ctrl_c_in_run_mentions_resume(monkeypatch, capsys):
+    import orderbench.cli.benchmark as benchmark
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(benchmark, "_run", interrupted)
+    assert main(["run", "--no-progress"]) == 130
+    assert "--resume" in capsys.readouterr().err
