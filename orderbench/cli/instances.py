@@ -286,6 +286,13 @@ def cmd_verify(args: argparse.Namespace) -> int:
         print(f"orderbench: warning: {args.solution} is a {doc['problem']} result; "
               f"checking it as {args.problem}", file=sys.stderr)
     if doc.get("instance") not in (None, instance.name):
+        meetings = doc.get("meetings")
+        if isinstance(meetings, list) and len(meetings) != instance.n - 1:
+            # Not a broken solution but the wrong file: say that, not "wrong-length".
+            raise OrderbenchError(
+                f"{args.solution}: a solution of instance {doc['instance']!r} "
+                f"({len(meetings) + 1} agents), not of {instance.name!r} ({args.instance}, "
+                f"{instance.n} agents)")
         print(f"orderbench: warning: {args.solution} is for instance {doc['instance']!r}, "
               f"not {instance.name!r}", file=sys.stderr)
     verdict = verify(instance, problem, doc["meetings"])

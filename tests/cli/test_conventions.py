@@ -215,3 +215,16 @@ def test_ctrl_c_in_run_mentions_resume(monkeypatch, capsys):
     monkeypatch.setattr(benchmark, "_run", interrupted)
     assert main(["run", "--no-progress"]) == 130
     assert "--resume" in capsys.readouterr().err
+
+
+def test_verify_a_solution_of_another_instance_says_so(tmp_path, capsys):
+    small = write_instance(generate("uniform", 4, seed=0), tmp_path / "u4.json")
+    large = write_instance(generate("uniform", 6, seed=1), tmp_path / "u6.json")
+    result = tmp_path / "u4-result.json"
+    assert main(["solve", str(small), "--problem", "A", "--solver", "greedy", "--no-warmup",
+                 "-o", str(result)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(large), str(result)]) == 2
+    err = capsys.readouterr().err
+    assert "a solution of instance 'uniform-n4-s0' (4 agents), not of 'uniform-n6-s1'" in err
+    assert "wrong-length" not in err
