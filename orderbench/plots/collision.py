@@ -12,6 +12,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from orderbench.plots.instance import agent_colours
 from orderbench.systems.collision import CollisionFreePath
 
 #: Above this many agents, per-agent discs and labels only clutter the figure.
@@ -38,7 +39,7 @@ def plot_collision(data: CollisionFreePath,
     work, space = ax
     inst = data.instance
     rho = data.agent_radius
-    colors = [f"C{i % 10}" for i in range(inst.n)]
+    colors = agent_colours(inst.n)
     inputs = data.polyline() if data.found else np.array([data.start, data.goal])
     along = inst.positions_at(inputs)  # (m, n, 2)
     for i in range(inst.n):
@@ -59,7 +60,8 @@ def plot_collision(data: CollisionFreePath,
     for d in data.discs:
         space.add_patch(Circle(tuple(d.centre), d.radius, color="0.5", alpha=0.35, lw=0))
         if inst.n <= MAX_LABELLED_AGENTS:
-            space.annotate(f"{d.i}{d.j}", d.centre, fontsize=7, ha="center", va="center")
+            # "(1,3)", not "13": with ten or more agents "113" could be (1,13) or (11,3).
+            space.annotate(f"({d.i},{d.j})", d.centre, fontsize=7, ha="center", va="center")
     if data.found:
         space.plot(inputs[:, 0], inputs[:, 1], color="tab:red", lw=1.6,
                    label=f"u(t), length {data.length:.4g}")

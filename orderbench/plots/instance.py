@@ -2,7 +2,7 @@
 
 The workspace panel shows each agent at its start ``x_i`` with an arrow along its heading
 (the direction it moves for the input ``u = (1, 0)``); agent 0, the one informed at the
-start, is drawn in another colour.  The input-space panel shows every meeting point
+start, is drawn in red and every other agent in a colour of its own.  The input-space panel shows every meeting point
 ``u_ij`` (small dots), the points ``u_0j`` of problem A (labelled with j) and the origin
 ``u = 0`` where every input starts.  With a solution, its input polyline is drawn in input
 space and the paths ``x_i + R(theta_i) u(t)`` of the agents in the workspace (as in the
@@ -23,14 +23,23 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from orderbench.instance import Instance
+from orderbench.plots.labels import merged_labels
 from orderbench.solution import Solution
 
 #: Above this many agents, labels would only clutter the figure.
 MAX_LABELLED_AGENTS = 30
 
 _INFORMED = "tab:red"
-_AGENT = "tab:blue"
 _PATH = "tab:green"
+#: One colour per uninformed agent (repeating after eight); red and green mean agent 0 and
+#: the input path, so they are left out.
+_AGENT_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:gray",
+                  "tab:olive", "tab:cyan")
+
+
+def agent_colours(n: int) -> list[str]:
+    """Agent 0 in red, every other agent in a colour of its own (cycling past nine)."""
+    return [_INFORMED] + [_AGENT_COLOURS[(i - 1) % len(_AGENT_COLOURS)] for i in range(1, n)]
 
 
 def _new_axes() -> Axes:
@@ -56,7 +65,7 @@ def plot_workspace(instance: Instance, ax: Axes | None = None, *,
     ax = _new_axes() if ax is None else ax
     x = instance.positions
     n = instance.n
-    colors = [_INFORMED] + [_AGENT] * (n - 1)
+    colors = agent_colours(n)
     if solution is not None and len(solution):
         along = instance.positions_along(solution.polyline(instance), samples_per_leg=48)
         for i in range(n):
@@ -73,7 +82,8 @@ def plot_workspace(instance: Instance, ax: Axes | None = None, *,
     ax.scatter(x[:, 0], x[:, 1], c=colors, s=24, zorder=3)
     if n <= MAX_LABELLED_AGENTS:
         for i in range(n):
-            ax.annotate(str(i), x[i], xytext=(4, 4), textcoords="offset points", fontsize=8)
+            ax.annotate(str(i), x[i], xytext=(4, 4), textcoords="offset points", fontsize=8,
+                        color=colors[i])
     # Keep the arrows inside the frame.
     lo = np.minimum(x, x + np.stack([dx, dy], axis=1)).min(axis=0) - 0.5 * length
     hi = np.maximum(x, x + np.stack([dx, dy], axis=1)).max(axis=0) + 0.5 * length
@@ -123,9 +133,10 @@ def plot_input_space(instance: Instance, ax: Axes | None = None, *,
         line = solution.polyline(instance)
         ax.plot(line[:, 0], line[:, 1], color=_PATH, lw=1.5, zorder=3, label="input u(t)")
         if len(solution) <= MAX_LABELLED_AGENTS:
-            for k, ((i, j), p) in enumerate(zip(solution.meetings, line[1:]), start=1):
-                ax.annotate(f"{k}: {i}->{j}", p, xytext=(4, -10), textcoords="offset points",
-                            fontsize=7, color=_PATH)
+            texts = [f"{k}: {i}->{j}" for k, (i, j) in enumerate(solution.meetings, start=1)]
+            for label in merged_labels(line[1:], texts):
+                ax.annotate(label.text, (label.x, label.y), xytext=(4, -10),
+                            textcoords="offset points", fontsize=7, color=_PATH)
     ax.set_aspect("equal", adjustable="datalim")
     title = "input space: meeting points"
     if solution is not None and len(solution) and _zoom_to(ax, solution.polyline(instance), pts, meet):

@@ -58,6 +58,8 @@ def _draw_pair(ax: Axes, paths: np.ndarray, title: str) -> None:
         ax.plot(paths[k, :, 0], paths[k, :, 1], color="0.5", lw=0.7, ls="--")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(title, fontsize=9)
+    ax.set_xlabel("x (workspace)")
+    ax.set_ylabel("y (workspace)")
     ax.legend(fontsize=7)
 
 
@@ -130,14 +132,14 @@ def _figure_unicycles(instance: Instance) -> Figure:
     assert best.solution is not None
     j = best.solution.informees[0]
     pair = Instance.from_arrays(instance.positions[[0, j]], instance.orientations[[0, j]],
-                                name=f"{instance.name}: agents 0 and {j} (drawn as 0 and 1)")
+                                name=f"{instance.name}: agents 0 and {j}")
     target = pair.meeting_point(0, 1)
     rho = 0.45 * float(np.hypot(*target))
     tours = [build_tour(pair, rho, [1], [path]) for path in paths_to_point(target, rho)[:3]]
-    ax = plot_unicycle(tours)
+    ax = plot_unicycle(tours, agent_labels=["0", str(j)])
     fig = ax.get_figure()
     assert fig is not None
-    fig.suptitle("Fig. 7: unicycles meet at the same place; final headings depend on the path",
+    fig.suptitle("Fig. 7: unicycles meet at the same place;\nthe final headings depend on the path",
                  fontsize=10)
     return fig
 
@@ -164,14 +166,21 @@ def write_paper_figures(out_dir: str | os.PathLike[str], instance: Instance | No
     target = Path(out_dir)
     target.mkdir(parents=True, exist_ok=True)
     gathering_ax = plot_gathering(gather(inst))
+    gathering_fig = gathering_ax.get_figure()
+    assert gathering_fig is not None
+    gathering_fig.suptitle("Fig. 5: gathering: the input that packs the agents into the "
+                           "smallest disc", fontsize=10)
     work, _ = plot_collision(_collision_case(inst))
+    collision_fig = work.get_figure()
+    assert collision_fig is not None
+    collision_fig.suptitle("Fig. 6: a shortest collision-free input", fontsize=11)
     figures = [
         _figure_global_frame(inst),
         _figure_local_frames(inst),
         _figure_optimum(inst, "no-propagation", "Fig. 3: without propagation"),
         _figure_optimum(inst, "propagation", "Fig. 4: with propagation"),
-        gathering_ax.get_figure(),
-        work.get_figure(),
+        gathering_fig,
+        collision_fig,
         _figure_unicycles(inst),
     ]
     written = []

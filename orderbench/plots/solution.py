@@ -20,6 +20,8 @@ from matplotlib.figure import Figure
 from orderbench.errors import InstanceFileError
 from orderbench.instance import Instance
 from orderbench.instance_io import read_instance, read_solution_meetings
+from orderbench.plots.instance import agent_colours
+from orderbench.plots.labels import merged_labels
 from orderbench.problems import ProblemKind
 from orderbench.solution import Solution
 from orderbench.verify import InvalidSolutionError, verify
@@ -30,11 +32,14 @@ def plot_input_polyline(instance: Instance, solution: Solution, ax: Axes) -> Axe
     poly = solution.polyline(instance)
     ax.plot(poly[:, 0], poly[:, 1], "-", color="0.3", lw=1.5, zorder=1)
     ax.plot([0], [0], "ks", ms=6, zorder=3, label="start u = 0")
-    for k, (i, j) in enumerate(solution.meetings, start=1):
+    for k in range(1, len(solution.meetings) + 1):
         u = poly[k]
         ax.plot(u[0], u[1], "o", color="tab:red", ms=6, zorder=3,
                 label="meeting point u_ij (step: informer→informee)" if k == 1 else None)
-        ax.annotate(f"{k}: {i}→{j}", u, textcoords="offset points", xytext=(5, 5), fontsize=8)
+    texts = [f"{k}: {i}→{j}" for k, (i, j) in enumerate(solution.meetings, start=1)]
+    for label in merged_labels(poly[1:], texts):  # nearly coincident points: one label
+        ax.annotate(label.text, (label.x, label.y), textcoords="offset points", xytext=(5, 5),
+                    fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("u₁")
     ax.set_ylabel("u₂")
@@ -49,7 +54,7 @@ def plot_agent_paths(instance: Instance, solution: Solution, ax: Axes,
     """Every agent's workspace path under the solution's input, meetings marked."""
     poly = solution.polyline(instance)
     paths = instance.positions_along(poly, samples_per_leg)  # (m, n, 2)
-    colors = [f"C{i % 10}" for i in range(instance.n)]
+    colors = agent_colours(instance.n)
     span = float(np.ptp(paths.reshape(-1, 2), axis=0).max()) if paths.size else 1.0
     arrow = 0.06 * (span if span > 0 else 1.0)
     for i in range(instance.n):
@@ -60,10 +65,12 @@ def plot_agent_paths(instance: Instance, solution: Solution, ax: Axes,
                  width=arrow * 0.05, length_includes_head=True)
         ax.annotate(str(i), x, textcoords="offset points", xytext=(-10, -12), fontsize=9,
                     color=colors[i], weight="bold")
-    for k, (i, j) in enumerate(solution.meetings, start=1):
-        place = instance.meeting_place(i, j)
+    places = np.array([instance.meeting_place(i, j) for i, j in solution.meetings]).reshape(-1, 2)
+    for place in places:
         ax.plot(place[0], place[1], "*", color="k", ms=11, zorder=4)
-        ax.annotate(str(k), place, textcoords="offset points", xytext=(6, 4), fontsize=8)
+    for label in merged_labels(places, [str(k) for k in range(1, len(places) + 1)], separator=","):
+        ax.annotate(label.text, (label.x, label.y), textcoords="offset points", xytext=(6, 4),
+                    fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x")
     ax.set_ylabel("y")

@@ -14,12 +14,14 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from orderbench.plots.instance import agent_colours
 from orderbench.systems.unicycle import UnicycleTour
 
 _STYLES = ("-", "--", ":", "-.")
 
 
-def plot_unicycle(data: UnicycleTour | Sequence[UnicycleTour], ax: Axes | None = None) -> Axes:
+def plot_unicycle(data: UnicycleTour | Sequence[UnicycleTour], ax: Axes | None = None, *,
+                  agent_labels: Sequence[str] | None = None) -> Axes:
     """Agent paths ``x_i + R(theta_i) u(t)`` for one or more unicycle tours.
 
     Parameters
@@ -28,6 +30,9 @@ def plot_unicycle(data: UnicycleTour | Sequence[UnicycleTour], ax: Axes | None =
         Tours of one instance.
     ax : matplotlib Axes, optional
         Where to draw; a new figure's axes if omitted.
+    agent_labels : sequence of str, optional
+        The name drawn next to each agent (default its index), e.g. the agents' numbers
+        in a larger instance the tours' instance was cut from.
 
     Returns
     -------
@@ -38,7 +43,8 @@ def plot_unicycle(data: UnicycleTour | Sequence[UnicycleTour], ax: Axes | None =
         raise ValueError("plot_unicycle needs at least one tour")
     ax = Figure(figsize=(6.0, 5.5), layout="constrained").add_subplot() if ax is None else ax
     inst = tours[0].instance
-    colors = [f"C{i % 10}" for i in range(inst.n)]
+    colors = agent_colours(inst.n)
+    names = [str(i) for i in range(inst.n)] if agent_labels is None else list(agent_labels)
     span = float(np.ptp(inst.positions, axis=0).max()) if inst.n > 1 else 1.0
     arrow = 0.06 * (span if span > 0 else 1.0)
     for k, tour in enumerate(tours):
@@ -60,10 +66,11 @@ def plot_unicycle(data: UnicycleTour | Sequence[UnicycleTour], ax: Axes | None =
         ax.plot(x[0], x[1], "o", color=colors[i], ms=6, mec="k", zorder=4)
         ax.arrow(x[0], x[1], arrow * np.cos(th), arrow * np.sin(th), color=colors[i],
                  width=arrow * 0.05, length_includes_head=True)
-        ax.annotate(str(i), x, xytext=(-10, -12), textcoords="offset points", fontsize=9,
+        ax.annotate(names[i], x, xytext=(-10, -12), textcoords="offset points", fontsize=9,
                     color=colors[i])
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{inst.name}: unicycles, turning radius {tours[0].turning_radius:g} "
+    # Two short lines: one long line was clipped at the figure's edge.
+    ax.set_title(f"{inst.name}\nunicycles, turning radius {tours[0].turning_radius:g} "
                  "(x: meeting places)", fontsize=9)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
