@@ -49,7 +49,7 @@ def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int
 
 
 def cmd_tsplib(args: argparse.Namespace) -> int:
-    from orderbench.cli.solving import parse_options
+    from orderbench.cli.solving import parse_options, typed_options
     from orderbench.registry import find_solver_class
     from orderbench.solution import Status
     from orderbench.solvers.tsp.tours import is_permutation, tour_length
@@ -65,7 +65,8 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"solver {args.solver!r} has no TSP core (solve_matrix) to run "
                               "on a TSPLIB matrix")
     try:
-        solver = cls(**parse_options(args.option))
+        solver = cls(**typed_options(args.solver, ProblemKind.NO_PROPAGATION.value,
+                                     parse_options(args.option)))
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     dist = inst.distance_matrix()

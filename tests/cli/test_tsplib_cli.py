@@ -63,7 +63,7 @@ def test_tsplib_optima_option(square, tmp_path, capsys):
     (["{square}", "--solver", "no-such-solver"], "no solver named"),
     (["{square}", "--solver", "milp", "--time-limit", "0"], "--time-limit"),
     (["{square}", "--solver", "milp", "--option", "backend=gurobi"], "backend"),
-    (["{square}", "--solver", "milp", "--option", "colour=1"], "bad option"),
+    (["{square}", "--solver", "milp", "--option", "colour=1"], "has no option 'colour'"),
     (["{square}", "--solver", "greedy", "--optima", "nope.csv"], "nope.csv"),
 ])
 def test_tsplib_bad_input_is_one_line_and_nonzero(square, capsys, args, words):
