@@ -9,6 +9,7 @@ never by crashing the host.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import importlib
 import importlib.util
@@ -225,7 +226,10 @@ def _loaded(name: str) -> Iterator[tuple[SolverEntry, type]]:
     candidates = [e for e in entries if e.name == name]
     if not candidates:
         known = sorted({e.name for e in entries})
-        raise SolverNotFoundError(f"no solver named {name!r}; known solvers: {', '.join(known)}")
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise SolverNotFoundError(f"no solver named {name!r}; {hint}known solvers: "
+                                  f"{', '.join(known)}")
     for entry in candidates:
         cls = load_entry(entry)
         if cls is not None:

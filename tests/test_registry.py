@@ -257,3 +257,26 @@ def test_stored_name_is_the_registered_one_except_for_files(solver_file):
     assert solver_name(dataclasses.replace(entry, name="alias"), cls) == "alias"
     entry, cls = load_file_solver(f"{solver_file}:InOrder")
     assert solver_name(entry, cls) == "in-order"
+
+
+def test_plugin_is_recorded_under_its_registered_name(fake_plugins, tmp_path, capsys):
+    """`fake-good` (class name "in-order") is stored and printed as fake-good, and
+    `orderbench solvers fake-good` describes its options."""
+    from orderbench.generate import generate
+    from orderbench.instance_io import write_instance
+
+    inst = write_instance(generate("uniform", 4, seed=0), tmp_path / "u4.json")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the fixture's broken entry points warn
+        assert main(["solve", str(inst), "--problem", "A", "--solver", "fake-good", "--json",
+                     "--option", "reverse=true"]) == 0
+        record = json.loads(capsys.readouterr().out)
+        assert record["solver"] == "fake-good" and record["options"] == {"reverse": True}
+        assert main(["solvers", "fake-good"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("fake-good (no-propagation)") and "reverse  bool  false" in out
+
+
+def test_unknown_solver_name_suggests_the_closest(capsys):
+    with pytest.raises(SolverNotFoundError, match="did you mean 'local-search'"):
+        find_solver_class("local-serch", "no-propagation")
