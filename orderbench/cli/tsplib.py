@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="solver option (JSON value), may repeat")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="do not solve a tiny matrix first (imports and JIT compilation would "
+                        "then be timed)")
     p.set_defaults(func=cmd_tsplib)
 
 
@@ -70,6 +73,14 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     dist = inst.distance_matrix()
+    if not args.no_warmup:
+        # As orderbench solve and the harness do: compile (or load the cached) kernels on
+        # a tiny matrix, so the timed solve measures the algorithm only.
+        tiny = dist[:5, :5] if len(dist) >= 5 else dist
+        try:
+            solver.solve_matrix(np.ascontiguousarray(tiny), None, time_limit_s=1.0, seed=0)
+        except ValueError:
+            pass  # a bad option: the timed solve below reports it
     t0 = time.perf_counter()
     try:
         res = solver.solve_matrix(dist, None, time_limit_s=args.time_limit_s, seed=args.seed)

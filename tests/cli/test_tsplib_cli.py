@@ -87,3 +87,24 @@ def test_solve_command_with_a_problem_a_solver(tmp_path, capsys):
     rec = json.loads(capsys.readouterr().out)
     assert rec["status"] == "optimal" and rec["solver"] == "milp"
     assert rec["bound"] <= rec["cost"] and len(rec["meetings"]) == 11
+
+
+def test_tsplib_warms_the_solver_up_on_a_tiny_matrix_first(square, monkeypatch, capsys):
+    """The first solve_matrix call is the untimed warm-up; --no-warmup leaves it out."""
+    from orderbench.solvers.no_propagation.local_search import LocalSearchSolver
+
+    sizes = []
+    real = LocalSearchSolver.solve_matrix
+
+    def spy(self, dist, start, **kwargs):
+        sizes.append((len(dist), kwargs["time_limit_s"]))
+        return real(self, dist, start, **kwargs)
+
+    monkeypatch.setattr(LocalSearchSolver, "solve_matrix", spy)
+    big = TSPLIB_DIR / "eil51.tsp"
+    assert main(["tsplib", str(big), "--solver", "local-search", "--time-limit", "0.5"]) == 0
+    assert sizes == [(5, 1.0), (51, 0.5)]
+    sizes.clear()
+    assert main(["tsplib", str(square), "--solver", "local-search", "--time-limit", "0.5",
+                 "--no-warmup"]) == 0
+    assert sizes == [(4, 0.5)]
