@@ -390,3 +390,24 @@ def test_the_checks_catch_wrong_commands(parser):
         parser.parse_args(list(_doc("orderbench solve a.json --solver milp").argv))
     with pytest.raises(AssertionError, match="unknown options"):
         test_documented_synopsis_names_real_options(parser, _doc("orderbench info F [--nope]", True))
+
+
+@pytest.mark.parametrize("command", [c for c in RUNNABLE if "--option" in c.argv
+                                     and c.argv[0] in ("solve", "run", "tsplib")], ids=str)
+def test_documented_option_values_have_the_options_type(parser, command):
+    """Every documented solver option value is read as its parameter's type, as the
+    command line reads it (``prune=False`` must be a boolean, not the string 'False')."""
+    from orderbench.cli.solving import parse_options, typed_options
+
+    args = parser.parse_args(list(command.argv))
+    given = _options_of(command.argv, "--option")
+    if command.argv[0] == "run":
+        for solver, options in parse_solver_options(given).items():
+            if not is_file_spec(solver) and solver not in READERS_SOLVERS:
+                for problem in args.problems or [None]:
+                    typed_options(solver, problem, options)
+        return
+    if is_file_spec(args.solver) or args.solver in READERS_SOLVERS:
+        return
+    problem = "no-propagation" if command.argv[0] == "tsplib" else args.problem
+    typed_options(args.solver, problem, parse_options(given))
