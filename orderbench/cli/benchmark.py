@@ -198,7 +198,26 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_report:
         status = _report(args.results_dir, "md")
     print(summary.line())
+    _mixed_store_note(args.results_dir, summary.run_id)
     return status
+
+
+def _mixed_store_note(results_dir: str, run_id: int) -> None:
+    """Say so when the store also holds other instances than this run's: the report of
+    the whole store then mixes sets, which a user who just ran one set does not expect."""
+    from orderbench.report import load_results
+
+    jobs = load_results(results_dir).jobs
+    if not len(jobs):
+        return
+    mine = set(jobs.loc[jobs["run_id"] == run_id, "instance_sha256"])
+    others = sorted({int(r) for r, sha in zip(jobs["run_id"], jobs["instance_sha256"])
+                     if sha not in mine})
+    if mine and others:
+        print(f"orderbench: note: {results_dir} also holds other instances (from run "
+              f"{', '.join(map(str, others))}), and the report covers the whole store; for "
+              f"this run alone: orderbench report --results {results_dir} --run {run_id}; to "
+              "keep instance sets apart, give each its own --results DIR", file=sys.stderr)
 
 
 def _typed_run_options(options: dict[str, dict[str, object]]) -> dict[str, dict[str, object]]:

@@ -228,3 +228,15 @@ def test_verify_a_solution_of_another_instance_says_so(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "a solution of instance 'uniform-n4-s0' (4 agents), not of 'uniform-n6-s1'" in err
     assert "wrong-length" not in err
+
+
+def test_run_into_a_store_with_another_set_says_how_to_keep_them_apart(tmp_path, capsys):
+    one = write_instance(generate("uniform", 4, seed=0), tmp_path / "a" / "u4.json")
+    two = write_instance(generate("uniform", 4, seed=1), tmp_path / "b" / "u4.json")
+    common = ["--solver", "greedy", "--problem", "A", "--results", str(tmp_path / "r"),
+              "--no-progress", "--no-warmup", "--workers", "1"]
+    assert main(["run", "--instances", str(one), *common]) == 0
+    assert "note:" not in capsys.readouterr().err
+    assert main(["run", "--instances", str(two), *common]) == 0
+    err = capsys.readouterr().err
+    assert "also holds other instances (from run 1)" in err and "--run 2" in err
