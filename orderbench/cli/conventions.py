@@ -68,8 +68,9 @@ class SuggestingParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}{hint}\n")
 
     def _known_options(self) -> list[str]:
+        # Suggest only what --help shows: the hidden aliases are for old command lines.
         return [s for a in self._actions for s in a.option_strings
-                if a.help is not argparse.SUPPRESS or s in OUTPUT_ALIASES]
+                if a.help is not argparse.SUPPRESS]
 
     def _suggestion(self, message: str) -> str:
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
