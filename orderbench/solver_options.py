@@ -11,6 +11,7 @@ parameter's type, so that ``prune=False`` is the boolean False and not the strin
 
 from __future__ import annotations
 
+import ast
 import difflib
 import inspect
 import json
@@ -48,8 +49,11 @@ class OptionInfo:
     default : object
         The default (None when ``required``).
     description : str
-        The first line of its entry in the class docstring's ``Parameters`` section, or
-        ``""`` when the docstring does not describe it.
+        The first sentence of its entry in the class docstring's ``Parameters`` section,
+        or ``""`` when the docstring does not describe it.
+    choices : tuple
+        The values the docstring allows (a numpydoc set type ``{"cbc", "highs"}``), or
+        ``()`` for any value of the type.  None stays allowed when the default is None.
     """
 
     name: str
@@ -58,6 +62,7 @@ class OptionInfo:
     required: bool
     default: object
     description: str
+    choices: tuple[object, ...] = ()
 
     @property
     def default_text(self) -> str:
@@ -75,16 +80,38 @@ def _jsonable(value: object) -> bool:
     return True
 
 
-def _docstring_descriptions(cls: type) -> dict[str, str]:
-    """``{name: first sentence of its description}`` from a numpydoc ``Parameters`` section."""
+@dataclass(frozen=True)
+class _DocEntry:
+    """One entry of a numpydoc ``Parameters`` section."""
+
+    description: str
+    choices: tuple[object, ...]
+
+
+def _choices(type_text: str) -> tuple[object, ...]:
+    """The values of a numpydoc set type (``{"cbc", "highs"}``), or ``()``."""
+    m = re.match(r"\s*\{(.+?)\}", type_text)
+    if not m:
+        return ()
+    try:
+        values = ast.literal_eval("[" + m.group(1) + "]")
+    except (ValueError, SyntaxError):
+        return ()
+    return tuple(values)
+
+
+def _docstring_entries(cls: type) -> dict[str, _DocEntry]:
+    """``{name: entry}`` from the class docstring's numpydoc ``Parameters`` section: the
+    first sentence of each description, and the values of a set type ``{"a", "b"}``."""
     doc = inspect.getdoc(cls) or ""
     lines = doc.splitlines()
-    out: dict[str, str] = {}
+    texts: dict[str, str] = {}
+    choices: dict[str, tuple[object, ...]] = {}
     try:
         start = next(k for k, line in enumerate(lines[:-1])
                      if line.strip() == "Parameters" and set(lines[k + 1].strip()) == {"-"})
     except StopIteration:
-        return out
+        return {}
     current: list[str] = []
     for k in range(start + 2, len(lines)):
         line = lines[k]
@@ -92,11 +119,13 @@ def _docstring_descriptions(cls: type) -> dict[str, str]:
             break  # the next section's title
         if line and not line[0].isspace():
             # "name : type"; several names may share one entry ("a, b : int").
-            current = [n.strip() for n in line.split(":", 1)[0].split(",") if n.strip()]
-            out.update({name: "" for name in current})
+            names, _, type_text = line.partition(":")
+            current = [n.strip() for n in names.split(",") if n.strip()]
+            texts.update({name: "" for name in current})
+            choices.update({name: _choices(type_text) for name in current})
         elif line.strip() and current:
-            out.update({name: (out[name] + " " + line.strip()).strip() for name in current})
-    return {name: _first_sentence(text) for name, text in out.items()}
+            texts.update({name: (texts[name] + " " + line.strip()).strip() for name in current})
+    return {name: _DocEntry(_first_sentence(text), choices[name]) for name, text in texts.items()}
 
 
 def _first_sentence(text: str) -> str:
@@ -128,7 +157,7 @@ def describe_options(cls: type) -> list[OptionInfo]:
     """
     signature = inspect.signature(cls.__init__)
     hints = _hints(cls)
-    descriptions = _docstring_descriptions(cls)
+    documented = _docstring_entries(cls)
     out = []
     for name in constructor_params(cls):
         param = signature.parameters[name]
@@ -142,9 +171,10 @@ def describe_options(cls: type) -> list[OptionInfo]:
         annotation = hints.get(name)
         if annotation is None and not required and param.default is not None:
             annotation = type(param.default)  # unannotated: the default's type is the contract
+        entry = documented.get(name, _DocEntry("", ()))
         out.append(OptionInfo(name=name, type_text=type_text, annotation=annotation,
                               required=required, default=None if required else param.default,
-                              description=descriptions.get(name, "")))
+                              description=entry.description, choices=entry.choices))
     return out
 
 
@@ -265,4 +295,9 @@ def coerce_options(cls: type, options: Mapping[str, Any], *, solver: str) -> dic
         except ValueError as exc:
             raise ParameterError("options", f"option {key!r} of solver {solver!r} {exc}",
                                  item=f"{solver}:{key}") from None
+        allowed = info.choices + ((None,) if info.default is None and not info.required else ())
+        if info.choices and out[key] not in allowed:
+            listed = ", ".join(json.dumps(c) if _jsonable(c) else repr(c) for c in allowed)
+            raise ParameterError("options", f"option {key!r} of solver {solver!r} must be one "
+                                 f"of {listed}, got {value!r}", item=f"{solver}:{key}")
     return out

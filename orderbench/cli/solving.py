@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from typing import TYPE_CHECKING
 
 from orderbench.instance_io import read_instance
 from orderbench.registry import available_solvers
+
+if TYPE_CHECKING:
+    from orderbench.solver_options import OptionInfo
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -220,6 +224,15 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def _type_text(option: OptionInfo) -> str:
+    """The type as shown: the annotation, or the allowed values when the docstring lists
+    them (``{"cbc", "highs"}``, or ``... | None`` when None is the default)."""
+    if not option.choices:
+        return option.type_text
+    values = "{" + ", ".join(json.dumps(c) for c in option.choices) + "}"
+    return values + (" | None" if option.default is None and not option.required else "")
+
+
 def _describe(name: str, *, as_json: bool) -> int:
     """``orderbench solvers NAME``: each class of that name, its tags and its options."""
     from orderbench.registry import find_solver_classes, solver_name
@@ -231,8 +244,9 @@ def _describe(name: str, *, as_json: bool) -> int:
         described.append({
             "name": solver_name(entry, cls), "class": entry.target, "origin": entry.origin,
             "version": str(getattr(cls, "version", "")), **cls.tags.to_dict(),
-            "options": [{"name": o.name, "type": o.type_text, "default": o.default_text,
-                         "required": o.required, "description": o.description}
+            "options": [{"name": o.name, "type": _type_text(o), "default": o.default_text,
+                         "required": o.required, "choices": list(o.choices),
+                         "description": o.description}
                         for o in options]})
     if as_json:
         print(json.dumps(described, indent=1))

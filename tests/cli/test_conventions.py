@@ -240,3 +240,18 @@ def test_run_into_a_store_with_another_set_says_how_to_keep_them_apart(tmp_path,
     assert main(["run", "--instances", str(two), *common]) == 0
     err = capsys.readouterr().err
     assert "also holds other instances (from run 1)" in err and "--run 2" in err
+
+
+def test_documented_choices_are_enforced_and_shown(instance_file, capsys):
+    """A numpydoc set type ({"cbc", "highs", "auto"}) lists the values an option takes."""
+    infos = {o.name: o for o in describe_options(Documented)}
+    assert infos["rounds"].choices == ()
+    assert main(["solve", str(instance_file), "--problem", "A", "--solver", "milp",
+                 "--option", "backend=gurobi"]) == 2
+    assert ("option 'backend' of solver 'milp' must be one of \"cbc\", \"highs\", \"auto\", got "
+            "'gurobi'") in capsys.readouterr().err
+    assert main(["solvers", "milp", "--json"]) == 0
+    described = {d["problems"][0]: d for d in json.loads(capsys.readouterr().out)}
+    backend = next(o for o in described["no-propagation"]["options"] if o["name"] == "backend")
+    assert backend["choices"] == ["cbc", "highs", "auto"]
+    assert backend["type"] == '{"cbc", "highs", "auto"}'
