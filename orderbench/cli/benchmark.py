@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default: every registered solver)")
     p.add_argument("--solvers", action="append", dest="solvers", help=argparse.SUPPRESS)
     p.add_argument("--option", action="append", default=[], metavar="SOLVER:KEY=VALUE",
-                   help="a solver option (JSON value), may repeat")
+                   help="a solver option, read as the option's type (orderbench solvers NAME "
+                        "lists them), may repeat")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="S",
                    dest="time_limit_s", help=f"per-job time limit (default {DEFAULT_TIME_LIMIT_S:g} s)")
     p.add_argument("--seeds", type=int, default=1, metavar="K",
