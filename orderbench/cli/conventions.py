@@ -75,14 +75,16 @@ class SuggestingParser(argparse.ArgumentParser):
     def _suggestion(self, message: str) -> str:
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
         if m:
-            choices = re.findall(r"'([^']*)'", m.group(2)) or [c.strip() for c in m.group(2).split(",")]
+            listed = m.group(2)
+            choices = re.findall(r"'([^']*)'", listed) or [c.strip() for c in listed.split(",")]
             close = difflib.get_close_matches(m.group(1), choices, n=1)
             return f"; did you mean {close[0]!r}?" if close else ""
         m = re.search(r"unrecognized arguments: (.*)", message)
         if m:
             for word in m.group(1).split():
                 if word.startswith("-"):
-                    close = difflib.get_close_matches(word.split("=")[0], self._known_options(), n=1)
+                    close = difflib.get_close_matches(word.split("=")[0],
+                                                      self._known_options(), n=1)
                     if close:
                         return f"; did you mean {close[0]!r}?"
         return ""

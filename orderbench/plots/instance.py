@@ -2,9 +2,9 @@
 
 The workspace panel shows each agent at its start ``x_i`` with an arrow along its heading
 (the direction it moves for the input ``u = (1, 0)``); agent 0, the one informed at the
-start, is drawn in red and every other agent in a colour of its own.  The input-space panel shows every meeting point
-``u_ij`` (small dots), the points ``u_0j`` of problem A (labelled with j) and the origin
-``u = 0`` where every input starts.  With a solution, its input polyline is drawn in input
+start, is drawn in red and every other agent in a colour of its own.  The input-space
+panel shows every meeting point ``u_ij`` (small dots), the points ``u_0j`` of problem A
+(labelled with j) and the origin ``u = 0`` where every input starts.  With a solution, its input polyline is drawn in input
 space and the paths ``x_i + R(theta_i) u(t)`` of the agents in the workspace (as in the
 paper's Fig. 6).
 

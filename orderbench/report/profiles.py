@@ -14,8 +14,9 @@ the runtime profile keeps them (proving infeasibility takes time too).
 
 The value of a solver on a case is the median over its jobs there (several seeds), a
 failed job counting as +inf.  Only the cases every solver of the table ran are compared
-(:func:`common_cases`): a case some solver was not run on says nothing about it.  Runtimes are floored at :data:`RUNTIME_FLOOR_S` so that
-timer noise on sub-millisecond jobs does not make huge ratios.
+(:func:`common_cases`): a case some solver was not run on says nothing about it.
+Runtimes are floored at :data:`RUNTIME_FLOOR_S` so that timer noise on sub-millisecond
+jobs does not make huge ratios.
 """
 
 from __future__ import annotations

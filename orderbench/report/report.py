@@ -123,7 +123,8 @@ def run_lines(report: Report) -> list[str]:
     commit = (git.get("commit") or "unknown")[:12] + (" (dirty)" if git.get("dirty") else "")
     started = dt.datetime.fromtimestamp(float(last["started_at"]), dt.UTC)
     settings = meta.get("settings", {})
-    chosen = f"Selection: {report.selection}." if report.selection else "Selection: the whole store."
+    chosen = (f"Selection: {report.selection}." if report.selection
+              else "Selection: the whole store.")
     run_ids = ", ".join(str(int(r)) for r in runs["run_id"]) if "run_id" in runs else "?"
     return [
         chosen,

@@ -41,7 +41,8 @@ def test_markdown_report_has_the_tables_and_the_skip(store_dir):
     assert "BUG" not in text
     lines = text.splitlines()
     k = next(k for k, line in enumerate(lines) if line.startswith("| problem ") and "wins" in line)
-    header, row = lines[k], next(line for line in lines[k:] if line.startswith("| no-propagation | heur"))
+    header = lines[k]
+    row = next(line for line in lines[k:] if line.startswith("| no-propagation | heur"))
     cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
     # heur's gaps: inst-a 5 / 4 - 1 = 25 %, inst-b 8.8 / 8 (file value) - 1 = 10 %
     assert (cells["mean gap %"], cells["max gap %"], cells["jobs"]) == ("17.5", "25", "2")

@@ -59,7 +59,8 @@ def test_selection_by_run_instances_problem_and_solver(tmp_path):
 
 def test_empty_selection_is_an_error_naming_what_the_store_holds(tmp_path):
     results = load_results(two_run_store(tmp_path / "r"))
-    with pytest.raises(ParameterError, match="no stored job matches solver nosuch.*solvers exact, heur"):
+    with pytest.raises(ParameterError,
+                       match="no stored job matches solver nosuch.*solvers exact, heur"):
         select(results, Selection(solvers=("nosuch",)))
 
 
