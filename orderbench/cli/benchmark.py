@@ -325,9 +325,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_plot_solution(args: argparse.Namespace) -> int:
     """``orderbench plot-solution``: prints the image written."""
     from orderbench.cli.figures import figure_path
+    from orderbench.cli.instances import check_solution_is_for
+    from orderbench.instance_io import read_instance, read_solution_document
     from orderbench.plots.solution import save_solution_figure
 
     out = figure_path(args.output) if args.output else Path(args.result).with_suffix(".png")
+    check_solution_is_for(read_solution_document(args.result), read_instance(args.instance),
+                          args.result, args.instance)
     path = save_solution_figure(args.instance, args.result, out, problem=args.problem)
     print(path)
     return 0

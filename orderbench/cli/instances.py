@@ -269,6 +269,29 @@ def cmd_info(args: argparse.Namespace) -> int:
 # --- verify ---------------------------------------------------------------------------
 
 
+def check_solution_is_for(doc: dict[str, Any], instance: Any, solution_path: str,
+                          instance_path: str) -> None:
+    """Refuse a result written for another instance with another number of agents (it
+    is the wrong file, not a broken solution: say that, not ``wrong-length``); warn when
+    only the name differs.
+
+    Raises
+    ------
+    OrderbenchError
+        The result names another instance and has a different number of meetings.
+    """
+    if doc.get("instance") in (None, instance.name):
+        return
+    meetings = doc.get("meetings")
+    if isinstance(meetings, list) and len(meetings) != instance.n - 1:
+        raise OrderbenchError(
+            f"{solution_path}: a solution of instance {doc['instance']!r} "
+            f"({len(meetings) + 1} agents), not of {instance.name!r} ({instance_path}, "
+            f"{instance.n} agents)")
+    print(f"orderbench: warning: {solution_path} is for instance {doc['instance']!r}, "
+          f"not {instance.name!r}", file=sys.stderr)
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """Verify a solution file against an instance; exit 1 on a broken rule."""
     from orderbench.instance_io import read_instance, read_solution_document
@@ -285,16 +308,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     if args.problem and doc.get("problem") not in (None, args.problem):
         print(f"orderbench: warning: {args.solution} is a {doc['problem']} result; "
               f"checking it as {args.problem}", file=sys.stderr)
-    if doc.get("instance") not in (None, instance.name):
-        meetings = doc.get("meetings")
-        if isinstance(meetings, list) and len(meetings) != instance.n - 1:
-            # Not a broken solution but the wrong file: say that, not "wrong-length".
-            raise OrderbenchError(
-                f"{args.solution}: a solution of instance {doc['instance']!r} "
-                f"({len(meetings) + 1} agents), not of {instance.name!r} ({args.instance}, "
-                f"{instance.n} agents)")
-        print(f"orderbench: warning: {args.solution} is for instance {doc['instance']!r}, "
-              f"not {instance.name!r}", file=sys.stderr)
+    check_solution_is_for(doc, instance, args.solution, args.instance)
     verdict = verify(instance, problem, doc["meetings"])
     if args.json:
         out: dict[str, Any] = {"instance": instance.name, "problem": problem, "valid": verdict.ok,

@@ -228,6 +228,9 @@ def test_verify_a_solution_of_another_instance_says_so(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "a solution of instance 'uniform-n4-s0' (4 agents), not of 'uniform-n6-s1'" in err
     assert "wrong-length" not in err
+    assert main(["plot-solution", str(large), str(result), "-o", str(tmp_path / "x.png")]) == 2
+    assert "a solution of instance 'uniform-n4-s0'" in capsys.readouterr().err
+    assert not (tmp_path / "x.png").exists()
 
 
 def test_run_into_a_store_with_another_set_says_how_to_keep_them_apart(tmp_path, capsys):
