@@ -196,14 +196,14 @@ def test_old_output_spellings_are_hidden_aliases(tmp_path, capsys):
     from orderbench.cli import build_parser
 
     parser = build_parser()
-    for argv in (["plot", "--out", "d"], ["export", "--out", "d"], ["paper", "--output-dir", "d"],
-                 ["plot-solution", "i.json", "r.json", "--out", "f.png"]):
-        assert parser.parse_args(argv).output == "d" or argv[-1] == "f.png"
+    for argv, value in ((["plot", "--out", "d"], "d"), (["export", "--out", "d"], "d"),
+                        (["paper", "--output-dir", "d"], "d"),
+                        (["plot-solution", "i.json", "r.json", "--out", "f.png"], "f.png")):
+        assert parser.parse_args(argv).output == value
     assert main(["generate", "--family", "uniform", "--n", "4", "-o", str(tmp_path / "set")]) == 0
     assert (tmp_path / "set" / "uniform-n4-s0.json").is_file()
-    help_text = parser._subcommands["plot"].format_help() if hasattr(parser, "_subcommands") \
-        else build_parser().parse_args(["plot"])._subcommands["plot"].format_help()
-    assert "--out " not in help_text and "-o OUTPUT" not in help_text and "-o DIR" in help_text
+    help_text = parser.parse_args(["plot"])._subcommands["plot"].format_help()
+    assert "-o DIR, --output DIR" in help_text and "--out " not in help_text
 
 
 def test_ctrl_c_in_run_mentions_resume(monkeypatch, capsys):
