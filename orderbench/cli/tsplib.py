@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="solver option (JSON value), may repeat")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="do not solve a tiny matrix first (imports and JIT compilation would "
+                        "then be timed)")
     p.set_defaults(func=cmd_tsplib)
 
 
@@ -49,7 +52,7 @@ def _published_optimum(tsp_file: Path, name: str, optima_arg: str | None) -> int
 
 
 def cmd_tsplib(args: argparse.Namespace) -> int:
-    from orderbench.cli.solving import parse_options
+    from orderbench.cli.solving import parse_options, typed_options
     from orderbench.registry import find_solver_class
     from orderbench.solution import Status
     from orderbench.solvers.tsp.tours import is_permutation, tour_length
@@ -65,10 +68,19 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"solver {args.solver!r} has no TSP core (solve_matrix) to run "
                               "on a TSPLIB matrix")
     try:
-        solver = cls(**parse_options(args.option))
+        solver = cls(**typed_options(args.solver, ProblemKind.NO_PROPAGATION.value,
+                                     parse_options(args.option)))
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     dist = inst.distance_matrix()
+    if not args.no_warmup:
+        # As orderbench solve and the harness do: compile (or load the cached) kernels on
+        # a tiny matrix, so the timed solve measures the algorithm only.
+        tiny = dist[:5, :5] if len(dist) >= 5 else dist
+        try:
+            solver.solve_matrix(np.ascontiguousarray(tiny), None, time_limit_s=1.0, seed=0)
+        except ValueError:
+            pass  # a bad option: the timed solve below reports it
     t0 = time.perf_counter()
     try:
         res = solver.solve_matrix(dist, None, time_limit_s=args.time_limit_s, seed=args.seed)
