@@ -102,7 +102,8 @@ def test_solvers_listing_shows_max_n_anytime_and_seeded(capsys):
     assert " 16 " in held_karp
     # pulp, highspy and ortools are orderbench's own dependencies: no built-in "needs" more.
     at = header.index("needs")
-    assert {r[at:at + 10].strip() for r in rows if r.strip()} == {"-"}
+    # Only truly optional packages are listed (elkai for lkh), never orderbench's own.
+    assert {r[at:at + 10].strip() for r in rows if r.strip()} <= {"-", "elkai"}
 
 
 def test_solve_option_false_is_a_boolean(instance_file, capsys):
@@ -251,10 +252,10 @@ def test_documented_choices_are_enforced_and_shown(instance_file, capsys):
     assert infos["rounds"].choices == ()
     assert main(["solve", str(instance_file), "--problem", "A", "--solver", "milp",
                  "--option", "backend=gurobi"]) == 2
-    assert ("option 'backend' of solver 'milp' must be one of \"cbc\", \"highs\", \"auto\", got "
+    assert ("option 'backend' of solver 'milp' must be one of \"auto\", \"cbc\", \"highs\", got "
             "'gurobi'") in capsys.readouterr().err
     assert main(["solvers", "milp", "--json"]) == 0
     described = {d["problems"][0]: d for d in json.loads(capsys.readouterr().out)}
     backend = next(o for o in described["no-propagation"]["options"] if o["name"] == "backend")
-    assert backend["choices"] == ["cbc", "highs", "auto"]
+    assert backend["choices"] == ["auto", "cbc", "highs"]
     assert backend["type"] == '{"cbc", "highs", "auto"}'
