@@ -258,4 +258,4 @@ def test_documented_choices_are_enforced_and_shown(instance_file, capsys):
     described = {d["problems"][0]: d for d in json.loads(capsys.readouterr().out)}
     backend = next(o for o in described["no-propagation"]["options"] if o["name"] == "backend")
     assert backend["choices"] == ["auto", "cbc", "highs"]
-    assert backend["type"] == '{"cbc", "highs", "auto"}'
+    assert backend["type"] == '{"auto", "cbc", "highs"}'
