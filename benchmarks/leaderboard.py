@@ -49,12 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     suite = library.get_suite(args.suite)
     store_dir = out / "store"
     started = time.time()
-    folder = suite.folder_path()
-    rows_of_suite = suite.rows()
-    for tier in suite.tiers:
-        files = [str(folder / r.file) for r in rows_of_suite if tier.contains(r.n)]
-        if not files:
-            continue
+    for tier, paths in suite.tier_files():
+        files = [str(p) for p in paths]
         print(f"tier {tier.name}: {len(files)} instances, {tier.time_limit_s:g} s per job",
               file=sys.stderr, flush=True)
         run_benchmark(RunConfig(instances=files, time_limit_s=tier.time_limit_s,

@@ -113,6 +113,18 @@ class Suite:
         folder = self.folder_path(root)
         return [folder / r.file for r in self.rows(root)]
 
+    def tier_files(self, root: Path | None = None) -> list[tuple[SizeTier, list[Path]]]:
+        """The instance files of each size tier that has any (what a run of the suite does,
+        tier by tier, each with its time limit)."""
+        folder = self.folder_path(root)
+        rows = self.rows(root)
+        out = []
+        for tier in self.tiers:
+            files = [folder / r.file for r in rows if tier.contains(r.n)]
+            if files:
+                out.append((tier, files))
+        return out
+
 
 _ALL_SIZES = (SizeTier("all", 1, 10**9, 10.0),)
 

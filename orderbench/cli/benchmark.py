@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "worker process, store every result in RESULTS/orderbench.sqlite as it "
                     "finishes, then write the report. With no arguments: instances/quick, both "
                     "problems, every registered solver that applies.")
+    p.add_argument("--suite", default=None, metavar="NAME",
+                   help="run a suite of the instance library (orderbench instances lists them) "
+                        "under its protocol: each size tier with its own time limit; results "
+                        "go to results/NAME unless --results is given")
     p.add_argument("--instances", nargs="+", default=[], metavar="PATH_OR_GLOB",
                    help="instance files, directories or glob patterns (default instances/quick)")
     add_problem_argument(p, action="append", default=[], dest="problems",
@@ -174,7 +178,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from orderbench.harness.jobs import parse_solver_options
     from orderbench.harness.local import WorkerSettings
-    from orderbench.harness.run import RunConfig, run_benchmark
+    from orderbench.harness.run import DEFAULT_RESULTS_DIR, RunConfig, run_benchmark
 
     if args.threads < 1:
         raise OrderbenchError(f"--threads must be at least 1, got {args.threads}")
@@ -183,6 +187,9 @@ def _run(args: argparse.Namespace) -> int:
     # NaN would give the watchdog a deadline it never reaches (no kill, a busy loop).
     if args.grace_s is not None and not (math.isfinite(args.grace_s) and args.grace_s >= 0):
         raise OrderbenchError(f"--grace must be a number of seconds >= 0, got {args.grace_s}")
+    if args.suite is not None and args.results_dir == DEFAULT_RESULTS_DIR:
+        # One store per suite, so that reports never mix sets run at other times.
+        args.results_dir = os.path.join(DEFAULT_RESULTS_DIR, args.suite)
     settings = WorkerSettings(threads=args.threads, memory_limit_mb=args.memory_limit_mb or None,
                               grace_s=args.grace_s, warmup=not args.no_warmup)
     config = RunConfig(
@@ -194,13 +201,39 @@ def _run(args: argparse.Namespace) -> int:
         scheduler=args.scheduler, results_dir=args.results_dir, resume=args.resume,
         schedule_seed=args.schedule_seed, settings=settings, progress=not args.no_progress,
     )
-    summary = run_benchmark(config, command_line=["orderbench", *sys.argv[1:]])
+    command_line = ["orderbench", *sys.argv[1:]]
+    if args.suite is not None:
+        summaries = [run_benchmark(tier_config, command_line=command_line)
+                     for tier_config in _suite_configs(args, config)]
+    else:
+        summaries = [run_benchmark(config, command_line=command_line)]
     status = 0
     if not args.no_report:
         status = _report(args.results_dir, "md")
-    print(summary.line())
-    _mixed_store_note(args.results_dir, summary.run_id)
+    for summary in summaries:
+        print(summary.line())
+    if args.suite is None:
+        _mixed_store_note(args.results_dir, summaries[0].run_id)
     return status
+
+
+def _suite_configs(args: argparse.Namespace, base):
+    """One run configuration per size tier of ``--suite``: its files and its time limit."""
+    import dataclasses
+
+    from orderbench.harness.run import DEFAULT_TIME_LIMIT_S
+    from orderbench.library import get_suite
+
+    if args.instances:
+        raise OrderbenchError("give --suite or --instances, not both")
+    if args.time_limit_s != DEFAULT_TIME_LIMIT_S:
+        raise OrderbenchError("--time-limit does not go with --suite: a suite sets the limit "
+                              "of each size tier (orderbench instances lists them)")
+    suite = get_suite(args.suite)
+    return [dataclasses.replace(base, instances=[str(f) for f in files],
+                                time_limit_s=tier.time_limit_s,
+                                seeds=max(base.seeds, suite.solver_seeds))
+            for tier, files in suite.tier_files()]
 
 
 def _mixed_store_note(results_dir: str, run_id: int) -> None:
