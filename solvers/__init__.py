@@ -27,6 +27,7 @@ for _name, _target in (
     ("greedy", "orderbench.solvers.propagation.greedy:PropagationGreedy"),
     ("greedy-lookahead", "orderbench.solvers.propagation.greedy:PropagationGreedyLookahead"),
     ("local-search", "orderbench.solvers.propagation.local_search:PropagationLocalSearch"),
+    ("lower-bound", "orderbench.solvers.propagation.bounds.solver:PropagationLowerBound"),
 ):
     _register(_name, _target)
 

@@ -1,0 +1,202 @@
+"""``lower-bound``: certified lower bounds for propagation, paired with a local-search solution.
+
+The solver runs ``local-search`` for a share of the time limit (its solution is returned,
+and its cost steers the subgradient steps), then every relaxation of this package within
+the time that is left, and reports the largest bound.  Each relaxation is a valid lower
+bound on its own (see its module), so their maximum is too.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from orderbench.solution import SolverResult, Status
+from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
+from orderbench.solvers.propagation.bounds.groups import group_bound
+from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
+from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
+from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
+from orderbench.solvers.propagation.common import Deadline, MeetingArrays
+from orderbench.solvers.propagation.local_search import PropagationLocalSearch
+
+log = logging.getLogger(__name__)
+
+#: Distance evaluations per second assumed when sizing work to the time left (a loaded
+#: core of the development machine; a faster one just finishes early).
+EVALS_PER_S = 1e8
+#: Share of the time left (after local search) the group DP may plan to use.
+GROUP_TIME_SHARE = 0.5
+#: Arc relaxations per step-Lagrangian iteration aimed at when choosing how many exact
+#: predecessors to keep (about 0.5 s at that speed).
+LAGRANGIAN_WORK_PER_ITERATION = 5e7
+
+
+class Relaxation(str, Enum):
+    """The relaxations the solver computes (names used in ``stats`` and the benchmark)."""
+
+    FARTHEST_CLUSTER = "farthest-cluster"
+    NEIGHBOUR_TREE = "neighbour-tree"
+    GROUPS = "groups"
+    STEP_LAGRANGIAN = "step-lagrangian"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True)
+class RelaxationValue:
+    """One relaxation's bound, the wall-clock time it took and a size detail
+    (iterations of an ascent, or the number of groups)."""
+
+    relaxation: Relaxation
+    bound: float
+    runtime_s: float
+    detail: int = 0
+
+
+@dataclass(frozen=True)
+class BoundSettings:
+    """How much work each relaxation may do (the solver's options, checked)."""
+
+    group_dp_work: float = 2e9
+    tree_iterations: int = 500
+    lagrangian_iterations: int = 200
+    neighbours_k: int = 8
+
+    def __post_init__(self) -> None:
+        if not self.group_dp_work >= 0:
+            raise ValueError(f"group_dp_work must be >= 0, got {self.group_dp_work}")
+        for name in ("tree_iterations", "lagrangian_iterations"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if int(self.neighbours_k) < 1:
+            raise ValueError(f"neighbours_k must be >= 1, got {self.neighbours_k}")
+
+
+def _timed(relaxation: Relaxation, run) -> RelaxationValue:
+    start = time.perf_counter()
+    bound, detail = run()
+    return RelaxationValue(relaxation, max(0.0, float(bound)), time.perf_counter() - start, int(detail))
+
+
+def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upper_bound: float,
+                   time_limit_s: float, seed: int = 0,
+                   settings: BoundSettings | None = None) -> list[RelaxationValue]:
+    """Every relaxation of :mod:`orderbench.solvers.propagation.bounds` on one instance.
+
+    Parameters
+    ----------
+    arrays : MeetingArrays
+        A feasible instance with n >= 2.
+    positions : ndarray, shape (n, 2)
+        The agents' start positions (the group relaxation clusters them).
+    upper_bound : float
+        Cost of a known solution; it steers the subgradient steps only, never a bound.
+    time_limit_s : float
+        Wall-clock budget for all relaxations together.  The ascents stop when it is
+        spent (every iterate is a valid bound); the group DP and a step-Lagrangian
+        iteration are sized from :data:`EVALS_PER_S` beforehand, or left out (bound 0).
+    seed : int
+        Seeds the k-means of the group relaxation.
+    """
+    settings = settings or BoundSettings()
+    start = time.perf_counter()
+    deadline_s = start + float(time_limit_s)
+    out = [_timed(Relaxation.FARTHEST_CLUSTER, lambda: (farthest_cluster_bound(arrays), 0))]
+
+    def tree():
+        res = neighbour_tree_bound(arrays, upper_bound=upper_bound,
+                                   max_iterations=settings.tree_iterations, deadline_s=deadline_s)
+        return res.bound, res.iterations
+    out.append(_timed(Relaxation.NEIGHBOUR_TREE, tree))
+
+    def groups():
+        left = deadline_s - time.perf_counter()
+        work = min(float(settings.group_dp_work), GROUP_TIME_SHARE * left * EVALS_PER_S)
+        return group_bound(arrays, positions, seed=seed, budget=work)
+    out.append(_timed(Relaxation.GROUPS, groups))
+
+    def lagrangian():
+        if int(settings.lagrangian_iterations) == 0:
+            return 0.0, 0
+        cand = CandidateNodes.from_arrays(arrays)
+        steps = max(1, arrays.n - 1)
+        # Small instances afford (nearly) every arc exactly; large ones the minimum k.
+        k = max(int(settings.neighbours_k),
+                min(cand.size - 1, int(LAGRANGIAN_WORK_PER_ITERATION // max(1, steps * cand.size))))
+        iteration_s = 2.0 * steps * cand.size * max(k, 1) / EVALS_PER_S
+        if deadline_s - time.perf_counter() < iteration_s:
+            return 0.0, 0
+        res = lagrangian_bound(cand, in_neighbours(cand, max(k, 1)), upper_bound=upper_bound,
+                               max_iterations=int(settings.lagrangian_iterations),
+                               deadline_s=deadline_s - iteration_s)
+        return res.bound, res.iterations
+    out.append(_timed(Relaxation.STEP_LAGRANGIAN, lagrangian))
+    return out
+
+
+class PropagationLowerBound(BaseSolver):
+    """Best of several certified relaxations, with a local-search solution beside it.
+
+    Parameters
+    ----------
+    upper_bound_time_share : float
+        Share of the time limit given to ``local-search`` for the solution (its cost is
+        also the target of the subgradient steps).
+    group_dp_work : float
+        Most distance evaluations the group relaxation's DP may do (it also stays within
+        half of the time left); more allows more groups.
+    tree_iterations : int
+        Subgradient iterations of the neighbour-tree Lagrangian.
+    lagrangian_iterations : int
+        Subgradient iterations of the step Lagrangian (0 leaves it out).
+    neighbours_k : int
+        Fewest nearest predecessors the step Lagrangian keeps exactly per meeting.
+    """
+
+    name = "lower-bound"
+    tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
+                      anytime=True, returns_bound=True)
+
+    def __init__(self, upper_bound_time_share: float = 0.3, group_dp_work: float = 2e9,
+                 tree_iterations: int = 500, lagrangian_iterations: int = 200,
+                 neighbours_k: int = 8) -> None:
+        self.upper_bound_time_share = upper_bound_time_share
+        self.group_dp_work = group_dp_work
+        self.tree_iterations = tree_iterations
+        self.lagrangian_iterations = lagrangian_iterations
+        self.neighbours_k = neighbours_k
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        share = float(self.upper_bound_time_share)
+        if not 0.0 < share < 1.0:
+            raise ValueError(f"lower-bound: upper_bound_time_share must be in (0, 1), got {share}")
+        try:
+            settings = BoundSettings(float(self.group_dp_work), int(self.tree_iterations),
+                                     int(self.lagrangian_iterations), int(self.neighbours_k))
+        except ValueError as exc:
+            raise ValueError(f"lower-bound: {exc}") from None
+        deadline = Deadline(time_limit_s, reserve_share=0.05)
+        heuristic = PropagationLocalSearch().solve(problem, time_limit_s=share * time_limit_s,
+                                                   seed=seed)
+        assert heuristic.solution is not None and heuristic.objective is not None
+        cost = float(heuristic.objective)
+        values = compute_bounds(MeetingArrays.from_problem(problem), problem.instance.positions,
+                                upper_bound=cost, time_limit_s=max(deadline.remaining(), 1e-3),
+                                seed=seed, settings=settings)
+        best = max(values, key=lambda v: v.bound)
+        bound = min(best.bound, cost)
+        stats: dict[str, object] = {f"bound_{v.relaxation.value}": v.bound for v in values}
+        stats.update({f"time_s_{v.relaxation.value}": v.runtime_s for v in values})
+        stats.update(best_relaxation=best.relaxation.value, upper_bound=cost,
+                     groups=values[2].detail, runtime_s=deadline.elapsed())
+        log.debug("lower-bound: %s", stats)
+        return SolverResult(Status.FEASIBLE, heuristic.solution, bound=bound, objective=cost,
+                            stats=stats)
