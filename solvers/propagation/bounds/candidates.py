@@ -19,6 +19,9 @@ from orderbench.solvers.propagation.common import MeetingArrays
 
 #: Stand-in for "no such arc": larger than any path, small enough that sums stay finite.
 NO_ARC = 1e300
+#: k-d tree distances may differ from ``math.hypot`` in the last bits; distances used as
+#: lower values are scaled by ``1 - DIST_ROUND_DOWN`` so that they never exceed it.
+DIST_ROUND_DOWN = 1e-12
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,7 @@ def in_neighbours(cand: CandidateNodes, k: int) -> InNeighbours:
     if m == 0:
         return InNeighbours(nodes, dist, floor)
     d, idx = cKDTree(cand.xy).query(cand.xy, k=kq)
-    d = np.ascontiguousarray(np.reshape(d, (m, kq)), dtype=np.float64)
+    d = np.ascontiguousarray(np.reshape(d, (m, kq)) * (1.0 - DIST_ROUND_DOWN), dtype=np.float64)
     idx = np.ascontiguousarray(np.reshape(idx, (m, kq)), dtype=np.int64)
     _filter(cand.informer, cand.informee, idx, d, k, kq == m, nodes, dist, floor)
     return InNeighbours(nodes, dist, floor)

@@ -122,11 +122,21 @@ def _group_dp(xy, to_group, from_group, r):  # pragma: no cover - numba
 
 
 def group_bound(arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
-                budget: float = DP_WORK_BUDGET) -> tuple[float, int]:
-    """The group-relaxation bound (rounded down by a relative 1e-9) and the r used."""
+                budget: float = DP_WORK_BUDGET, groups: int | None = None) -> tuple[float, int]:
+    """The group-relaxation bound (rounded down by a relative 1e-9) and the r used.
+
+    ``groups`` fixes r (at most n - 1); by default r is the largest that ``budget``
+    distance evaluations allow (:func:`group_count`).
+    """
     n = arrays.n
-    rough = n * (n - 1)
-    r = group_count(n, rough, budget)
+    if n < 2:
+        return 0.0, 0
+    if groups is not None:
+        if int(groups) < 1:
+            raise ValueError(f"groups must be >= 1, got {groups}")
+        r = min(int(groups), n - 1)
+    else:
+        r = group_count(n, n * (n - 1), budget)
     labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r, np.random.default_rng(seed))
     i, j = np.nonzero(arrays.can_meet)
     keep = (j != 0) & (labels[i] != labels[j])

@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from orderbench.solvers.propagation.bounds.candidates import NO_ARC
+from orderbench.solvers.propagation.bounds.candidates import DIST_ROUND_DOWN, NO_ARC
 from orderbench.solvers.propagation.common import MeetingArrays
 
 #: Quantiles of the second-neighbour value tried as the cap c.
@@ -97,10 +97,12 @@ class PairPoints:
         if p > 1:
             kq = min(p, k + 2)
             dist, idx = cKDTree(xy).query(xy, k=kq)
-            dist = np.ascontiguousarray(np.reshape(dist, (p, kq)), dtype=np.float64)
+            dist = np.ascontiguousarray(np.reshape(dist, (p, kq)) * (1.0 - DIST_ROUND_DOWN),
+                                        dtype=np.float64)
             idx = np.ascontiguousarray(np.reshape(idx, (p, kq)), dtype=np.int64)
             _nearest_others(idx, dist, kq == p, near, near_half, floor_half)
-        origin_half = np.where(a == 0, 0.5 * np.hypot(xy[:, 0], xy[:, 1]), NO_ARC)
+        origin_half = np.where(a == 0, 0.5 * np.hypot(xy[:, 0], xy[:, 1]) * (1.0 - DIST_ROUND_DOWN),
+                               NO_ARC)
         return cls(a, b, near, near_half, floor_half, origin_half, arrays.n)
 
 
