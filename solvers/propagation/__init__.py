@@ -20,4 +20,7 @@ Solvers
 ``local-search`` (:mod:`.local_search`)
     Iterated local search on the informee order, every order scored exactly by the layered
     best-informer shortest path (:mod:`.layered`).
+``lower-bound`` (:mod:`.bounds`)
+    Certified lower bounds at any n (the best of four relaxations) beside a local-search
+    solution.
 """

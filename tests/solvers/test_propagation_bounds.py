@@ -20,7 +20,7 @@ from orderbench.generate import generate
 from orderbench.problems import make_problem
 from orderbench.solve import solve
 from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
-from orderbench.solvers.propagation.bounds.groups import group_bound, group_count, kmeans_groups
+from orderbench.solvers.propagation.bounds.groups import dp_work, group_bound, group_count, kmeans_groups
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound, walk_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
@@ -51,7 +51,7 @@ def _all_relaxations(instance, upper_bound: float) -> dict[str, float]:
                                                 deadline_s=math.inf).bound,
     }
     for r in (2, 3, instance.n - 1):
-        out[f"groups-{r}"] = group_bound(arrays, instance.positions, seed=1, groups=r)[0]
+        out[f"groups-{r}"] = group_bound(arrays, instance.positions, seed=1, groups=r).bound
     return out
 
 
@@ -85,16 +85,16 @@ def test_group_relaxation_with_singleton_groups_is_the_optimum(family):
     """With one group per informee the group DP is the exact problem: it finds the optimum."""
     inst = generate(family, 9, 4)
     opt = solve_b(inst, "exact-dp")
-    value, r = group_bound(_arrays(inst), inst.positions, seed=0, groups=99)
-    assert r == 8
-    assert value == pytest.approx(opt.cost, rel=1e-8)
+    res = group_bound(_arrays(inst), inst.positions, seed=0, groups=99)
+    assert res.groups == 8
+    assert res.bound == pytest.approx(opt.cost, rel=1e-8)
 
 
 def test_fewer_groups_never_give_more_than_the_optimum_and_more_groups_help_here():
     """On a clustered instance the bound grows from 1 group to singletons (the exact value)."""
     inst = generate("clustered", 9, 2)
     arrays = _arrays(inst)
-    values = [group_bound(arrays, inst.positions, seed=0, groups=r)[0] for r in (1, 8)]
+    values = [group_bound(arrays, inst.positions, seed=0, groups=r).bound for r in (1, 8)]
     assert values[0] < values[1]
 
 
@@ -104,7 +104,8 @@ def test_group_count_follows_the_budget():
     small = group_count(50, 2450, budget=1e8)
     large = group_count(50, 2450, budget=1e10)
     assert 1 <= small < large <= 49
-    assert 2.0 ** large * 2450 ** 2 / 4 <= 1e10
+    assert dp_work(large, 2450) <= 1e10 < dp_work(large + 1, 2450)
+    assert group_count(500, 249500, budget=2e9) == 1
 
 
 def test_kmeans_groups_cover_every_label():

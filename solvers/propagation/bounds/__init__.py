@@ -1,5 +1,18 @@
 """Certified lower bounds for the propagation problem (the ``lower-bound`` solver).
 
-See :mod:`.simple` (farthest cluster, neighbour tree) and :mod:`.lagrangian` (step-indexed
-Lagrangian / q-path relaxation) for each derivation; :mod:`.solver` keeps their maximum.
+Each module derives one relaxation and says why it is valid:
+
+``simple``
+    farthest cluster, ``max_j min_i ||u_ij||`` (the baseline);
+``neighbour_tree``
+    a spanning tree of agents priced by its meetings' path neighbours, with Held-Karp
+    style multipliers on "a point is the neighbour of at most two met points";
+``groups``
+    the exact DP on an instance whose informees are merged into r groups (the first
+    meeting into each group keeps the precedence between groups);
+``lagrangian``
+    the step-indexed (q-path) relaxation with one multiplier per cluster.
+
+:mod:`.solver` runs them after a local search and reports their maximum;
+:mod:`.candidates` holds the flat candidate-meeting arrays and neighbour lists they share.
 """

@@ -118,9 +118,11 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
     out.append(_timed(Relaxation.NEIGHBOUR_TREE, tree))
 
     def groups():
-        left = deadline_s - time.perf_counter()
-        work = min(float(settings.group_dp_work), GROUP_TIME_SHARE * left * EVALS_PER_S)
-        return group_bound(arrays, positions, seed=seed, budget=work)
+        now = time.perf_counter()
+        share_end = now + GROUP_TIME_SHARE * (deadline_s - now)
+        work = min(float(settings.group_dp_work), GROUP_TIME_SHARE * (deadline_s - now) * EVALS_PER_S)
+        res = group_bound(arrays, positions, seed=seed, budget=work, deadline_s=share_end)
+        return res.bound, res.groups
     out.append(_timed(Relaxation.GROUPS, groups))
 
     def lagrangian():

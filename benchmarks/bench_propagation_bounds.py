@@ -1,0 +1,207 @@
+"""Benchmark of the propagation lower bounds (``lower-bound``) against the best known value.
+
+For each family (uniform, clustered, near-parallel) and n (20, 50, 100, 200, 500) on
+seeded instances it records every relaxation's bound and time, the solver's reported
+bound (their maximum) and the best known cost:
+
+- n <= 20: the ``exact-dp`` optimum (proven);
+- larger n: the best verified cost of ``local-search`` over a few seeds, and of the
+  ``lower-bound`` solver's own local-search solution.
+
+The gap of a bound is ``(best known - bound) / best known``; targets (issue "Propagation
+at scale"): at most 5 % at n = 50 and 10 % at n = 100, bound time at most 60 s at n = 100
+and 10 min at n = 500.  A bound above a verified cost stops the run as a bug.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_propagation_bounds.py [--quick] [--sizes 20,50]
+        [--families uniform,clustered] [--seeds 2] [--out results/benchmarks/propagation_bounds.md]
+        [--replace]
+
+Writes a Markdown table and a JSONL file of raw rows (same stem).  An existing output is
+never overwritten unless ``--replace`` is given: the next free ``-2``, ``-3``, ... name is
+used instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import platform
+import statistics
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from orderbench.generate import generate
+from orderbench.solution import SolveRecord
+from orderbench.solve import solve
+from orderbench.solvers.propagation.bounds.solver import Relaxation
+
+FAMILIES = ("uniform", "clustered", "near-parallel")
+SIZES = (20, 50, 100, 200, 500)
+EXACT_MAX_N = 20
+TARGET_GAP = {50: 0.05, 100: 0.10}
+TARGET_TIME_S = {100: 60.0, 500: 600.0}
+
+
+@dataclass(frozen=True)
+class Row:
+    """One instance: best known value, how it was found, and every bound with its time."""
+
+    instance: str
+    family: str
+    n: int
+    seed: int
+    best_known: float
+    best_known_by: str
+    bound: float
+    bound_time_s: float
+    time_limit_s: float
+    relaxations: dict[str, float]
+    relaxation_times_s: dict[str, float]
+    groups: int
+
+    def gap(self, value: float | None = None) -> float:
+        return (self.best_known - (self.bound if value is None else value)) / self.best_known
+
+
+def run(instance, solver: str, time_limit_s: float, seed: int = 0) -> SolveRecord:
+    record = solve(instance, "propagation", solver, time_limit_s=time_limit_s, seed=seed)
+    if record.status in ("invalid", "error"):
+        raise RuntimeError(f"{solver} on {instance.name}: {record.status}: {record.message}")
+    return record
+
+
+def bound_time_limit_s(n: int, quick: bool) -> float:
+    """The limit given to ``lower-bound`` (within the issue's time targets)."""
+    full = {20: 30.0, 50: 60.0, 100: 60.0, 200: 300.0, 500: 600.0}
+    fast = {20: 20.0, 50: 30.0, 100: 60.0, 200: 120.0, 500: 300.0}
+    return (fast if quick else full).get(n, 60.0)
+
+
+def best_known(instance, n: int, ls_seeds: int, ls_time_s: float) -> tuple[float, str]:
+    if n <= EXACT_MAX_N:
+        rec = run(instance, "exact-dp", 120.0)
+        if rec.status == "optimal":
+            return float(rec.cost), "exact-dp (optimal)"
+    costs = [float(run(instance, "local-search", ls_time_s, seed=s).cost) for s in range(ls_seeds)]
+    return min(costs), f"local-search best of {ls_seeds} seeds x {ls_time_s:g} s"
+
+
+def measure(family: str, n: int, seed: int, quick: bool) -> Row:
+    inst = generate(family, n, seed)
+    ls_time_s = 3.0 if quick else min(60.0, 5.0 + n / 10.0)
+    known, how = best_known(inst, n, 1 if quick else 3, ls_time_s)
+    limit = bound_time_limit_s(n, quick)
+    rec = run(inst, "lower-bound", limit, seed=seed)
+    if rec.cost is not None and rec.cost < known:
+        known, how = float(rec.cost), "lower-bound's local search"
+    if rec.bound is None or rec.bound > known * (1 + 1e-9):
+        raise RuntimeError(f"BUG: bound {rec.bound!r} above the verified cost {known!r} on {inst.name}")
+    relax = {r.value: float(rec.stats[f"bound_{r.value}"]) for r in Relaxation}
+    times = {r.value: float(rec.stats[f"time_s_{r.value}"]) for r in Relaxation}
+    return Row(inst.name, family, n, seed, known, how, float(rec.bound), rec.runtime_s, limit,
+               relax, times, int(rec.stats.get("groups", 0)))
+
+
+def free_path(path: Path, replace: bool) -> Path:
+    """``path`` itself with ``--replace`` or when unused, else the first unused ``stem-K``."""
+    if replace or not (path.exists() or path.with_suffix(".jsonl").exists()):
+        return path
+    k = 2
+    while True:
+        cand = path.with_name(f"{path.stem}-{k}{path.suffix}")
+        if not (cand.exists() or cand.with_suffix(".jsonl").exists()):
+            return cand
+        k += 1
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def report(rows: list[Row], header: list[str]) -> str:
+    names = [r.value for r in Relaxation]
+    lines = header + [
+        "## Gap of each relaxation to the best known value, and time", "",
+        "| instance | best known | by | " + " | ".join(names) + " | reported | time (s) | groups |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in names) + " | --- | --- | --- |"]
+    for r in rows:
+        cells = [f"{pct(r.gap(r.relaxations[x]))} ({r.relaxation_times_s[x]:.1f} s)" for x in names]
+        lines.append(f"| {r.instance} | {r.best_known:.5f} | {r.best_known_by} | " + " | ".join(cells)
+                     + f" | **{pct(r.gap())}** | {r.bound_time_s:.1f} / {r.time_limit_s:g} | {r.groups} |")
+    lines += ["", "## Summary by family and n (mean gap of the reported bound; targets)", "",
+              "| family | n | instances | mean gap | worst gap | mean time (s) | gap target | time target |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    keys = sorted({(r.family, r.n) for r in rows}, key=lambda k: (k[1], k[0]))
+    for family, n in keys:
+        sub = [r for r in rows if (r.family, r.n) == (family, n)]
+        gaps = [r.gap() for r in sub]
+        mean_t = statistics.fmean(r.bound_time_s for r in sub)
+        gt = TARGET_GAP.get(n)
+        tt = TARGET_TIME_S.get(n)
+        gap_txt = "-" if gt is None else (f"<= {pct(gt)}: " + ("met" if max(gaps) <= gt else "NOT met"))
+        time_txt = "-" if tt is None else (f"<= {tt:g} s: " + ("met" if mean_t <= tt else "NOT met"))
+        lines.append(f"| {family} | {n} | {len(sub)} | {pct(statistics.fmean(gaps))} | {pct(max(gaps))} "
+                     f"| {mean_t:.1f} | {gap_txt} | {time_txt} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="n = 20, 50, 100, one seed, shorter local search and bound limits")
+    ap.add_argument("--sizes", default=None, help="comma-separated n (default 20,50,100,200,500; "
+                    "quick 20,50,100)")
+    ap.add_argument("--families", default=",".join(FAMILIES), help="comma-separated families")
+    ap.add_argument("--seeds", type=int, default=None, help="instances per (family, n) (default 3, quick 1)")
+    ap.add_argument("--out", default="results/benchmarks/propagation_bounds.md")
+    ap.add_argument("--replace", action="store_true", help="overwrite --out if it exists")
+    args = ap.parse_args(argv)
+    try:
+        sizes = [int(x) for x in (args.sizes or ("20,50,100" if args.quick else ",".join(map(str, SIZES)))).split(",")]
+    except ValueError:
+        ap.error(f"--sizes: expected comma-separated integers, got {args.sizes!r}")
+    families = [f for f in args.families.split(",") if f]
+    for f in families:
+        if f not in FAMILIES:
+            ap.error(f"--families: unknown family {f!r}; choose from {', '.join(FAMILIES)}")
+    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
+    if seeds < 1 or any(n < 2 for n in sizes):
+        ap.error("--seeds must be >= 1 and every size >= 2")
+    out = free_path(Path(args.out), args.replace)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    raw = out.with_suffix(".jsonl")
+    raw.write_text("", encoding="utf-8")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    header = ["# Propagation lower bounds — benchmark", "",
+              (f"Generated {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC by "
+               f"`benchmarks/bench_propagation_bounds.py {' '.join(argv if argv is not None else sys.argv[1:])}` "
+               f"on {platform.node()} ({os.cpu_count()} cores, load average {load:.1f} at the start, "
+               f"Python {platform.python_version()}, numpy {np.__version__}); the machine was shared "
+               "with other CPU-heavy work, so times are noisy."), "",
+              "Gap = (best known - bound) / best known; every cost is the verifier's.", ""]
+    rows: list[Row] = []
+    for n in sizes:
+        for family in families:
+            for seed in range(seeds):
+                row = measure(family, n, seed, args.quick)
+                rows.append(row)
+                with raw.open("a", encoding="utf-8") as fh:  # flushed per row: a crash loses nothing
+                    fh.write(json.dumps(asdict(row)) + "\n")
+                print(f"{row.instance}: gap {pct(row.gap())} in {row.bound_time_s:.1f} s", file=sys.stderr,
+                      flush=True)
+                out.write_text(report(rows, header), encoding="utf-8")
+    print(report(rows, header))
+    print(f"written: {out} and {raw}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
