@@ -194,3 +194,19 @@ def test_solver_is_listed(capsys):
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     assert rows["lower-bound"]["problems"] == ["propagation"]
     assert rows["lower-bound"]["returns_bound"] is True
+
+
+def test_group_relaxation_grows_r_while_time_allows():
+    """From r = 1 (a budget of one evaluation) the group count grows to n - 1 when time is
+    ample, ending at the exact optimum; without a deadline it stays at the start."""
+    import time
+
+    inst = generate("uniform", 9, 6)
+    arrays = _arrays(inst)
+    opt = solve_b(inst, "exact-dp")
+    fixed = group_bound(arrays, inst.positions, seed=0, budget=1.0)
+    grown = group_bound(arrays, inst.positions, seed=0, budget=1.0,
+                        deadline_s=time.perf_counter() + 600.0)
+    assert fixed.largest_tried == 1
+    assert grown.largest_tried == 8
+    assert grown.bound == pytest.approx(opt.cost, rel=1e-8)
