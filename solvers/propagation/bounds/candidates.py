@@ -72,7 +72,8 @@ class InNeighbours:
 
 
 @numba.njit(cache=True)
-def _filter(informer, informee, idx, dist, k, exhaustive, nodes, out_dist, floor):  # pragma: no cover
+def _filter(informer, informee, idx, dist, k, exhaustive, nodes, out_dist,
+            floor):  # pragma: no cover - numba
     m, kq = idx.shape
     for q in range(m):
         c = 0

@@ -64,7 +64,8 @@ def group_count(n: int, cross_meetings: int, budget: float = DP_WORK_BUDGET) -> 
     return r
 
 
-def kmeans_groups(positions: NDArray[np.float64], r: int, rng: np.random.Generator) -> NDArray[np.int64]:
+def kmeans_groups(positions: NDArray[np.float64], r: int,
+                  rng: np.random.Generator) -> NDArray[np.int64]:
     """Group label 1..r of every informee (agent 0 gets label 0): k-means on positions.
 
     Every group is non-empty (an empty cluster takes the point farthest from its centre).
@@ -152,7 +153,9 @@ class GroupOutcome:
     largest_tried: int
 
 
-def _solve_groups(arrays: MeetingArrays, positions: NDArray[np.float64], r: int, seed: int) -> float:
+def _solve_groups(arrays: MeetingArrays, positions: NDArray[np.float64], r: int,
+                  seed: int) -> float:
+    """The group DP with r k-means groups (seeded by ``seed``), rounded down."""
     labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r, np.random.default_rng(seed))
     i, j = np.nonzero(arrays.can_meet)
     # Meetings inside a group never inform a group for the first time: left out.

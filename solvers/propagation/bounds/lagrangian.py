@@ -63,7 +63,8 @@ def _init(informer, informee, xy, node_cost, v1, c1, v2, c2):  # pragma: no cove
 
 
 @numba.njit(cache=True)
-def _step(informee, nb, nd, floor, node_cost, v1, c1, v2, c2, w1, d1, w2, d2, p1, p2):  # pragma: no cover
+def _step(informee, nb, nd, floor, node_cost, v1, c1, v2, c2, w1, d1, w2, d2, p1,
+          p2):  # pragma: no cover - numba
     """One step of the two-label DP from (v1, c1, v2, c2) into (w1, d1, w2, d2).
 
     Label 1 of a node is its best value, label 2 the best among values whose previous
@@ -201,7 +202,8 @@ def block_size(steps: int) -> int:
 def lagrangian_bound(cand: CandidateNodes, neighbours: InNeighbours, *, upper_bound: float,
                      max_iterations: int, deadline_s: float) -> LagrangianOutcome:
     """Maximise L(lambda) by subgradient steps until ``max_iterations``, the step scale
-    falls below :data:`THETA_MIN` or ``time.perf_counter()`` passes ``deadline_s``.
+    falls below :data:`THETA_MIN` or another iteration, as long as the last one, would end
+    after ``deadline_s`` (``time.perf_counter()`` time).
 
     Each L(lambda) is rounded down by a relative 1e-9 of the magnitudes summed, so that
     float rounding in the DP never lifts it above a true cost.
@@ -216,6 +218,7 @@ def lagrangian_bound(cand: CandidateNodes, neighbours: InNeighbours, *, upper_bo
     block = block_size(steps)
     it = 0
     for it in range(1, max_iterations + 1):
+        began = time.perf_counter()
         node_cost = np.ascontiguousarray(-lam[cand.informee])
         value, visits = walk_bound(cand.informer, cand.informee, cand.xy, neighbours.nodes,
                                    neighbours.dist, neighbours.floor, node_cost, steps, block)
@@ -236,7 +239,9 @@ def lagrangian_bound(cand: CandidateNodes, neighbours: InNeighbours, *, upper_bo
         g = 1.0 - counts
         g[0] = 0.0
         norm2 = float(g @ g)
-        if norm2 == 0.0 or theta < THETA_MIN or time.perf_counter() >= deadline_s:
+        # Another iteration takes about as long as this one: stop if it would end late.
+        now = time.perf_counter()
+        if norm2 == 0.0 or theta < THETA_MIN or now + (now - began) > deadline_s:
             break
         lam += theta * max(upper_bound - total, 1e-9 * upper_bound) / norm2 * g
     return LagrangianOutcome(best, it, time.perf_counter() - start)

@@ -157,7 +157,8 @@ def _two_cheapest(near, near_half, floor_half, origin_half, mu, a1, a2, q1, q2):
         q2[e] = i2
 
 
-def _mst(n: int, a: NDArray[np.int64], b: NDArray[np.int64], w: NDArray[np.float64]) -> tuple[float, NDArray[np.int64]]:
+def _mst(n: int, a: NDArray[np.int64], b: NDArray[np.int64],
+         w: NDArray[np.float64]) -> tuple[float, NDArray[np.int64]]:
     """Dense Prim: weight of a minimum spanning tree of the agents and the edges used
     (indices into ``a``/``b``); ``inf`` weight when the agents are not connected."""
     weight = np.full((n, n), np.inf)
@@ -198,7 +199,8 @@ class NeighbourTreeOutcome:
 
 
 def neighbour_tree_bound(arrays: MeetingArrays, *, upper_bound: float, k: int = 10,
-                         max_iterations: int = 500, deadline_s: float = math.inf) -> NeighbourTreeOutcome:
+                         max_iterations: int = 500,
+                         deadline_s: float = math.inf) -> NeighbourTreeOutcome:
     """Maximise the neighbour-tree bound of the module docstring over ``mu >= 0``.
 
     Every iterate is a valid bound; each is rounded down by a relative 1e-9 of the

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -31,8 +32,9 @@ log = logging.getLogger(__name__)
 #: Distance evaluations per second assumed when sizing work to the time left (a loaded
 #: core of the development machine; a faster one just finishes early).
 EVALS_PER_S = 1e8
-#: Share of the time left (after local search) the group DP may plan to use.
-GROUP_TIME_SHARE = 0.5
+#: Share of the time left (after local search) the group DP may plan to use: it gives
+#: the best bound beyond n = 14 in every measurement, the step Lagrangian never does.
+GROUP_TIME_SHARE = 0.6
 #: Arc relaxations per step-Lagrangian iteration aimed at when choosing how many exact
 #: predecessors to keep (about 0.5 s at that speed).
 LAGRANGIAN_WORK_PER_ITERATION = 5e7
@@ -80,10 +82,12 @@ class BoundSettings:
             raise ValueError(f"neighbours_k must be >= 1, got {self.neighbours_k}")
 
 
-def _timed(relaxation: Relaxation, run) -> RelaxationValue:
+def _timed(relaxation: Relaxation, run: Callable[[], tuple[float, int]]) -> RelaxationValue:
+    """Run one relaxation (returning its bound and detail) and time it."""
     start = time.perf_counter()
     bound, detail = run()
-    return RelaxationValue(relaxation, max(0.0, float(bound)), time.perf_counter() - start, int(detail))
+    took = time.perf_counter() - start
+    return RelaxationValue(relaxation, max(0.0, float(bound)), took, int(detail))
 
 
 def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upper_bound: float,
@@ -119,9 +123,9 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
 
     def groups():
         now = time.perf_counter()
-        share_end = now + GROUP_TIME_SHARE * (deadline_s - now)
-        work = min(float(settings.group_dp_work), GROUP_TIME_SHARE * (deadline_s - now) * EVALS_PER_S)
-        res = group_bound(arrays, positions, seed=seed, budget=work, deadline_s=share_end)
+        planned_s = GROUP_TIME_SHARE * (deadline_s - now)
+        work = min(float(settings.group_dp_work), planned_s * EVALS_PER_S)
+        res = group_bound(arrays, positions, seed=seed, budget=work, deadline_s=now + planned_s)
         return res.bound, res.groups
     out.append(_timed(Relaxation.GROUPS, groups))
 
@@ -138,7 +142,7 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
             return 0.0, 0
         res = lagrangian_bound(cand, in_neighbours(cand, max(k, 1)), upper_bound=upper_bound,
                                max_iterations=int(settings.lagrangian_iterations),
-                               deadline_s=deadline_s - iteration_s)
+                               deadline_s=deadline_s)
         return res.bound, res.iterations
     out.append(_timed(Relaxation.STEP_LAGRANGIAN, lagrangian))
     return out
@@ -153,8 +157,8 @@ class PropagationLowerBound(BaseSolver):
         Share of the time limit given to ``local-search`` for the solution (its cost is
         also the target of the subgradient steps).
     group_dp_work : float
-        Most distance evaluations the group relaxation's DP may do (it also stays within
-        half of the time left); more allows more groups.
+        Distance evaluations planned for the first group DP (it also stays within 0.6 of
+        the time left); r then grows by one while the predicted time of the next DP fits.
     tree_iterations : int
         Subgradient iterations of the neighbour-tree Lagrangian.
     lagrangian_iterations : int
