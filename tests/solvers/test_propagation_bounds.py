@@ -20,7 +20,8 @@ from orderbench.generate import generate
 from orderbench.problems import make_problem
 from orderbench.solve import solve
 from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
-from orderbench.solvers.propagation.bounds.groups import dp_work, group_bound, group_count, kmeans_groups
+from orderbench.solvers.propagation.bounds.groups import (dp_work, group_bound, group_count,
+                                                          kmeans_groups)
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound, walk_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
