@@ -18,6 +18,10 @@ Usage::
         [--families uniform,clustered] [--seeds 2] [--out results/benchmarks/propagation_bounds.md]
         [--replace]
 
+With ``--no-precedence`` it instead measures, at n = 10, how far the exact optimum of the
+GTSP *without* precedence (each cluster once, any informer) is below the propagation
+optimum: the ceiling of every relaxation that forgets who is informed.
+
 Writes a Markdown table and a JSONL file of raw rows (same stem).  An existing output is
 never overwritten unless ``--replace`` is given: the next free ``-2``, ``-3``, ... name is
 used instead.
@@ -35,6 +39,7 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from orderbench.generate import generate
@@ -109,6 +114,48 @@ def measure(family: str, n: int, seed: int, quick: bool) -> Row:
                relax, times, int(rec.stats.get("groups", 0)))
 
 
+@numba.njit(cache=True)
+def gtsp_without_precedence(informer, informee, xy, n):  # pragma: no cover - numba
+    """Exact shortest path from the origin through one meeting per informee, the first
+    one with agent 0, informers otherwise free (DP over visited informees, last meeting)."""
+    m = informer.shape[0]
+    F = np.full((1 << (n - 1), m), np.inf)
+    for q in range(m):
+        if informer[q] == 0:
+            F[1 << (informee[q] - 1), q] = np.hypot(xy[q, 0], xy[q, 1])
+    for S in range(1, 1 << (n - 1)):
+        for p in range(m):
+            v = F[S, p]
+            if v == np.inf:
+                continue
+            for q in range(m):
+                b = 1 << (informee[q] - 1)
+                if S & b:
+                    continue
+                d = v + np.hypot(xy[q, 0] - xy[p, 0], xy[q, 1] - xy[p, 1])
+                if d < F[S | b, q]:
+                    F[S | b, q] = d
+    return F[(1 << (n - 1)) - 1].min()
+
+
+def no_precedence_report(families: list[str], seeds: int, header: list[str]) -> str:
+    lines = header + ["## Exact GTSP without precedence vs the propagation optimum (n = 10)", "",
+                      "| instance | optimum (exact-dp) | without precedence | ratio |",
+                      "| --- | --- | --- | --- |"]
+    for family in families:
+        for seed in range(seeds):
+            inst = generate(family, 10, seed)
+            opt = run(inst, "exact-dp", 120.0)
+            cm = np.asarray(inst.can_meet)
+            i, j = np.nonzero(cm)
+            keep = j != 0
+            i, j = i[keep].astype(np.int64), j[keep].astype(np.int64)
+            xy = np.ascontiguousarray(np.asarray(inst.meeting_points)[i, j], dtype=np.float64)
+            relaxed = float(gtsp_without_precedence(i, j, xy, inst.n))
+            lines.append(f"| {inst.name} | {opt.cost:.5f} | {relaxed:.5f} | {relaxed / opt.cost:.3f} |")
+    return "\n".join(lines + [""])
+
+
 def free_path(path: Path, replace: bool) -> Path:
     """``path`` itself with ``--replace`` or when unused, else the first unused ``stem-K``."""
     if replace or not (path.exists() or path.with_suffix(".jsonl").exists()):
@@ -153,50 +200,74 @@ def report(rows: list[Row], header: list[str]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+DEFAULT_OUT = "results/benchmarks/propagation_bounds.md"
+NO_PRECEDENCE_OUT = "results/benchmarks/propagation_no_precedence.md"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
-                    help="n = 20, 50, 100, one seed, shorter local search and bound limits")
-    ap.add_argument("--sizes", default=None, help="comma-separated n (default 20,50,100,200,500; "
-                    "quick 20,50,100)")
+                    help="one seed, 3 s local search, shorter bound limits, n = 20, 50, 100")
+    ap.add_argument("--sizes", default=None,
+                    help="comma-separated n (default 20,50,100,200,500; quick 20,50,100)")
     ap.add_argument("--families", default=",".join(FAMILIES), help="comma-separated families")
-    ap.add_argument("--seeds", type=int, default=None, help="instances per (family, n) (default 3, quick 1)")
-    ap.add_argument("--out", default="results/benchmarks/propagation_bounds.md")
+    ap.add_argument("--seeds", type=int, default=None,
+                    help="instances per (family, n) (default 3, quick 1)")
+    ap.add_argument("--out", default=None,
+                    help=f"Markdown output (default {DEFAULT_OUT}, or {NO_PRECEDENCE_OUT})")
     ap.add_argument("--replace", action="store_true", help="overwrite --out if it exists")
+    ap.add_argument("--no-precedence", action="store_true",
+                    help="only the n = 10 comparison with the GTSP without precedence")
     args = ap.parse_args(argv)
+    default_sizes = "20,50,100" if args.quick else ",".join(map(str, SIZES))
     try:
-        sizes = [int(x) for x in (args.sizes or ("20,50,100" if args.quick else ",".join(map(str, SIZES)))).split(",")]
+        args.sizes = [int(x) for x in (args.sizes or default_sizes).split(",")]
     except ValueError:
         ap.error(f"--sizes: expected comma-separated integers, got {args.sizes!r}")
-    families = [f for f in args.families.split(",") if f]
-    for f in families:
+    args.families = [f for f in args.families.split(",") if f]
+    for f in args.families:
         if f not in FAMILIES:
             ap.error(f"--families: unknown family {f!r}; choose from {', '.join(FAMILIES)}")
-    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
-    if seeds < 1 or any(n < 2 for n in sizes):
+    if args.seeds is None:
+        args.seeds = 1 if args.quick else 3
+    if args.seeds < 1 or any(n < 2 for n in args.sizes):
         ap.error("--seeds must be >= 1 and every size >= 2")
+    if args.out is None:
+        args.out = NO_PRECEDENCE_OUT if args.no_precedence else DEFAULT_OUT
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     out = free_path(Path(args.out), args.replace)
     out.parent.mkdir(parents=True, exist_ok=True)
-    raw = out.with_suffix(".jsonl")
-    raw.write_text("", encoding="utf-8")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    command = " ".join(argv if argv is not None else sys.argv[1:])
     header = ["# Propagation lower bounds — benchmark", "",
               (f"Generated {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC by "
-               f"`benchmarks/bench_propagation_bounds.py {' '.join(argv if argv is not None else sys.argv[1:])}` "
-               f"on {platform.node()} ({os.cpu_count()} cores, load average {load:.1f} at the start, "
-               f"Python {platform.python_version()}, numpy {np.__version__}); the machine was shared "
+               f"`benchmarks/bench_propagation_bounds.py {command}` on {platform.node()} "
+               f"({os.cpu_count()} cores, load average {load:.1f} at the start, Python "
+               f"{platform.python_version()}, numpy {np.__version__}); the machine was shared "
                "with other CPU-heavy work, so times are noisy."), "",
               "Gap = (best known - bound) / best known; every cost is the verifier's.", ""]
+    if args.no_precedence:
+        text = no_precedence_report(args.families, args.seeds, header)
+        out.write_text(text, encoding="utf-8")
+        print(text)
+        return 0
+    raw = out.with_suffix(".jsonl")
+    raw.write_text("", encoding="utf-8")
     rows: list[Row] = []
-    for n in sizes:
-        for family in families:
-            for seed in range(seeds):
+    for n in args.sizes:
+        for family in args.families:
+            for seed in range(args.seeds):
                 row = measure(family, n, seed, args.quick)
                 rows.append(row)
-                with raw.open("a", encoding="utf-8") as fh:  # flushed per row: a crash loses nothing
+                # Flushed per row, like the report: a crash loses nothing measured.
+                with raw.open("a", encoding="utf-8") as fh:
                     fh.write(json.dumps(asdict(row)) + "\n")
-                print(f"{row.instance}: gap {pct(row.gap())} in {row.bound_time_s:.1f} s", file=sys.stderr,
-                      flush=True)
+                print(f"{row.instance}: gap {pct(row.gap())} in {row.bound_time_s:.1f} s",
+                      file=sys.stderr, flush=True)
                 out.write_text(report(rows, header), encoding="utf-8")
     print(report(rows, header))
     print(f"written: {out} and {raw}", file=sys.stderr)
