@@ -107,7 +107,8 @@ def measure(family: str, n: int, seed: int, quick: bool) -> Row:
     if rec.cost is not None and rec.cost < known:
         known, how = float(rec.cost), "lower-bound's local search"
     if rec.bound is None or rec.bound > known * (1 + 1e-9):
-        raise RuntimeError(f"BUG: bound {rec.bound!r} above the verified cost {known!r} on {inst.name}")
+        raise RuntimeError(f"BUG: bound {rec.bound!r} above the verified cost {known!r} "
+                           f"on {inst.name}")
     relax = {r.value: float(rec.stats[f"bound_{r.value}"]) for r in Relaxation}
     times = {r.value: float(rec.stats[f"time_s_{r.value}"]) for r in Relaxation}
     return Row(inst.name, family, n, seed, known, how, float(rec.bound), rec.runtime_s, limit,
@@ -152,7 +153,8 @@ def no_precedence_report(families: list[str], seeds: int, header: list[str]) -> 
             i, j = i[keep].astype(np.int64), j[keep].astype(np.int64)
             xy = np.ascontiguousarray(np.asarray(inst.meeting_points)[i, j], dtype=np.float64)
             relaxed = float(gtsp_without_precedence(i, j, xy, inst.n))
-            lines.append(f"| {inst.name} | {opt.cost:.5f} | {relaxed:.5f} | {relaxed / opt.cost:.3f} |")
+            lines.append(f"| {inst.name} | {opt.cost:.5f} | {relaxed:.5f} | "
+                         f"{relaxed / opt.cost:.3f} |")
     return "\n".join(lines + [""])
 
 
@@ -180,10 +182,12 @@ def report(rows: list[Row], header: list[str]) -> str:
         "| --- | --- | --- | " + " | ".join("---" for _ in names) + " | --- | --- | --- |"]
     for r in rows:
         cells = [f"{pct(r.gap(r.relaxations[x]))} ({r.relaxation_times_s[x]:.1f} s)" for x in names]
-        lines.append(f"| {r.instance} | {r.best_known:.5f} | {r.best_known_by} | " + " | ".join(cells)
-                     + f" | **{pct(r.gap())}** | {r.bound_time_s:.1f} / {r.time_limit_s:g} | {r.groups} |")
+        lines.append(f"| {r.instance} | {r.best_known:.5f} | {r.best_known_by} | "
+                     + " | ".join(cells) + f" | **{pct(r.gap())}** | "
+                     f"{r.bound_time_s:.1f} / {r.time_limit_s:g} | {r.groups} |")
     lines += ["", "## Summary by family and n (mean gap of the reported bound; targets)", "",
-              "| family | n | instances | mean gap | worst gap | mean time (s) | gap target | time target |",
+              "| family | n | instances | mean gap | worst gap | mean time (s) | gap target "
+              "| time target |",
               "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     keys = sorted({(r.family, r.n) for r in rows}, key=lambda k: (k[1], k[0]))
     for family, n in keys:
@@ -192,9 +196,12 @@ def report(rows: list[Row], header: list[str]) -> str:
         mean_t = statistics.fmean(r.bound_time_s for r in sub)
         gt = TARGET_GAP.get(n)
         tt = TARGET_TIME_S.get(n)
-        gap_txt = "-" if gt is None else (f"<= {pct(gt)}: " + ("met" if max(gaps) <= gt else "NOT met"))
-        time_txt = "-" if tt is None else (f"<= {tt:g} s: " + ("met" if mean_t <= tt else "NOT met"))
-        lines.append(f"| {family} | {n} | {len(sub)} | {pct(statistics.fmean(gaps))} | {pct(max(gaps))} "
+        gap_ok = gt is not None and max(gaps) <= gt
+        time_ok = tt is not None and mean_t <= tt
+        gap_txt = "-" if gt is None else f"<= {pct(gt)}: " + ("met" if gap_ok else "NOT met")
+        time_txt = "-" if tt is None else f"<= {tt:g} s: " + ("met" if time_ok else "NOT met")
+        lines.append(f"| {family} | {n} | {len(sub)} | {pct(statistics.fmean(gaps))} "
+                     f"| {pct(max(gaps))} "
                      f"| {mean_t:.1f} | {gap_txt} | {time_txt} |")
     lines.append("")
     return "\n".join(lines)
