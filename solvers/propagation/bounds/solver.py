@@ -32,6 +32,9 @@ log = logging.getLogger(__name__)
 #: Distance evaluations per second assumed when sizing work to the time left (a loaded
 #: core of the development machine; a faster one just finishes early).
 EVALS_PER_S = 1e8
+#: Share of the relaxations' budget the neighbour-tree ascent may use (it converges in a
+#: few hundred iterations; at n = 500 one takes about 0.1 s).
+TREE_TIME_SHARE = 0.2
 #: Share of the time left (after local search) the group DP may plan to use: it gives
 #: the best bound beyond n = 14 in every measurement, the step Lagrangian never does.
 GROUP_TIME_SHARE = 0.6
@@ -104,9 +107,12 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
     upper_bound : float
         Cost of a known solution; it steers the subgradient steps only, never a bound.
     time_limit_s : float
-        Wall-clock budget for all relaxations together.  The ascents stop when it is
-        spent (every iterate is a valid bound); the group DP and a step-Lagrangian
-        iteration are sized from :data:`EVALS_PER_S` beforehand, or left out (bound 0).
+        Wall-clock budget for all relaxations together, spent in this order: the
+        neighbour-tree ascent (up to :data:`TREE_TIME_SHARE` of it), the group DP (up to
+        :data:`GROUP_TIME_SHARE` of what is left; its first r is sized from
+        :data:`EVALS_PER_S`, larger r from the measured time), the step Lagrangian (the
+        rest; left out, bound 0, if one iteration would not fit).  Every iterate of an
+        ascent is a valid bound, so stopping early only weakens the result.
     seed : int
         Seeds the k-means of the group relaxation.
     """
@@ -117,7 +123,8 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
 
     def tree():
         res = neighbour_tree_bound(arrays, upper_bound=upper_bound,
-                                   max_iterations=settings.tree_iterations, deadline_s=deadline_s)
+                                   max_iterations=settings.tree_iterations,
+                                   deadline_s=start + TREE_TIME_SHARE * float(time_limit_s))
         return res.bound, res.iterations
     out.append(_timed(Relaxation.NEIGHBOUR_TREE, tree))
 
