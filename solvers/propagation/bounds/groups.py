@@ -39,6 +39,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.propagation.common import MeetingArrays
 
 #: Distance evaluations the DP may spend (about 10 s of numba work on a loaded core).
@@ -156,7 +157,7 @@ class GroupOutcome:
 def _solve_groups(arrays: MeetingArrays, positions: NDArray[np.float64], r: int,
                   seed: int) -> float:
     """The group DP with r k-means groups (seeded by ``seed``), rounded down."""
-    labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r, np.random.default_rng(seed))
+    labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r, rng_from_seed(seed))
     i, j = np.nonzero(arrays.can_meet)
     # Meetings inside a group never inform a group for the first time: left out.
     keep = (j != 0) & (labels[i] != labels[j])

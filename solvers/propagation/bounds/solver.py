@@ -24,7 +24,8 @@ from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
-from orderbench.solvers.propagation.common import Deadline, MeetingArrays
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
 log = logging.getLogger(__name__)
@@ -202,14 +203,14 @@ class PropagationLowerBound(BaseSolver):
         assert heuristic.solution is not None and heuristic.objective is not None
         cost = float(heuristic.objective)
         values = compute_bounds(MeetingArrays.from_problem(problem), problem.instance.positions,
-                                upper_bound=cost, time_limit_s=max(deadline.remaining(), 1e-3),
+                                upper_bound=cost, time_limit_s=max(deadline.remaining_s(), 1e-3),
                                 seed=seed, settings=settings)
         best = max(values, key=lambda v: v.bound)
         bound = min(best.bound, cost)
         stats: dict[str, object] = {f"bound_{v.relaxation.value}": v.bound for v in values}
         stats.update({f"time_s_{v.relaxation.value}": v.runtime_s for v in values})
         stats.update(best_relaxation=best.relaxation.value, upper_bound=cost,
-                     groups=values[2].detail, runtime_s=deadline.elapsed())
+                     groups=values[2].detail, runtime_s=deadline.elapsed_s())
         log.debug("lower-bound: %s", stats)
         return SolverResult(Status.FEASIBLE, heuristic.solution, bound=bound, objective=cost,
                             stats=stats)
