@@ -18,7 +18,8 @@ repetitions (the minimum is the least disturbed by other work on a shared machin
   like the LP and matrix code).
 
 The factor is the geometric mean of the two kernels' ratios.  Reference times are those of
-the machine the shipped leaderboard was measured on (:data:`REFERENCE_SECONDS`).
+the machine the shipped leaderboard was measured on (:data:`REFERENCE_SECONDS`), so the
+factor there is 1 on a quiet machine and drops below 1 when other work slows the kernels.
 """
 
 from __future__ import annotations
@@ -38,9 +39,10 @@ import numpy as np
 #: Version of the workload; a new version needs new reference times.
 WORKLOAD_VERSION = 1
 
-#: Seconds each kernel takes on the reference machine (a 2-core x86_64 Intel Xeon VM,
-#: Python 3.11, numpy 2.4, numba 0.68), minimum of the repetitions.
-REFERENCE_SECONDS = {"scalar": 0.1000, "vector": 0.1000}
+#: Seconds each kernel takes on the reference machine: the 2-core x86_64 Intel Xeon VM
+#: (Linux, Python 3.11.7, numpy 2.4, numba 0.68) the shipped leaderboard was measured on,
+#: minimum of 7 repetitions, measured at load average 1.8 (one other single-threaded job).
+REFERENCE_SECONDS = {"scalar": 0.0731, "vector": 0.0773}
 
 #: Where ``orderbench calibrate`` stores its result for later runs (per user and machine).
 DEFAULT_CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "orderbench" / "calibration.json"
