@@ -9,6 +9,7 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from orderbench.cli.conventions import add_problem_argument
     from orderbench.library import SUITES
 
     p = sub.add_parser(
@@ -23,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sizes: 50, 50..200, ..30 or 500..")
     p.add_argument("--family", action="append", default=None, metavar="NAME",
                    help="family (repeatable)")
-    p.add_argument("--problem", default=None, metavar="PROBLEM",
-                   help="with --status: the problem whose reference status counts")
+    add_problem_argument(p, default=None,
+                         help="with --status: the problem whose reference status counts (A/B)")
     p.add_argument("--status", default=None, choices=["optimal", "best-known", "infeasible", "none"],
                    help="only instances whose reference has this status")
     p.add_argument("--files", action="store_true", help="print only the file paths (for scripts)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from orderbench.cli.conventions import add_problem_argument
 from orderbench.errors import OrderbenchError
 from orderbench.problems import PROBLEM_KINDS
 
@@ -23,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "is never stored. Each file is rewritten atomically as soon as an entry changes; "
         "running again resumes. With --check, re-verify every stored value from its meetings.")
     p.add_argument("files", nargs="+", metavar="FILE", help="instance file(s), updated in place")
-    p.add_argument("--problem", action="append", choices=PROBLEM_KINDS, default=None,
-                   help="problem(s) to do (default: both)")
+    add_problem_argument(p, action="append", default=None,
+                         help="problem(s) to do, by name or letter A/B (default: both)")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S", dest="time_limit_s",
                    help="time limit per exact solve in seconds (default 60)")
     p.add_argument("--heuristic", action="append", default=[], metavar="NAME[:seeds=K,time=S]",
@@ -54,9 +55,9 @@ def cmd_reference(args: argparse.Namespace) -> int:
         _check_solver(h.solver)
     for path in args.files:  # read every file first: a bad one stops before any work
         read_instance(path)
-    if args.check:
-        return _check(args.files)
     problems = tuple(args.problem or PROBLEM_KINDS)
+    if args.check:
+        return _check(args.files, problems)
     unproven = 0
     for path in args.files:
         try:
@@ -93,12 +94,14 @@ def _check_solver(name: str) -> None:
         raise OrderbenchError(f"--heuristic: {exc}") from None
 
 
-def _check(files: list[str]) -> int:
+def _check(files: list[str], problems: tuple[str, ...]) -> int:
     from orderbench.references import CheckVerdict, check_reference_file
 
     worst = 0
     for path in files:
         for c in check_reference_file(path):
+            if c.problem not in problems:
+                continue
             print(f"{c.path}  {c.problem:<15} {c.verdict.value:<6} {c.message}")
             if c.verdict is CheckVerdict.BUG:
                 worst = BUG_EXIT_STATUS
