@@ -56,16 +56,24 @@ def main(argv: list[str] | None = None) -> int:
         run_benchmark(RunConfig(instances=files, time_limit_s=tier.time_limit_s,
                                 seeds=suite.solver_seeds, workers=args.workers,
                                 results_dir=str(store_dir), resume=True, progress=True))
-    wall_s = time.time() - started
     cal = calibration.calibrate()
     analysis = analyse(load_results(store_dir))
+    # The runs' own wall time (a resumed leaderboard only adds what was missing).
+    runs = analysis.runs
+    wall_s = float((runs["finished_at"] - runs["started_at"]).sum()) if len(runs) else \
+        time.time() - started
     tables = leaderboard(analysis, suite, cal.speed_factor)
+    scope = ("" if suite.name == "standard" else
+             f" This is the short `{suite.name}` protocol; the full leaderboard is "
+             "`--suite standard` (every size tier of the library, hours).")
     header = [f"# Leaderboard: suite `{suite.name}`", "",
-              f"{suite.description}", "",
+              f"{suite.description}{scope}", "",
               f"Machine: {cal.machine}; speed factor {cal.speed_factor:.3f} "
-              f"(`orderbench calibrate`: normalised = raw x factor). Runs took {wall_s / 60:.1f} min "
-              f"with {args.workers} workers. Regenerate: `.venv/bin/python benchmarks/leaderboard.py "
-              f"--suite {suite.name}{' --replace' if args.replace else ''}`."]
+              f"(`orderbench calibrate`: normalised = raw x factor). The runs took {wall_s / 60:.1f} "
+              f"min with {args.workers} workers (the store is in `store/`, not committed). Regenerate: `.venv/bin/python benchmarks/leaderboard.py "
+              f"--suite {suite.name}{' --replace' if args.replace else ''}` (it resumes from `store/` "
+              f"when present). The speed factor is measured when the tables are written; "
+              f"`machine.json` holds it."]
     atomic_write_text(out / "README.md", render_leaderboard(tables, suite, header))
     frames = [t.table.assign(problem=t.problem, tier=t.tier.name, time_limit_s=t.tier.time_limit_s)
               for t in tables]
