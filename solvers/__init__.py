@@ -33,6 +33,7 @@ for _name, _target in (
 # Problem A (SPEC 2): solvers/no_propagation/, on the TSP core in solvers/tsp/.
 for _name, _target in (
     ("milp", "orderbench.solvers.no_propagation.milp:MilpSolver"),
+    ("branch-and-cut", "orderbench.solvers.no_propagation.branch_and_cut:BranchAndCutSolver"),
     ("ortools", "orderbench.solvers.no_propagation.routing:OrToolsSolver"),
     ("greedy", "orderbench.solvers.no_propagation.greedy:NearestNeighbourSolver"),
     ("cheapest-insertion", "orderbench.solvers.no_propagation.greedy:CheapestInsertionSolver"),

@@ -82,7 +82,7 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
     record = {"instance": inst.name, "n": inst.n, "solver": args.solver, "status": status,
               "length": length, "bound": res.lower_bound, "optimum": optimum, "gap": gap,
               "runtime_s": runtime, "seed": args.seed, "time_limit_s": args.time_limit_s,
-              "tour": list(res.order)}
+              "stats": dict(res.stats), "tour": list(res.order)}
     if args.json:
         print(json.dumps(record))
     else:
@@ -91,4 +91,24 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
         bound_text = "-" if res.lower_bound is None else f"{res.lower_bound:.10g}"
         print(f"{inst.name} (n = {inst.n})  {args.solver}: {status}  length {length:.10g}  "
               f"optimum {opt_text}  gap {gap_text}  bound {bound_text}  {runtime:.2f} s")
+        search = _search_summary(res.stats)
+        if search:
+            print(search)
     return 0
+
+
+def _search_summary(stats: dict) -> str:
+    """One line with the root bound, the tree's nodes and the cuts by family, for the
+    solvers that report them (``branch-and-cut``); empty otherwise."""
+    parts = []
+    if stats.get("root_bound") is not None:
+        gap = stats.get("root_gap")
+        gap_text = "" if gap is None else f" (root gap {100 * gap:.3f} %)"
+        parts.append(f"root bound {stats['root_bound']:.10g}{gap_text}")
+    if "nodes" in stats:
+        parts.append(f"nodes {stats['nodes']}")
+    cuts = {key[: -len("_cuts")]: value for key, value in stats.items()
+            if key.endswith("_cuts") and isinstance(value, int)}
+    if cuts:
+        parts.append("cuts " + ", ".join(f"{k} {v}" for k, v in sorted(cuts.items())))
+    return "  ".join(parts)

@@ -11,6 +11,7 @@ solve closed tours on a plain matrix through :meth:`TspCoreSolver.solve_matrix`,
 name                   algorithm                                      kind
 =====================  =============================================  =========
 ``milp``               LP cutting planes + reduced-cost fixing + MILP exact
+``branch-and-cut``     root LP with pricing + SCIP tree with cuts     exact
 ``held-karp``          dynamic programming, n <= 16                   exact
 ``local-search``       ILS: 2-opt + Or-opt, neighbour lists           heuristic
 ``ortools``            OR-Tools routing, guided local search          heuristic

@@ -87,3 +87,20 @@ def test_solve_command_with_a_problem_a_solver(tmp_path, capsys):
     rec = json.loads(capsys.readouterr().out)
     assert rec["status"] == "optimal" and rec["solver"] == "milp"
     assert rec["bound"] <= rec["cost"] and len(rec["meetings"]) == 11
+
+
+def test_tsplib_branch_and_cut_reports_root_bound_nodes_and_cuts(capsys):
+    """branch-and-cut on eil51: optimal, and a second line with root bound, nodes, cuts."""
+    assert main(["tsplib", str(TSPLIB_DIR / "eil51.tsp"), "--solver", "branch-and-cut"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "optimal" in lines[0] and "length 426" in lines[0]
+    assert "root bound" in lines[1] and "nodes" in lines[1] and "root_subtour" in lines[1]
+
+
+def test_tsplib_json_carries_the_solver_stats(capsys):
+    """--json has the solver's stats (root bound, nodes, cuts by family for branch-and-cut)."""
+    assert main(["tsplib", str(TSPLIB_DIR / "eil51.tsp"), "--solver", "branch-and-cut",
+                 "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["status"] == "optimal" and rec["length"] == 426
+    assert rec["stats"]["root_bound"] <= 426 and "tree_subtour_cuts" in rec["stats"]

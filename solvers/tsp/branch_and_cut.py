@@ -1,0 +1,301 @@
+"""Exact symmetric TSP by branch-and-cut: root LP with pricing, then SCIP's tree with separation.
+
+The formulation has one binary ``x_e`` per undirected edge, degree equations
+``x(delta(v)) = 2``, subtour constraints ``x(delta(S)) >= 2`` and blossoms.  An open path
+from a fixed start is the closed tour on the dummy-node matrix of
+:mod:`orderbench.solvers.tsp.tours` with the edge (dummy, start) forced to 1.
+
+The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chvátal and Cook):
+
+1. **Upper bound.** Iterated local search (2-opt + Or-opt,
+   :func:`~orderbench.solvers.tsp.local_search.iterated_local_search`) gives the incumbent.
+2. **Root LP** (:mod:`~orderbench.solvers.tsp.root_lp`): cutting planes (subtours by
+   components and Stoer-Wagner phase cuts, Padberg-Hong blossoms) over a sparse edge set
+   (8 nearest neighbours and the incumbent's edges) in one incremental HiGHS model, and
+   pricing of the complete graph by reduced costs; the Lagrangian bound of its duals is a
+   valid lower bound whatever the edge set.
+3. **Reduced-cost fixing.** Edges with ``r_e > UB - LB`` cannot be in a tour shorter than
+   the incumbent; only the others enter the tree.  A tour shorter than ``UB`` uses kept
+   edges only, so ``min(UB, tree bound)`` is a valid bound of the complete problem.
+4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
+   edges with the root's pool as rows, a subtour constraint handler enforcing tours and
+   separating subtours and blossoms at every node, reliability (strong) branching, warm
+   started from the incumbent.
+5. **Validation.** Every cut of the pool must hold for every tour known to be feasible
+   (the heuristic's and the final one), and the bound must not exceed any of their
+   lengths.  A contradiction means an invalid cut (a bug): the result is then returned
+   as merely feasible, without a bound, with the reason in ``stats["validation_error"]``.
+
+Why SCIP for the tree and not a hand-written search over HiGHS: SCIP's reliability
+branching, node LP warm starts and its cut pool are what the tree needs, and writing them
+again in Python on ``highspy`` could not match them in the time this module was written;
+the comparison asked for is in the report of the branch that added this module (only the
+SCIP tree was built and measured).  HiGHS stays the root's LP solver because the root needs
+full dual information over all edges for pricing, which SCIP's LP interface does not give
+cheaply from Python.
+
+Costs are divided by the mean incumbent edge for conditioning, except when they are all
+integers (TSPLIB), where the integral objective lets SCIP round its bound up.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from orderbench.solvers.tsp.cuts import Blossom, CutPool
+from orderbench.solvers.tsp.local_search import iterated_local_search, neighbour_lists
+from orderbench.solvers.tsp.root_lp import solve_root_lp
+from orderbench.solvers.tsp.scip_tree import solve_tree
+from orderbench.solvers.tsp.tours import (
+    TspResult,
+    check_distance_matrix,
+    check_start,
+    dummy_matrix,
+    order_length,
+    path_to_tour,
+    rotate_tour,
+    tour_length,
+    tour_to_path,
+)
+
+log = logging.getLogger(__name__)
+
+#: Nearest neighbours per node in the root LP's first edge set.
+LP_NEIGHBOURS = 8
+#: Slack on reduced-cost fixing, in units of the mean edge length: guards the float
+#: rounding of reduced costs (each a sum of a few hundred duals).
+FIXING_SLACK = 1e-6
+#: Relative tolerance of the validation checks (cut left-hand sides, bound against lengths).
+VALIDATION_TOLERANCE = 1e-7
+#: Share of the time limit kept back for building the SCIP model and returning.
+RESERVE_SHARE = 0.03
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The closed-tour form of the request: ``cost`` on m nodes with ``forced`` edges."""
+
+    dist: NDArray[np.float64]
+    start: int | None
+    cost: NDArray[np.float64]
+    forced: NDArray[np.bool_]
+
+    @property
+    def n(self) -> int:
+        return int(self.dist.shape[0])
+
+    @property
+    def m(self) -> int:
+        return int(self.cost.shape[0])
+
+    def order(self, tour: NDArray[np.int64]) -> tuple[int, ...]:
+        if self.start is None:
+            return rotate_tour(tour, 0)
+        return tour_to_path(tour, self.start, self.n)
+
+
+def _closed_form(dist: NDArray[np.float64], start: int | None) -> _Problem:
+    n = dist.shape[0]
+    if start is None:
+        return _Problem(dist, None, dist, np.zeros((n, n), dtype=bool))
+    forced = np.zeros((n + 1, n + 1), dtype=bool)
+    forced[n, start] = forced[start, n] = True
+    return _Problem(dist, start, dummy_matrix(dist, start, 0.0), forced)
+
+
+def _tour_edges(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    return tour, np.roll(tour, -1)
+
+
+def _edge_mask(m: int, tour: NDArray[np.int64]) -> NDArray[np.bool_]:
+    mask = np.zeros((m, m), dtype=bool)
+    a, b = _tour_edges(tour)
+    mask[a, b] = mask[b, a] = True
+    return mask
+
+
+def violated_cut(pool: CutPool, tour: NDArray[np.int64]) -> str | None:
+    """A description of the first pool cut that the tour violates, or None.
+
+    Every subtour and blossom inequality holds for every tour, so a violated one is a cut
+    that is not valid.
+    """
+    m = pool.m
+    a, b = _tour_edges(np.asarray(tour, dtype=np.int64))
+    for k, s in enumerate(pool.subtours):
+        crossing = int(np.count_nonzero(s[a] != s[b]))
+        if crossing < 2:
+            return f"subtour cut {k} (|S| = {int(s.sum())}) is crossed {crossing} times"
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    for k, blossom in enumerate(pool.blossoms):
+        lhs = float(blossom.coefficients(lo, hi).sum())
+        if lhs > blossom.rhs + VALIDATION_TOLERANCE * m:
+            return f"blossom cut {k} has lhs {lhs:g} > rhs {blossom.rhs:g}"
+    return None
+
+
+def invalid_blossom_for_testing(tour: NDArray[np.int64]) -> Blossom:
+    """An *invalid* cut that ``tour`` violates: a "blossom" with two teeth.
+
+    The handle is the first half of the tour and the teeth are its two boundary edges, so
+    ``x(E(H)) + x(T) = |H| + 1 > |H| + 1/2``.  Only the tests use it, to check that the
+    validation step catches a wrong cut instead of reporting a false optimum.
+    """
+    m = tour.size
+    half = max(2, m // 2)
+    handle = np.zeros(m, dtype=bool)
+    handle[tour[:half]] = True
+    teeth = np.array([[tour[-1], tour[0]], [tour[half - 1], tour[half]]], dtype=np.int64)
+    return Blossom(handle, teeth)
+
+
+def _scale(cost: NDArray[np.float64], ub: float, m: int) -> float:
+    """1 for integral costs (SCIP then uses an integral objective), else the mean tour edge."""
+    if np.all(cost == np.round(cost)) and cost.max() < 2.0 ** 40:
+        return 1.0
+    return ub / m
+
+
+def solve_tsp_branch_and_cut(
+    dist: NDArray[np.float64],
+    start: int | None = 0,
+    *,
+    time_limit_s: float,
+    rng: np.random.Generator,
+    heuristic_time_s: float | None = None,
+    inject_invalid_cut: bool = False,
+) -> TspResult:
+    """Optimal open path from ``start`` (closed tour for ``start=None``), proven by branch-and-cut.
+
+    Parameters
+    ----------
+    dist : ndarray, shape (n, n)
+        Symmetric float64 distances.
+    start : int or None
+        First node of an open path, or None for a closed tour.
+    time_limit_s : float
+        Wall-clock budget for the whole solve (heuristic, root, tree).
+    rng : numpy.random.Generator
+        Seeds the heuristic that gives the first incumbent.
+    heuristic_time_s : float, optional
+        Time for the first incumbent (default: 0.2 s + 10 ms per node, at most 15 % of the
+        limit).
+    inject_invalid_cut : bool
+        Test hook: add :func:`invalid_blossom_for_testing` to the root pool.  The result must
+        then carry ``stats["validation_error"]`` and no optimality claim.
+
+    Returns
+    -------
+    TspResult
+        ``optimal=True`` with ``lower_bound`` equal to the length (up to SCIP's tolerance)
+        when proven; otherwise the best tour with the best valid lower bound.  ``stats``
+        has ``root_bound``, ``root_gap``, ``nodes`` and cuts by family.
+    """
+    t_start = time.perf_counter()
+    deadline = t_start + time_limit_s
+    d = check_distance_matrix(dist)
+    check_start(d.shape[0], start)
+    prob = _closed_form(d, start)
+    m = prob.m
+    stats: dict[str, float | int | str | None] = {}
+
+    def finish(tour: NDArray[np.int64], bound: float | None, optimal: bool) -> TspResult:
+        order = prob.order(tour)
+        length = order_length(d, order, start)
+        if bound is not None:
+            bound = min(bound, length)
+        stats["runtime_s"] = round(time.perf_counter() - t_start, 4)
+        return TspResult(order, length, bound, optimal, dict(stats))
+
+    if m <= 3:  # a single tour exists
+        tour = np.arange(m, dtype=np.int64)
+        return finish(tour, tour_length(prob.cost, tour), True)
+
+    h_time = heuristic_time_s if heuristic_time_s is not None else min(
+        0.2 + 0.01 * prob.n, 0.15 * time_limit_s)
+    heur = iterated_local_search(d, start, time_limit_s=max(h_time, 1e-3), rng=rng)
+    incumbent = (np.array(heur.order, dtype=np.int64) if start is None
+                 else path_to_tour(heur.order, prob.n))
+    ub = tour_length(prob.cost, incumbent)
+    stats["heuristic_length"] = heur.length
+    stats["heuristic_s"] = round(time.perf_counter() - t_start, 4)
+    if ub <= 0.0:
+        return finish(incumbent, 0.0, True)
+    scale = _scale(prob.cost, ub, m)
+    c = prob.cost / scale
+    ub_c = ub / scale
+
+    nb = neighbour_lists(c, LP_NEIGHBOURS)
+    first_i = np.concatenate([np.repeat(np.arange(m), nb.shape[1]), _tour_edges(incumbent)[0]])
+    first_j = np.concatenate([nb.ravel(), _tour_edges(incumbent)[1]])
+    reserve = RESERVE_SHARE * time_limit_s
+    extra = [invalid_blossom_for_testing(incumbent)] if inject_invalid_cut else None
+    root = solve_root_lp(c, prob.forced, (first_i, first_j), deadline - reserve,
+                         extra_blossoms=extra)
+    stats.update(root.stats)
+    bound_c = root.bound if root.reduced_costs is not None else None
+    stats["root_bound"] = None if bound_c is None else bound_c * scale
+    stats["root_gap"] = None if bound_c is None else (ub_c - bound_c) / ub_c
+    stats["root_converged"] = int(root.converged)
+    stats.update({"nodes": 0, "tree_subtour_cuts": 0, "tree_blossom_cuts": 0})
+    pools = [root.pool]
+    best_tour, best_len = incumbent, ub
+
+    def validated(tour: NDArray[np.int64], bound: float | None, optimal: bool) -> TspResult:
+        problem = _validation_error(pools, [incumbent, tour], bound, [ub, best_len], prob.cost)
+        if problem is not None:
+            log.error("branch-and-cut result rejected by validation: %s", problem)
+            stats["validation_error"] = problem
+            return finish(tour, None, False)
+        return finish(tour, bound, optimal)
+
+    if bound_c is None or root.reduced_costs is None:
+        return validated(best_tour, None, False)
+    bound = bound_c * scale
+    if bound_c >= ub_c - 1e-9 * abs(ub_c) or (scale == 1.0 and math.ceil(bound_c - 1e-6) >= ub_c):
+        return validated(best_tour, ub, True)
+    if not root.converged or time.perf_counter() >= deadline - reserve:
+        return validated(best_tour, bound, False)
+
+    keep = np.triu(root.reduced_costs <= (ub_c - bound_c) + FIXING_SLACK, k=1)
+    keep |= np.triu(_edge_mask(m, incumbent) | prob.forced, k=1)
+    ki, kj = np.nonzero(keep)
+    stats["tree_edges"] = int(ki.size)
+    tree = solve_tree(c, ki.astype(np.int64), kj.astype(np.int64), prob.forced, root.pool,
+                      incumbent, deadline - 0.5 * reserve)
+    stats["nodes"] = tree.nodes
+    stats["tree_status"] = tree.status
+    stats.update(tree.cuts)
+    if tree.pool is not None:
+        pools.append(tree.pool)
+    if tree.tour is not None:
+        length = tour_length(prob.cost, tree.tour)
+        if length < best_len:
+            best_tour, best_len = tree.tour, length
+    if np.isfinite(tree.dual_bound):
+        # Any tour shorter than ub uses kept edges only, so the restricted tree's bound,
+        # capped at ub, bounds the complete problem.
+        bound = max(bound, min(tree.dual_bound * scale, ub))
+    optimal = tree.optimal and tree.tour is not None and best_len <= bound * (1 + 1e-9) + 1e-12
+    return validated(best_tour, bound, optimal)
+
+
+def _validation_error(pools: list[CutPool], tours: list[NDArray[np.int64]], bound: float | None,
+                      lengths: list[float], cost: NDArray[np.float64]) -> str | None:
+    """Why the cuts or the bound contradict the known feasible tours, or None."""
+    for tour in tours:
+        for pool in pools:
+            problem = violated_cut(pool, tour)
+            if problem is not None:
+                return f"{problem} by a known feasible tour"
+    if bound is not None:
+        shortest = min(min(lengths), *(tour_length(cost, t) for t in tours))
+        if bound > shortest * (1 + VALIDATION_TOLERANCE) + VALIDATION_TOLERANCE:
+            return f"lower bound {bound:.10g} exceeds a known tour of length {shortest:.10g}"
+    return None

@@ -1,0 +1,275 @@
+"""The search tree of the branch-and-cut: SCIP with a subtour constraint handler.
+
+The model has one binary per edge left after reduced-cost fixing, the degree equations and
+the root's cut pool as linear rows.  The exponentially many subtour constraints live in a
+constraint handler (:class:`SubtourHandler`) that SCIP calls at every node of its tree:
+
+- ``conscheck`` / ``consenfolp`` / ``consenfops``: an integral point whose chosen edges
+  form more than one cycle is infeasible; enforcement cuts off every one of its cycles;
+- ``conssepalp``: separation of fractional points at every node -- connected components of
+  the support and of the heavy edges, Stoer-Wagner phase cuts where they are cheap enough
+  (the root, small graphs), and Padberg-Hong blossoms.  Every cut is also put into SCIP's
+  global cut pool, from which SCIP re-separates it at later nodes.
+
+SCIP brings the rest of Concorde's recipe that is not TSP-specific: reliability (strong)
+branching, node selection, its own general-purpose cuts and the LP warm starts.  The
+incumbent tour is handed in as a solution, so SCIP's cutoff starts at the heuristic's
+length.
+
+Presolve is off: it would aggregate the edge variables of low-degree nodes, and the cuts
+built here refer to the original edge columns.
+
+References
+----------
+M. Padberg and G. Rinaldi, "A branch-and-cut algorithm for the resolution of large-scale
+symmetric traveling salesman problems", SIAM Review 33(1), 1991.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pyscipopt import SCIP_PARAMSETTING, SCIP_RESULT, Conshdlr, Model, quicksum
+
+from orderbench.solvers.tsp.cuts import Blossom, CutPool, separate_blossoms
+from orderbench.solvers.tsp.separation import (
+    components,
+    min_cut_seconds,
+    normalise,
+    separate_fractional,
+)
+
+log = logging.getLogger(__name__)
+
+#: Stoer-Wagner runs inside the tree (below the root) only when one run is this cheap.
+TREE_EXACT_SEPARATION_S = 0.01
+
+
+@dataclass
+class TreeOutcome:
+    """What the tree search ended with (costs in the caller's scaled units).
+
+    Attributes
+    ----------
+    tour : ndarray of int or None
+        SCIP's best tour (a node order), if it has one.
+    dual_bound : float
+        SCIP's global dual bound over the restricted edge set.
+    optimal : bool
+        SCIP proved its best tour optimal on the restricted edge set.
+    status : str
+        SCIP's status (``optimal``, ``timelimit``, ...).
+    nodes : int
+        Branch-and-bound nodes processed.
+    cuts : dict
+        Cuts added by this module inside the tree, by family.
+    pool : CutPool
+        Every subtour and blossom added inside the tree (to validate them afterwards).
+    """
+
+    tour: NDArray[np.int64] | None
+    dual_bound: float
+    optimal: bool
+    status: str
+    nodes: int
+    cuts: dict[str, int] = field(default_factory=dict)
+    pool: CutPool | None = None
+
+
+class SubtourHandler(Conshdlr):  # type: ignore[misc]
+    """Subtour elimination (enforced) and blossom separation on the edge variables."""
+
+    def __init__(self, m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
+                 variables: list[Any], deadline: float) -> None:
+        self.m = m
+        self.ei = ei
+        self.ej = ej
+        self.variables = variables
+        self.deadline = deadline
+        self.cuts = {"tree_subtour_cuts": 0, "tree_blossom_cuts": 0}
+        self.pool = CutPool(m)
+        self.transformed: list[Any] = []
+        self.root_exact = min_cut_seconds(m) < 1.0
+        self.tree_exact = min_cut_seconds(m) < TREE_EXACT_SEPARATION_S
+
+    def consinitsol(self, constraints: list[Any]) -> None:
+        self.transformed = [self.model.getTransformedVar(v) for v in self.variables]
+
+    def _values(self, solution: Any = None) -> NDArray[np.float64]:
+        get = self.model.getSolVal
+        vars_ = self.transformed or self.variables
+        return np.fromiter((get(solution, v) for v in vars_), dtype=np.float64,
+                           count=len(vars_))
+
+    def _cycles(self, x: NDArray[np.float64]) -> list[NDArray[np.bool_]]:
+        """The node sets (without node 0) of the cycles of an integral point, if several."""
+        chosen = x > 0.5
+        comps = components(self.m, self.ei[chosen], self.ej[chosen])
+        if len(comps) == 1:
+            return []
+        return [normalise(c) for c in comps if not c[0]] or [normalise(comps[0])]
+
+    def _add_subtour(self, s: NDArray[np.bool_], force: bool) -> None:
+        cross = np.nonzero(s[self.ei] != s[self.ej])[0]
+        row = self.model.createEmptyRowUnspec(name="subtour", lhs=2.0, rhs=None, local=False,
+                                              removable=True)
+        self.model.cacheRowExtensions(row)
+        for e in cross.tolist():
+            self.model.addVarToRow(row, self.transformed[e], 1.0)
+        self.model.flushRowExtensions(row)
+        self.model.addCut(row, forcecut=force)
+        self.model.addPoolCut(row)
+        self.model.releaseRow(row)
+        self.pool.subtours.append(s)
+        self.cuts["tree_subtour_cuts"] += 1
+
+    def _add_blossom(self, b: Blossom) -> None:
+        coef = b.coefficients(self.ei, self.ej)
+        nz = np.nonzero(coef)[0]
+        row = self.model.createEmptyRowUnspec(name="blossom", lhs=None, rhs=b.rhs, local=False,
+                                              removable=True)
+        self.model.cacheRowExtensions(row)
+        for e in nz.tolist():
+            self.model.addVarToRow(row, self.transformed[e], float(coef[e]))
+        self.model.flushRowExtensions(row)
+        self.model.addCut(row, forcecut=False)
+        self.model.addPoolCut(row)
+        self.model.releaseRow(row)
+        self.pool.blossoms.append(b)
+        self.cuts["tree_blossom_cuts"] += 1
+
+    def conscheck(self, constraints: list[Any], solution: Any, checkintegrality: bool,
+                  checklprows: bool, printreason: bool, completely: bool) -> dict[str, Any]:
+        x = self._values(solution)
+        ok = not self._cycles(x)
+        return {"result": SCIP_RESULT.FEASIBLE if ok else SCIP_RESULT.INFEASIBLE}
+
+    def consenfolp(self, constraints: list[Any], nusefulconss: int,
+                   solinfeasible: bool) -> dict[str, Any]:
+        cycles = self._cycles(self._values())
+        for s in cycles:
+            self._add_subtour(s, force=True)
+        return {"result": SCIP_RESULT.SEPARATED if cycles else SCIP_RESULT.FEASIBLE}
+
+    def consenfops(self, constraints: list[Any], nusefulconss: int, solinfeasible: bool,
+                   objinfeasible: bool) -> dict[str, Any]:
+        ok = not self._cycles(self._values())
+        return {"result": SCIP_RESULT.FEASIBLE if ok else SCIP_RESULT.INFEASIBLE}
+
+    def conssepalp(self, constraints: list[Any], nusefulconss: int) -> dict[str, Any]:
+        if time.perf_counter() >= self.deadline:
+            return {"result": SCIP_RESULT.DIDNOTRUN}
+        x = self._values()
+        exact = self.root_exact if self.model.getDepth() == 0 else self.tree_exact
+        found = separate_fractional(self.m, self.ei, self.ej, x, exact=exact,
+                                    heuristics_first=not exact)
+        for s in found:
+            self._add_subtour(s, force=False)
+        if not found:
+            blossoms = separate_blossoms(self.m, self.ei, self.ej, x)
+            for b in blossoms:
+                self._add_blossom(b)
+            found = blossoms  # type: ignore[assignment]
+        return {"result": SCIP_RESULT.SEPARATED if found else SCIP_RESULT.DIDNOTFIND}
+
+    def conslock(self, constraint: Any, locktype: int, nlockspos: int, nlocksneg: int) -> None:
+        # Locked both ways: no dual reduction may fix an edge from the objective alone,
+        # since which edges the subtour constraints need is not known in advance.
+        for v in self.variables:
+            self.model.addVarLocks(v, nlockspos + nlocksneg, nlockspos + nlocksneg)
+
+
+def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
+    adj: list[list[int]] = [[] for _ in range(m)]
+    for a, b in zip(ei.tolist(), ej.tolist()):
+        adj[a].append(b)
+        adj[b].append(a)
+    order = [0]
+    prev, cur = -1, 0
+    for _ in range(m - 1):
+        nxt = adj[cur][0] if adj[cur][0] != prev else adj[cur][1]
+        order.append(nxt)
+        prev, cur = cur, nxt
+    return np.array(order, dtype=np.int64)
+
+
+def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
+               forced: NDArray[np.bool_], pool: CutPool, incumbent: NDArray[np.int64],
+               deadline: float) -> TreeOutcome:
+    """Branch-and-cut with SCIP on the edges (ei, ej), warm-started from ``incumbent``.
+
+    Parameters
+    ----------
+    cost : ndarray, shape (m, m)
+        Scaled symmetric costs.
+    ei, ej : ndarray of int
+        The edges kept after reduced-cost fixing (they include the incumbent's).
+    forced : ndarray of bool, shape (m, m)
+        Edges fixed to 1.
+    pool : CutPool
+        The root's cuts, added as rows of the initial LP.
+    incumbent : ndarray of int
+        A tour on the kept edges.
+    deadline : float
+        ``time.perf_counter()`` value by which SCIP must stop.
+
+    Returns
+    -------
+    TreeOutcome
+    """
+    m = cost.shape[0]
+    model = Model("tsp")
+    model.hideOutput()
+    model.setPresolve(SCIP_PARAMSETTING.OFF)
+    model.setParam("misc/allowstrongdualreds", False)
+    model.setParam("misc/allowweakdualreds", False)
+    model.setParam("parallel/maxnthreads", 1)
+    xs = [model.addVar(vtype="B", lb=1.0 if forced[a, b] else 0.0, obj=float(cost[a, b]),
+                       name=f"x{a}_{b}") for a, b in zip(ei.tolist(), ej.tolist())]
+    incident: list[list[Any]] = [[] for _ in range(m)]
+    for v, a, b in zip(xs, ei.tolist(), ej.tolist()):
+        incident[a].append(v)
+        incident[b].append(v)
+    for node in range(m):
+        model.addCons(quicksum(incident[node]) == 2, name=f"deg{node}")
+    for k, s in enumerate(pool.subtours):
+        cross = np.nonzero(s[ei] != s[ej])[0]
+        model.addCons(quicksum(xs[e] for e in cross) >= 2, name=f"sub{k}")
+    for k, b in enumerate(pool.blossoms):
+        coef = b.coefficients(ei, ej)
+        nz = np.nonzero(coef)[0]
+        model.addCons(quicksum(float(coef[e]) * xs[e] for e in nz) <= b.rhs, name=f"bl{k}")
+    handler = SubtourHandler(m, ei, ej, xs, deadline)
+    model.includeConshdlr(handler, "subtour", "subtour elimination and blossoms",
+                          sepapriority=100, enfopriority=-10, chckpriority=-10, sepafreq=1,
+                          needscons=True)
+    model.addPyCons(model.createCons(handler, "tour", initial=False, propagate=False))
+    in_tour = np.zeros((m, m), dtype=bool)
+    in_tour[incumbent, np.roll(incumbent, -1)] = True
+    in_tour |= in_tour.T
+    sol = model.createSol()
+    for v, a, b in zip(xs, ei.tolist(), ej.tolist()):
+        model.setSolVal(sol, v, 1.0 if in_tour[a, b] else 0.0)
+    if not model.addSol(sol):
+        log.warning("the incumbent tour was rejected as a SCIP start (it violates a row)")
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0.01:
+        return TreeOutcome(None, -np.inf, False, "timelimit", 0, dict(handler.cuts),
+                           handler.pool)
+    model.setParam("limits/time", remaining)
+    model.optimize()
+    status = str(model.getStatus())
+    tour = None
+    if model.getNSols() > 0:
+        best = model.getBestSol()
+        x = np.array([model.getSolVal(best, v) for v in xs])
+        chosen = x > 0.5
+        if len(components(m, ei[chosen], ej[chosen])) == 1 and chosen.sum() == m:
+            tour = _order_from_edges(m, ei[chosen], ej[chosen])
+    return TreeOutcome(tour, float(model.getDualbound()), status == "optimal", status,
+                       int(model.getNNodes()), dict(handler.cuts), handler.pool)

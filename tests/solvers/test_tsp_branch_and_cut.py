@@ -1,0 +1,136 @@
+"""The branch-and-cut: exact against Held-Karp and milp, TSPLIB optima, bounds, time limit,
+and the validation that catches an invalid cut."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orderbench.generate import FAMILIES, generate
+from orderbench.problems import NoPropagationProblem
+from orderbench.solvers.tsp.branch_and_cut import (
+    invalid_blossom_for_testing,
+    solve_tsp_branch_and_cut,
+    violated_cut,
+)
+from orderbench.solvers.tsp.cuts import CutPool
+from orderbench.solvers.tsp.held_karp import held_karp
+from orderbench.solvers.tsp.milp import solve_tsp_milp
+from orderbench.solvers.tsp.tours import is_permutation, order_length
+from orderbench.solvers.tsp.tsplib import read_optima, read_tsplib
+from tests.solvers._tsp_helpers import euclidean
+
+TSPLIB_DIR = Path(__file__).resolve().parents[2] / "instances" / "tsplib"
+
+
+def _solve(d, start, seed=0, limit=30.0, **kw):
+    return solve_tsp_branch_and_cut(d, start, time_limit_s=limit, rng=np.random.default_rng(seed),
+                                    heuristic_time_s=kw.pop("heuristic_time_s", 0.02), **kw)
+
+
+def _check_proven(res, d, start, optimum):
+    n = d.shape[0]
+    assert res.optimal and is_permutation(res.order, n)
+    assert res.order[0] == (0 if start is None else start)
+    assert order_length(d, res.order, start) == pytest.approx(res.length, rel=1e-12)
+    assert res.length == pytest.approx(optimum, rel=1e-9)
+    assert res.lower_bound <= res.length
+    assert res.lower_bound <= optimum * (1 + 1e-9)
+    assert res.lower_bound >= optimum * (1 - 1e-6)
+    assert "validation_error" not in res.stats
+
+
+#: (family, n): the paper's family has exactly 4 agents (its seeds vary the jitter).
+FAMILY_SIZES = [(f, n) for f in sorted(FAMILIES) if f != "paper" for n in (4, 7, 12)]
+FAMILY_SIZES.append(("paper", 4))
+
+
+@pytest.mark.parametrize(("family", "n"), FAMILY_SIZES)
+def test_matches_held_karp_on_every_family(family, n):
+    """Problem A (open path from agent 0) of every family: proven and equal to Held-Karp."""
+    for seed in range(2 if family != "paper" else 6):
+        d = np.array(NoPropagationProblem(generate(family, n, seed)).distance_matrix)
+        _check_proven(_solve(d, 0, seed), d, 0, held_karp(d, 0).length)
+
+
+@pytest.mark.parametrize("start", [3, None])
+@pytest.mark.parametrize("n", [5, 9, 12])
+def test_matches_held_karp_on_paths_from_other_starts_and_tours(n, start):
+    """Other starts and closed tours: proven and equal to Held-Karp."""
+    for seed in range(3):
+        d = euclidean(n, 7 * n + seed)
+        _check_proven(_solve(d, start, seed), d, start, held_karp(d, start).length)
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_matches_milp_on_every_family(family):
+    """n = 30 (the paper's 4) of every family: the same proven optimum as milp."""
+    n = 4 if family == "paper" else 30
+    for seed in range(2):
+        d = np.array(NoPropagationProblem(generate(family, n, seed)).distance_matrix)
+        ref = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(seed))
+        assert ref.optimal
+        _check_proven(_solve(d, 0, seed, limit=60), d, 0, ref.length)
+
+
+@pytest.mark.parametrize("name", ["eil51", "berlin52", "st70", "eil76", "kroA100", "ch130"])
+def test_proves_the_small_tsplib_optima(name):
+    """The six small TSPLIB instances: the published optimum, proven, with the stats."""
+    optimum = read_optima(TSPLIB_DIR / "optima.csv")[name].length
+    d = read_tsplib(TSPLIB_DIR / f"{name}.tsp").distance_matrix()
+    res = _solve(d, None, limit=60, heuristic_time_s=0.5)
+    _check_proven(res, d, None, optimum)
+    assert res.stats["root_bound"] <= optimum
+    assert res.stats["root_subtour_cuts"] > 0 and res.stats["nodes"] >= 0
+
+
+def test_weak_incumbent_is_improved_by_the_tree():
+    """Almost no heuristic time on 80 nodes: the tree still finds and proves the optimum."""
+    d = euclidean(80, 5)
+    ref = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(0))
+    res = _solve(d, 0, limit=60, heuristic_time_s=0.0)
+    _check_proven(res, d, 0, ref.length)
+
+
+def test_time_limit_returns_a_tour_with_a_valid_bound():
+    """0.5 s on 400 nodes: a feasible path, no false optimum, bound below the length, on time."""
+    d = euclidean(400, 2)
+    t0 = time.perf_counter()
+    res = solve_tsp_branch_and_cut(d, 0, time_limit_s=0.5, rng=np.random.default_rng(0))
+    elapsed = time.perf_counter() - t0
+    assert is_permutation(res.order, 400) and res.order[0] == 0
+    assert elapsed <= 0.5 + 1.5  # loose: the machine is shared
+    assert res.lower_bound is None or res.lower_bound <= res.length
+
+
+def test_invalid_cut_is_caught_by_validation():
+    """An injected invalid cut cuts off the incumbent: reported, never a false optimum."""
+    d = euclidean(40, 3)
+    res = _solve(d, 0, inject_invalid_cut=True, heuristic_time_s=0.2)
+    assert not res.optimal and res.lower_bound is None
+    assert "validation_error" in res.stats and "blossom" in res.stats["validation_error"]
+    assert is_permutation(res.order, 40)
+
+
+def test_violated_cut_accepts_valid_cuts_and_names_an_invalid_one():
+    """Subtour cuts hold for a tour; the two-teeth 'blossom' of the test hook does not."""
+    tour = np.arange(10, dtype=np.int64)
+    pool = CutPool(10)
+    pool.subtours.append(np.isin(np.arange(10), [2, 3, 4]))
+    assert violated_cut(pool, tour) is None
+    pool.blossoms.append(invalid_blossom_for_testing(tour))
+    assert "blossom cut 0" in violated_cut(pool, tour)
+    bad = CutPool(10)
+    bad.subtours.append(np.zeros(10, dtype=bool))  # the empty set is crossed 0 times
+    assert "crossed 0 times" in violated_cut(bad, tour)
+
+
+def test_trivial_and_zero_instances():
+    """Three nodes and all-zero distances: proven at once with bound equal to the length."""
+    res = _solve(euclidean(3, 0), None)
+    assert res.optimal and res.lower_bound == res.length
+    res = _solve(np.zeros((6, 6)), 0)
+    assert res.optimal and res.length == 0.0 and res.lower_bound == 0.0
