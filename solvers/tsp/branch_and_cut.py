@@ -9,14 +9,19 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
 
 1. **Upper bound.** Iterated local search (2-opt + Or-opt,
    :func:`~orderbench.solvers.tsp.local_search.iterated_local_search`) gives the incumbent.
-2. **Root LP** (:mod:`~orderbench.solvers.tsp.root_lp`): cutting planes (subtours by
-   components and Stoer-Wagner phase cuts, Padberg-Hong blossoms) over a sparse edge set
+2. **Root LP** (:mod:`~orderbench.solvers.tsp.root_lp`): cutting planes (exact subtour
+   separation by Stoer-Wagner phase cuts on the shrunk support graph of
+   :mod:`~orderbench.solvers.tsp.shrinking`, Padberg-Hong blossoms) over a sparse edge set
    (8 nearest neighbours and the incumbent's edges) in one incremental HiGHS model, and
    pricing of the complete graph by reduced costs; the Lagrangian bound of its duals is a
    valid lower bound whatever the edge set.
-3. **Reduced-cost fixing.** Edges with ``r_e > UB - LB`` cannot be in a tour shorter than
-   the incumbent; only the others enter the tree.  A tour shorter than ``UB`` uses kept
-   edges only, so ``min(UB, tree bound)`` is a valid bound of the complete problem.
+3. **Reduced-cost fixing.** Edges with ``r_e > t`` cannot be in a tour shorter than
+   ``LB + t``; only the others enter the tree, so ``min(LB + t, tree bound)`` is a valid
+   bound of the complete problem.  ``t = UB - LB`` keeps every edge of a better tour; when
+   that is far more than 10 edges per node (near-degenerate instances with a heuristic
+   tour slightly above the optimum), a first pass uses the smaller ``t`` that keeps 10
+   per node: its optimum is the global one if it lies below ``LB + t``, and otherwise the
+   next pass widens ``t`` to that tour.
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
    separating subtours and blossoms at every node, reliability (strong) branching, warm
@@ -73,6 +78,8 @@ LP_NEIGHBOURS = 8
 FIXING_SLACK = 1e-6
 #: Relative tolerance of the validation checks (cut left-hand sides, bound against lengths).
 VALIDATION_TOLERANCE = 1e-7
+#: Edges per node kept in the first tree pass when the full gap would keep many more.
+TREE_EDGES_PER_NODE = 10
 #: Share of the time limit kept back for building the SCIP model and returning.
 RESERVE_SHARE = 0.03
 
@@ -263,27 +270,68 @@ def solve_tsp_branch_and_cut(
     if not root.converged or time.perf_counter() >= deadline - reserve:
         return validated(best_tour, bound, False)
 
-    keep = np.triu(root.reduced_costs <= (ub_c - bound_c) + FIXING_SLACK, k=1)
-    keep |= np.triu(_edge_mask(m, incumbent) | prob.forced, k=1)
-    ki, kj = np.nonzero(keep)
-    stats["tree_edges"] = int(ki.size)
-    tree = solve_tree(c, ki.astype(np.int64), kj.astype(np.int64), prob.forced, root.pool,
-                      incumbent, deadline - 0.5 * reserve)
-    stats["nodes"] = tree.nodes
-    stats["tree_status"] = tree.status
-    stats.update(tree.cuts)
-    if tree.pool is not None:
-        pools.append(tree.pool)
-    if tree.tour is not None:
-        length = tour_length(prob.cost, tree.tour)
-        if length < best_len:
-            best_tour, best_len = tree.tour, length
-    if np.isfinite(tree.dual_bound):
-        # Any tour shorter than ub uses kept edges only, so the restricted tree's bound,
-        # capped at ub, bounds the complete problem.
-        bound = max(bound, min(tree.dual_bound * scale, ub))
-    optimal = tree.optimal and tree.tour is not None and best_len <= bound * (1 + 1e-9) + 1e-12
-    return validated(best_tour, bound, optimal)
+    r = root.reduced_costs
+    always = np.triu(_edge_mask(m, incumbent) | prob.forced, k=1)
+    threshold = _first_threshold(r, ub_c - bound_c, TREE_EDGES_PER_NODE * m)
+    tree_pool = CutPool(m)
+    stats["tree_passes"] = 0
+    while True:
+        # Every tour shorter than bound + threshold uses kept edges only (r_e is a lower
+        # bound on what edge e adds above the root bound).
+        cutoff_c = bound_c + threshold
+        keep = np.triu(r <= threshold + FIXING_SLACK, k=1) | always
+        ki, kj = np.nonzero(keep)
+        stats["tree_edges"] = int(ki.size)
+        stats["tree_passes"] += 1
+        seed_pool = CutPool(m, root.pool.subtours + tree_pool.subtours,
+                            root.pool.blossoms + tree_pool.blossoms)
+        start_tour = best_tour if keep[_upper(best_tour)].all() else incumbent
+        tree = solve_tree(c, ki.astype(np.int64), kj.astype(np.int64), prob.forced, seed_pool,
+                          start_tour, deadline - 0.5 * reserve)
+        stats["nodes"] = int(stats["nodes"]) + tree.nodes
+        stats["tree_status"] = tree.status
+        for key, value in tree.cuts.items():
+            stats[key] = int(stats.get(key, 0)) + value
+        if tree.pool is not None:
+            tree_pool.subtours.extend(tree.pool.subtours)
+            tree_pool.blossoms.extend(tree.pool.blossoms)
+        if tree.tour is not None:
+            length = tour_length(prob.cost, tree.tour)
+            if length < best_len:
+                best_tour, best_len = tree.tour, length
+        if np.isfinite(tree.dual_bound):
+            # The restricted tree's bound, capped at the cutoff, bounds the complete problem.
+            bound = max(bound, min(tree.dual_bound, cutoff_c) * scale)
+        best_c = best_len / scale
+        if tree.optimal and best_c <= cutoff_c * (1 + 1e-12):
+            pools.append(tree_pool)
+            return validated(best_tour, max(bound, min(tree.dual_bound * scale, best_len)),
+                             True)
+        if not tree.optimal or time.perf_counter() >= deadline - 0.5 * reserve:
+            pools.append(tree_pool)
+            return validated(best_tour, bound, False)
+        # The restricted optimum lies above the cutoff: widen the edge set up to it.
+        threshold = best_c - bound_c
+
+
+def _upper(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    a, b = _tour_edges(tour)
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def _first_threshold(r: NDArray[np.float64], gap: float, target_edges: int) -> float:
+    """The reduced-cost threshold of the first tree pass.
+
+    The full gap ``UB - LB`` keeps every edge that may be in a better tour; when that is far
+    more than ``target_edges`` edges (a heuristic tour a little above the optimum on a
+    near-degenerate instance keeps tens of edges per node), the first pass keeps only the
+    ``target_edges`` smallest reduced costs and proves optimality if its tour lies below
+    ``LB + threshold``; otherwise the next pass widens the set to the tour it found.
+    """
+    ru = r[np.triu_indices(r.shape[0], k=1)]
+    if np.count_nonzero(ru <= gap) <= 1.5 * target_edges:
+        return gap
+    return float(min(gap, np.partition(ru, target_edges)[target_edges]))
 
 
 def _validation_error(pools: list[CutPool], tours: list[NDArray[np.int64]], bound: float | None,

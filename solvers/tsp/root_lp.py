@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solvers.tsp.cuts import Blossom, CutPool, separate_blossoms
-from orderbench.solvers.tsp.separation import min_cut_seconds, separate_fractional
+from orderbench.solvers.tsp.shrinking import separate_subtours_exact
 
 log = logging.getLogger(__name__)
 
@@ -78,8 +78,8 @@ class RootLp:
     reduced_costs : ndarray or None
         The dense reduced costs of the duals that gave ``bound``.
     converged : bool
-        No violated subtour (exactly separated) or blossom cut and no negative reduced cost
-        remained: ``bound`` is the LP optimum over the complete graph.
+        No violated subtour (separated exactly) and no blossom found by the heuristic, and
+        no negative reduced cost remained: ``bound`` is the LP optimum over the complete graph.
     stats : dict
         Rounds, cuts by family, priced edges, times.
     """
@@ -232,9 +232,6 @@ def solve_root_lp(cost: NDArray[np.float64], forced: NDArray[np.bool_],
     stats: dict[str, float | int] = {"root_rounds": 0, "root_subtour_cuts": 0,
                                      "root_blossom_cuts": 0, "priced_edges": 0}
     out = RootLp(lp.ei, lp.ej, np.zeros(0), lp.pool, stats=stats)
-    # Exact (Stoer-Wagner) separation costs O(m^3); below this much time left it is skipped
-    # and the root is reported as not converged.
-    exact_cost_s = min_cut_seconds(m)
     while time.perf_counter() < deadline:
         solved = lp.solve(deadline - time.perf_counter())
         stats["root_rounds"] += 1
@@ -242,8 +239,7 @@ def solve_root_lp(cost: NDArray[np.float64], forced: NDArray[np.bool_],
             break
         x, duals = solved
         out.x = x
-        exact = deadline - time.perf_counter() > 2 * exact_cost_s
-        cuts = separate_fractional(m, lp.ei, lp.ej, x, exact=exact, heuristics_first=m > 400)
+        cuts = separate_subtours_exact(m, lp.ei, lp.ej, x)
         if cuts:
             lp.add_subtours(cuts)
             stats["root_subtour_cuts"] += len(cuts)
@@ -258,7 +254,7 @@ def solve_root_lp(cost: NDArray[np.float64], forced: NDArray[np.bool_],
             out.bound, out.reduced_costs = bound, r
         iu, ju = np.nonzero(np.triu(r < -PRICING_TOLERANCE, k=1) & (lp.index < 0))
         if iu.size == 0:
-            out.converged = exact
+            out.converged = True
             break
         worst = np.argsort(r[iu, ju])[: max(PRICED_PER_NODE * m, 50)]
         stats["priced_edges"] += lp.add_edges(iu[worst], ju[worst])

@@ -6,9 +6,10 @@ constraint handler (:class:`SubtourHandler`) that SCIP calls at every node of it
 
 - ``conscheck`` / ``consenfolp`` / ``consenfops``: an integral point whose chosen edges
   form more than one cycle is infeasible; enforcement cuts off every one of its cycles;
-- ``conssepalp``: separation of fractional points at every node -- connected components of
-  the support and of the heavy edges, Stoer-Wagner phase cuts where they are cheap enough
-  (the root, small graphs), and Padberg-Hong blossoms.  Every cut is also put into SCIP's
+- ``conssepalp``: separation of fractional points at every node -- exact subtour
+  separation (Stoer-Wagner phase cuts on the support graph shrunk by
+  :mod:`~orderbench.solvers.tsp.shrinking`) and, when no subtour is violated,
+  Padberg-Hong blossoms.  Every cut is also put into SCIP's
   global cut pool, from which SCIP re-separates it at later nodes.
 
 SCIP brings the rest of Concorde's recipe that is not TSP-specific: reliability (strong)
@@ -37,18 +38,10 @@ from numpy.typing import NDArray
 from pyscipopt import SCIP_PARAMSETTING, SCIP_RESULT, Conshdlr, Model, quicksum
 
 from orderbench.solvers.tsp.cuts import Blossom, CutPool, separate_blossoms
-from orderbench.solvers.tsp.separation import (
-    components,
-    min_cut_seconds,
-    normalise,
-    separate_fractional,
-)
+from orderbench.solvers.tsp.separation import components, normalise
+from orderbench.solvers.tsp.shrinking import separate_subtours_exact
 
 log = logging.getLogger(__name__)
-
-#: Stoer-Wagner runs inside the tree (below the root) only when one run is this cheap.
-TREE_EXACT_SEPARATION_S = 0.01
-
 
 @dataclass
 class TreeOutcome:
@@ -94,8 +87,6 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         self.cuts = {"tree_subtour_cuts": 0, "tree_blossom_cuts": 0}
         self.pool = CutPool(m)
         self.transformed: list[Any] = []
-        self.root_exact = min_cut_seconds(m) < 1.0
-        self.tree_exact = min_cut_seconds(m) < TREE_EXACT_SEPARATION_S
 
     def consinitsol(self, constraints: list[Any]) -> None:
         self.transformed = [self.model.getTransformedVar(v) for v in self.variables]
@@ -165,9 +156,7 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         if time.perf_counter() >= self.deadline:
             return {"result": SCIP_RESULT.DIDNOTRUN}
         x = self._values()
-        exact = self.root_exact if self.model.getDepth() == 0 else self.tree_exact
-        found = separate_fractional(self.m, self.ei, self.ej, x, exact=exact,
-                                    heuristics_first=not exact)
+        found = separate_subtours_exact(self.m, self.ei, self.ej, x)
         for s in found:
             self._add_subtour(s, force=False)
         if not found:
@@ -182,6 +171,23 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         # since which edges the subtour constraints need is not known in advance.
         for v in self.variables:
             self.model.addVarLocks(v, nlockspos + nlocksneg, nlockspos + nlocksneg)
+
+
+def _general_cuts_at_root_only(model: Model) -> None:
+    """SCIP's general-purpose separators (Gomory, zero-half, MIR, ...) at the root only.
+
+    Measured (shared machine, noisy): with all of them off, kroA200 needed 949 nodes
+    instead of 109 (its root gap is 0.9 %, and zero-half cuts include blossoms and combs);
+    with them at every tenth depth as by default, uniform n = 300 (problem A, root gap
+    0.03 %) took 33-39 s in the tree instead of 11-20 s, their dense rows slowing every
+    node LP.  Primal heuristics are off too: they only build subtour-ridden points that
+    the handler rejects.
+    """
+    model.setHeuristics(SCIP_PARAMSETTING.OFF)
+    for key, value in model.getParams().items():
+        if key.startswith("separating/") and key.endswith("/freq") and value > 0:
+            model.setParam(key, 0)
+    model.setParam("separating/rapidlearning/freq", -1)
 
 
 def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -200,7 +206,7 @@ def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> N
 
 def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                forced: NDArray[np.bool_], pool: CutPool, incumbent: NDArray[np.int64],
-               deadline: float) -> TreeOutcome:
+               deadline: float, scip_settings: dict[str, Any] | None = None) -> TreeOutcome:
     """Branch-and-cut with SCIP on the edges (ei, ej), warm-started from ``incumbent``.
 
     Parameters
@@ -217,6 +223,8 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         A tour on the kept edges.
     deadline : float
         ``time.perf_counter()`` value by which SCIP must stop.
+    scip_settings : dict, optional
+        SCIP parameters set after the defaults of this module (for experiments).
 
     Returns
     -------
@@ -229,6 +237,14 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     model.setParam("misc/allowstrongdualreds", False)
     model.setParam("misc/allowweakdualreds", False)
     model.setParam("parallel/maxnthreads", 1)
+    _general_cuts_at_root_only(model)
+    for key, value in (scip_settings or {}).items():
+        if key == "heuristics":
+            model.setHeuristics(getattr(SCIP_PARAMSETTING, value))
+        elif key == "separating":
+            model.setSeparating(getattr(SCIP_PARAMSETTING, value))
+        else:
+            model.setParam(key, value)
     xs = [model.addVar(vtype="B", lb=1.0 if forced[a, b] else 0.0, obj=float(cost[a, b]),
                        name=f"x{a}_{b}") for a, b in zip(ei.tolist(), ej.tolist())]
     incident: list[list[Any]] = [[] for _ in range(m)]

@@ -19,6 +19,7 @@ from orderbench.solvers.tsp.branch_and_cut import (
 from orderbench.solvers.tsp.cuts import CutPool
 from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.tsp.milp import solve_tsp_milp
+from orderbench.solvers.tsp.separation import separate_fractional
 from orderbench.solvers.tsp.tours import is_permutation, order_length
 from orderbench.solvers.tsp.tsplib import read_optima, read_tsplib
 from tests.solvers._tsp_helpers import euclidean
@@ -134,3 +135,51 @@ def test_trivial_and_zero_instances():
     assert res.optimal and res.lower_bound == res.length
     res = _solve(np.zeros((6, 6)), 0)
     assert res.optimal and res.length == 0.0 and res.lower_bound == 0.0
+
+
+def _subtour_lp_points(n, seed):
+    """LP points of the degree-constrained relaxation on random instances, with the edges."""
+    from orderbench.solvers.tsp.local_search import neighbour_lists
+    from orderbench.solvers.tsp.root_lp import _IncrementalLp
+
+    d = euclidean(n, seed)
+    lp = _IncrementalLp(d, np.zeros((n, n), dtype=bool))
+    nb = neighbour_lists(d, 6)
+    lp.add_edges(np.repeat(np.arange(n), 6), nb.ravel())
+    points = []
+    for _ in range(6):  # a few rounds of cuts: fractional points with many edges at 1
+        x, _duals = lp.solve(10.0)
+        points.append((lp.ei.copy(), lp.ej.copy(), x))
+        cuts = separate_fractional(n, lp.ei, lp.ej, x)
+        if not cuts:
+            break
+        lp.add_subtours(cuts[:3])
+    return points
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_shrunk_separation_agrees_with_plain_stoer_wagner(seed):
+    """Shrinking edges at 1 finds a violated subtour exactly when plain Stoer-Wagner does,
+    and every set it returns is violated."""
+    from orderbench.solvers.tsp.shrinking import separate_subtours_exact
+
+    n = 60
+    for ei, ej, x in _subtour_lp_points(n, seed):
+        shrunk = separate_subtours_exact(n, ei, ej, x)
+        plain = separate_fractional(n, ei, ej, x, exact=True)
+        assert bool(shrunk) == bool(plain)
+        for s in shrunk:
+            assert not s[0] and x[s[ei] != s[ej]].sum() < 2.0 - 1e-6
+
+
+def test_shrunk_separation_reports_a_path_group_with_a_chord():
+    """A path of edges at 1 whose ends are joined by a fractional chord is itself a
+    violated set (its contraction would hide it)."""
+    from orderbench.solvers.tsp.shrinking import separate_subtours_exact
+
+    # Nodes 0-1-2 path at 1, chord (0, 2) at 0.5; node 0 and 2 also reach 3..5.
+    ei = np.array([0, 1, 0, 0, 2, 3, 4, 3, 4, 5])
+    ej = np.array([1, 2, 2, 3, 5, 4, 5, 5, 3, 4])
+    x = np.array([1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5])
+    found = separate_subtours_exact(6, ei, ej, x)
+    assert found and all(x[s[ei] != s[ej]].sum() < 2 for s in found)
