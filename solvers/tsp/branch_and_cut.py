@@ -80,8 +80,13 @@ FIXING_SLACK = 1e-6
 VALIDATION_TOLERANCE = 1e-7
 #: Edges per node kept in the first tree pass when the full gap would keep many more.
 TREE_EDGES_PER_NODE = 10
-#: Share of the time limit kept back for building the SCIP model and returning.
-RESERVE_SHARE = 0.03
+#: Time to build the SCIP model, per kept edge (measured 1.8e-4 s at n = 1000 on the
+#: shared machine); the tree is not started without twice that much time left.
+BUILD_S_PER_EDGE = 2e-4
+#: Time kept back at the end for validation and returning: this share of the limit plus
+#: :data:`RESERVE_S` (measured: 0.25 s of work outside the tree at n = 1000).
+RESERVE_SHARE = 0.02
+RESERVE_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -139,10 +144,15 @@ def violated_cut(pool: CutPool, tour: NDArray[np.int64]) -> str | None:
         crossing = int(np.count_nonzero(s[a] != s[b]))
         if crossing < 2:
             return f"subtour cut {k} (|S| = {int(s.sum())}) is crossed {crossing} times"
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    in_tour = set((np.minimum(a, b) * m + np.maximum(a, b)).tolist())
     for k, blossom in enumerate(pool.blossoms):
-        lhs = float(blossom.coefficients(lo, hi).sum())
-        if lhs > blossom.rhs + VALIDATION_TOLERANCE * m:
+        inside = int(np.count_nonzero(blossom.handle[a] & blossom.handle[b]))
+        t = blossom.teeth
+        teeth_used = sum(code in in_tour
+                         for code in (np.minimum(t[:, 0], t[:, 1]) * m
+                                      + np.maximum(t[:, 0], t[:, 1])).tolist())
+        lhs = inside + teeth_used
+        if lhs > blossom.rhs + VALIDATION_TOLERANCE:
             return f"blossom cut {k} has lhs {lhs:g} > rhs {blossom.rhs:g}"
     return None
 
@@ -241,7 +251,7 @@ def solve_tsp_branch_and_cut(
     nb = neighbour_lists(c, LP_NEIGHBOURS)
     first_i = np.concatenate([np.repeat(np.arange(m), nb.shape[1]), _tour_edges(incumbent)[0]])
     first_j = np.concatenate([nb.ravel(), _tour_edges(incumbent)[1]])
-    reserve = RESERVE_SHARE * time_limit_s
+    reserve = RESERVE_SHARE * time_limit_s + RESERVE_S
     extra = [invalid_blossom_for_testing(incumbent)] if inject_invalid_cut else None
     root = solve_root_lp(c, prob.forced, (first_i, first_j), deadline - reserve,
                          extra_blossoms=extra)
@@ -283,13 +293,20 @@ def solve_tsp_branch_and_cut(
         ki, kj = np.nonzero(keep)
         stats["tree_edges"] = int(ki.size)
         stats["tree_passes"] += 1
+        if deadline - reserve - time.perf_counter() < 2 * BUILD_S_PER_EDGE * ki.size:
+            # Not even time to build the SCIP model: the root's bound is the answer.
+            pools.append(tree_pool)
+            return validated(best_tour, bound, False)
         seed_pool = CutPool(m, root.pool.subtours + tree_pool.subtours,
                             root.pool.blossoms + tree_pool.blossoms)
         start_tour = best_tour if keep[_upper(best_tour)].all() else incumbent
+        t_tree = time.perf_counter()
         tree = solve_tree(c, ki.astype(np.int64), kj.astype(np.int64), prob.forced, seed_pool,
-                          start_tour, deadline - 0.5 * reserve)
+                          start_tour, deadline - reserve)
+        stats["tree_s"] = round(float(stats.get("tree_s", 0.0)) + time.perf_counter() - t_tree, 4)
         stats["nodes"] = int(stats["nodes"]) + tree.nodes
         stats["tree_status"] = tree.status
+        stats["tree_build_s"] = round(float(stats.get("tree_build_s", 0.0)) + tree.build_s, 4)
         for key, value in tree.cuts.items():
             stats[key] = int(stats.get(key, 0)) + value
         if tree.pool is not None:
@@ -307,7 +324,7 @@ def solve_tsp_branch_and_cut(
             pools.append(tree_pool)
             return validated(best_tour, max(bound, min(tree.dual_bound * scale, best_len)),
                              True)
-        if not tree.optimal or time.perf_counter() >= deadline - 0.5 * reserve:
+        if not tree.optimal or time.perf_counter() >= deadline - reserve:
             pools.append(tree_pool)
             return validated(best_tour, bound, False)
         # The restricted optimum lies above the cutoff: widen the edge set up to it.

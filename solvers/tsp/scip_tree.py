@@ -13,7 +13,8 @@ constraint handler (:class:`SubtourHandler`) that SCIP calls at every node of it
   global cut pool, from which SCIP re-separates it at later nodes.
 
 SCIP brings the rest of Concorde's recipe that is not TSP-specific: reliability (strong)
-branching, node selection, its own general-purpose cuts and the LP warm starts.  The
+branching, node selection, its general-purpose cuts (at the root: zero-half cuts include
+blossoms and combs) and the LP warm starts.  The
 incumbent tour is handed in as a solution, so SCIP's cutoff starts at the heuristic's
 length.
 
@@ -63,6 +64,8 @@ class TreeOutcome:
         Cuts added by this module inside the tree, by family.
     pool : CutPool
         Every subtour and blossom added inside the tree (to validate them afterwards).
+    build_s : float
+        Time spent building the SCIP model before its search started.
     """
 
     tour: NDArray[np.int64] | None
@@ -72,6 +75,7 @@ class TreeOutcome:
     nodes: int
     cuts: dict[str, int] = field(default_factory=dict)
     pool: CutPool | None = None
+    build_s: float = 0.0
 
 
 class SubtourHandler(Conshdlr):  # type: ignore[misc]
@@ -206,7 +210,7 @@ def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> N
 
 def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                forced: NDArray[np.bool_], pool: CutPool, incumbent: NDArray[np.int64],
-               deadline: float, scip_settings: dict[str, Any] | None = None) -> TreeOutcome:
+               deadline: float) -> TreeOutcome:
     """Branch-and-cut with SCIP on the edges (ei, ej), warm-started from ``incumbent``.
 
     Parameters
@@ -223,14 +227,13 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         A tour on the kept edges.
     deadline : float
         ``time.perf_counter()`` value by which SCIP must stop.
-    scip_settings : dict, optional
-        SCIP parameters set after the defaults of this module (for experiments).
 
     Returns
     -------
     TreeOutcome
     """
     m = cost.shape[0]
+    t_build = time.perf_counter()
     model = Model("tsp")
     model.hideOutput()
     model.setPresolve(SCIP_PARAMSETTING.OFF)
@@ -238,13 +241,6 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     model.setParam("misc/allowweakdualreds", False)
     model.setParam("parallel/maxnthreads", 1)
     _general_cuts_at_root_only(model)
-    for key, value in (scip_settings or {}).items():
-        if key == "heuristics":
-            model.setHeuristics(getattr(SCIP_PARAMSETTING, value))
-        elif key == "separating":
-            model.setSeparating(getattr(SCIP_PARAMSETTING, value))
-        else:
-            model.setParam(key, value)
     xs = [model.addVar(vtype="B", lb=1.0 if forced[a, b] else 0.0, obj=float(cost[a, b]),
                        name=f"x{a}_{b}") for a, b in zip(ei.tolist(), ej.tolist())]
     incident: list[list[Any]] = [[] for _ in range(m)]
@@ -273,10 +269,11 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         model.setSolVal(sol, v, 1.0 if in_tour[a, b] else 0.0)
     if not model.addSol(sol):
         log.warning("the incumbent tour was rejected as a SCIP start (it violates a row)")
+    build_s = time.perf_counter() - t_build
     remaining = deadline - time.perf_counter()
     if remaining <= 0.01:
         return TreeOutcome(None, -np.inf, False, "timelimit", 0, dict(handler.cuts),
-                           handler.pool)
+                           handler.pool, build_s)
     model.setParam("limits/time", remaining)
     model.optimize()
     status = str(model.getStatus())
@@ -288,4 +285,4 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         if len(components(m, ei[chosen], ej[chosen])) == 1 and chosen.sum() == m:
             tour = _order_from_edges(m, ei[chosen], ej[chosen])
     return TreeOutcome(tour, float(model.getDualbound()), status == "optimal", status,
-                       int(model.getNNodes()), dict(handler.cuts), handler.pool)
+                       int(model.getNNodes()), dict(handler.cuts), handler.pool, build_s)
