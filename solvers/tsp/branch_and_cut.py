@@ -31,13 +31,16 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    lengths.  A contradiction means an invalid cut (a bug): the result is then returned
    as merely feasible, without a bound, with the reason in ``stats["validation_error"]``.
 
-Why SCIP for the tree and not a hand-written search over HiGHS: SCIP's reliability
-branching, node LP warm starts and its cut pool are what the tree needs, and writing them
-again in Python on ``highspy`` could not match them in the time this module was written;
-the comparison asked for is in the report of the branch that added this module (only the
-SCIP tree was built and measured).  HiGHS stays the root's LP solver because the root needs
-full dual information over all edges for pricing, which SCIP's LP interface does not give
-cheaply from Python.
+Why SCIP for the tree and not a hand-written search over HiGHS: both were measured after
+the same root, fixing and cut pool, separating the same cuts at every node
+(``benchmarks/compare_tree_engines.py``; uniform problem A, shared machine with load 8-10,
+so noisy).  A depth-first HiGHS tree (branch on the edge nearest 1/2, prune by the node LP)
+won where the tree is small (both n = 100 and one n = 150 instance: 0.4-0.9 s against
+SCIP's 0.6-1.7 s, mostly set-up) and lost on the three harder ones (one n = 150, both
+n = 200): 14-20 s and 600-1100 nodes where SCIP took 1.5-5 s and 1-7 nodes -- SCIP's reliability (strong) branching and its root cuts
+are what the tree needs, and writing them again in Python is not competitive.  HiGHS
+stays the root's LP solver because the root needs the full duals over all edges for
+pricing, and one incremental HiGHS model gives them cheaply.
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.
