@@ -20,8 +20,9 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    bound of the complete problem.  ``t = UB - LB`` keeps every edge of a better tour; when
    that is far more than 10 edges per node (near-degenerate instances with a heuristic
    tour slightly above the optimum), a first pass uses the smaller ``t`` that keeps 10
-   per node: its optimum is the global one if it lies below ``LB + t``, and otherwise the
-   next pass widens ``t`` to that tour.
+   per node and asks SCIP only for tours below ``LB + t`` (its objective limit): a tour
+   found there is the global optimum, and if there is none, ``LB + t`` is a proven bound
+   and the next pass doubles ``t`` (at most to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
    separating subtours and blossoms at every node, reliability (strong) branching, warm
@@ -303,9 +304,13 @@ def solve_tsp_branch_and_cut(
         seed_pool = CutPool(m, root.pool.subtours + tree_pool.subtours,
                             root.pool.blossoms + tree_pool.blossoms)
         start_tour = best_tour if keep[_upper(best_tour)].all() else incumbent
+        # Below the full gap, SCIP only looks for tours under the cutoff: the others may
+        # use dropped edges, and proving that none is below it is the bound wanted.
+        full = threshold >= (best_len / scale - bound_c) * (1 - 1e-12)
+        limit_c = None if full else cutoff_c
         t_tree = time.perf_counter()
         tree = solve_tree(c, ki.astype(np.int64), kj.astype(np.int64), prob.forced, seed_pool,
-                          start_tour, deadline - reserve)
+                          start_tour, deadline - reserve, objective_limit=limit_c)
         stats["tree_s"] = round(float(stats.get("tree_s", 0.0)) + time.perf_counter() - t_tree, 4)
         stats["nodes"] = int(stats["nodes"]) + tree.nodes
         stats["tree_status"] = tree.status
@@ -319,10 +324,19 @@ def solve_tsp_branch_and_cut(
             length = tour_length(prob.cost, tree.tour)
             if length < best_len:
                 best_tour, best_len = tree.tour, length
+        best_c = best_len / scale
+        if tree.status == "infeasible" and limit_c is not None:
+            # No tour on the kept edges is below the cutoff, so none at all: the cutoff is
+            # a bound, and the next pass doubles the threshold (at most to the full gap).
+            bound = max(bound, min(cutoff_c * scale, best_len))
+            if time.perf_counter() >= deadline - reserve:
+                pools.append(tree_pool)
+                return validated(best_tour, bound, False)
+            threshold = _next_threshold(threshold, best_c - bound_c)
+            continue
         if np.isfinite(tree.dual_bound):
             # The restricted tree's bound, capped at the cutoff, bounds the complete problem.
             bound = max(bound, min(tree.dual_bound, cutoff_c) * scale)
-        best_c = best_len / scale
         if tree.optimal and best_c <= cutoff_c * (1 + 1e-12):
             pools.append(tree_pool)
             return validated(best_tour, max(bound, min(tree.dual_bound * scale, best_len)),
@@ -332,6 +346,12 @@ def solve_tsp_branch_and_cut(
             return validated(best_tour, bound, False)
         # The restricted optimum lies above the cutoff: widen the edge set up to it.
         threshold = best_c - bound_c
+
+
+def _next_threshold(threshold: float, gap: float) -> float:
+    """Double the threshold, by at least an eighth of the gap (many reduced costs are 0,
+    so a first threshold may be 0), and never beyond the gap."""
+    return min(gap, max(2.0 * threshold, gap / 8.0))
 
 
 def _upper(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -351,7 +371,7 @@ def _first_threshold(r: NDArray[np.float64], gap: float, target_edges: int) -> f
     ru = r[np.triu_indices(r.shape[0], k=1)]
     if np.count_nonzero(ru <= gap) <= 1.5 * target_edges:
         return gap
-    return float(min(gap, np.partition(ru, target_edges)[target_edges]))
+    return float(min(gap, max(np.partition(ru, target_edges)[target_edges], gap / 8.0)))
 
 
 def _validation_error(pools: list[CutPool], tours: list[NDArray[np.int64]], bound: float | None,

@@ -210,7 +210,7 @@ def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> N
 
 def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                forced: NDArray[np.bool_], pool: CutPool, incumbent: NDArray[np.int64],
-               deadline: float) -> TreeOutcome:
+               deadline: float, objective_limit: float | None = None) -> TreeOutcome:
     """Branch-and-cut with SCIP on the edges (ei, ej), warm-started from ``incumbent``.
 
     Parameters
@@ -227,6 +227,9 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         A tour on the kept edges.
     deadline : float
         ``time.perf_counter()`` value by which SCIP must stop.
+    objective_limit : float, optional
+        Only tours shorter than this are searched for (SCIP's objective limit); status
+        ``infeasible`` then means that there is none on these edges.
 
     Returns
     -------
@@ -264,11 +267,15 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     in_tour = np.zeros((m, m), dtype=bool)
     in_tour[incumbent, np.roll(incumbent, -1)] = True
     in_tour |= in_tour.T
-    sol = model.createSol()
-    for v, a, b in zip(xs, ei.tolist(), ej.tolist()):
-        model.setSolVal(sol, v, 1.0 if in_tour[a, b] else 0.0)
-    if not model.addSol(sol):
-        log.warning("the incumbent tour was rejected as a SCIP start (it violates a row)")
+    start_cost = float(cost[incumbent, np.roll(incumbent, -1)].sum())
+    if objective_limit is not None:
+        model.setObjlimit(objective_limit)
+    if objective_limit is None or start_cost < objective_limit:
+        sol = model.createSol()
+        for v, a, b in zip(xs, ei.tolist(), ej.tolist()):
+            model.setSolVal(sol, v, 1.0 if in_tour[a, b] else 0.0)
+        if not model.addSol(sol):
+            log.warning("the incumbent tour was rejected as a SCIP start (it violates a row)")
     build_s = time.perf_counter() - t_build
     remaining = deadline - time.perf_counter()
     if remaining <= 0.01:

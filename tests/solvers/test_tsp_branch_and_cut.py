@@ -183,3 +183,21 @@ def test_shrunk_separation_reports_a_path_group_with_a_chord():
     x = np.array([1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5])
     found = separate_subtours_exact(6, ei, ej, x)
     assert found and all(x[s[ei] != s[ej]].sum() < 2 for s in found)
+
+
+def test_restricted_first_passes_still_prove_the_optimum(monkeypatch):
+    """With a first pass of 1 edge per node (objective limit below the optimum), the
+    passes widen the edge set and end at milp's proven optimum, the bound never above it."""
+    import orderbench.solvers.tsp.branch_and_cut as bc
+
+    monkeypatch.setattr(bc, "TREE_EDGES_PER_NODE", 1)
+    # A deterministic, non-optimal incumbent: the local search without any kick.
+    plain = bc.iterated_local_search
+    monkeypatch.setattr(bc, "iterated_local_search",
+                        lambda *a, **kw: plain(*a, **{**kw, "max_kicks": 0}))
+    for n, seed in ((30, 0), (30, 3), (50, 5), (50, 6)):
+        d = euclidean(n, seed)
+        ref = solve_tsp_milp(d, 0, time_limit_s=60, rng=np.random.default_rng(0))
+        res = _solve(d, 0, seed, limit=60)
+        assert res.stats["tree_passes"] >= 2
+        _check_proven(res, d, 0, ref.length)
