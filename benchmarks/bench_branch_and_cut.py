@@ -215,6 +215,9 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("--limit", type=float, default=60.0, metavar="S",
                         help="time limit of the proof runs (default 60; n = 1000 and the "
                         "large TSPLIB instances get 600)")
+    parser.add_argument("--sizes", type=int, nargs="+", metavar="N",
+                        help="uniform sizes to run (default by mode: 200 300 [500 [1000]])")
+    parser.add_argument("--no-tsplib", action="store_true", help="skip the TSPLIB runs")
     parser.add_argument("--replace", action="store_true",
                         help="overwrite results/benchmarks/branch_and_cut.{jsonl,md}")
     args = parser.parse_args(argv)
@@ -222,6 +225,8 @@ def main(argv: list[str] | None = None) -> str:
         parser.error(f"--limit must be positive, got {args.limit}")
     seeds = range(2 if args.quick else 10 if args.full else 3)
     sizes = (200, 300) if args.quick else (200, 300, 500, 1000) if args.full else (200, 300, 500)
+    if args.sizes:
+        sizes = tuple(args.sizes)
     meta = machine()
     jsonl, md = output_paths("branch_and_cut", args.replace)
     rec = Recorder(jsonl, meta)
@@ -232,13 +237,16 @@ def main(argv: list[str] | None = None) -> str:
         for s in seeds:
             run_uniform(rec, "uniform", n, s, 600.0 if n >= 1000 else args.limit)
     print("TSPLIB (closed tours)", flush=True)
-    for name in TSPLIB_FOUR + (TSPLIB_LARGE if args.full else ()):
+    for name in () if args.no_tsplib else TSPLIB_FOUR + (TSPLIB_LARGE if args.full else ()):
         run_tsplib(rec, name, 600.0 if name in TSPLIB_LARGE else args.limit)
     print("overrun (limits too short for a proof)", flush=True)
     for n, limit in ((500, 2.0), (1000, 5.0)):
         run_uniform(rec, "overrun", n, 0, limit)
     command = "benchmarks/bench_branch_and_cut.py " + " ".join(
-        a for a, on in (("--quick", args.quick), ("--full", args.full)) if on)
+        a for a, on in (("--quick", args.quick), ("--full", args.full),
+                        ("--no-tsplib", args.no_tsplib)) if on)
+    if args.sizes:
+        command += " --sizes " + " ".join(map(str, args.sizes))
     text = summary(meta, rec.runs, command.strip())
     md.write_text(text)
     print(text)

@@ -22,7 +22,7 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    tour slightly above the optimum), a first pass uses the smaller ``t`` that keeps 10
    per node and asks SCIP only for tours below ``LB + t`` (its objective limit): a tour
    found there is the global optimum, and if there is none, ``LB + t`` is a proven bound
-   and the next pass doubles ``t`` (at most to the full gap).
+   and the next pass doubles the number of edges (at most up to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
    separating subtours and blossoms at every node, reliability (strong) branching, warm
@@ -38,10 +38,11 @@ the same root, fixing and cut pool, separating the same cuts at every node
 so noisy).  A depth-first HiGHS tree (branch on the edge nearest 1/2, prune by the node LP)
 won where the tree is small (both n = 100 and one n = 150 instance: 0.4-0.9 s against
 SCIP's 0.6-1.7 s, mostly set-up) and lost on the three harder ones (one n = 150, both
-n = 200): 14-20 s and 600-1100 nodes where SCIP took 1.5-5 s and 1-7 nodes -- SCIP's reliability (strong) branching and its root cuts
-are what the tree needs, and writing them again in Python is not competitive.  HiGHS
-stays the root's LP solver because the root needs the full duals over all edges for
-pricing, and one incremental HiGHS model gives them cheaply.
+n = 200): 14-20 s and 600-1100 nodes where SCIP took 1.5-5 s and 1-7 nodes -- SCIP's
+reliability (strong) branching and its root cuts are what the tree needs, and writing
+them again in Python is not competitive.  HiGHS stays the root's LP solver because the
+root needs the full duals over all edges for pricing, and one incremental HiGHS model
+gives them cheaply.
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.
@@ -327,12 +328,12 @@ def solve_tsp_branch_and_cut(
         best_c = best_len / scale
         if tree.status == "infeasible" and limit_c is not None:
             # No tour on the kept edges is below the cutoff, so none at all: the cutoff is
-            # a bound, and the next pass doubles the threshold (at most to the full gap).
+            # a bound, and the next pass doubles the edge set (at most to the full gap).
             bound = max(bound, min(cutoff_c * scale, best_len))
             if time.perf_counter() >= deadline - reserve:
                 pools.append(tree_pool)
                 return validated(best_tour, bound, False)
-            threshold = _next_threshold(threshold, best_c - bound_c)
+            threshold = _next_threshold(r, threshold, best_c - bound_c, 2 * int(ki.size))
             continue
         if np.isfinite(tree.dual_bound):
             # The restricted tree's bound, capped at the cutoff, bounds the complete problem.
@@ -348,10 +349,18 @@ def solve_tsp_branch_and_cut(
         threshold = best_c - bound_c
 
 
-def _next_threshold(threshold: float, gap: float) -> float:
-    """Double the threshold, by at least an eighth of the gap (many reduced costs are 0,
-    so a first threshold may be 0), and never beyond the gap."""
-    return min(gap, max(2.0 * threshold, gap / 8.0))
+def _next_threshold(r: NDArray[np.float64], threshold: float, gap: float,
+                    target_edges: int) -> float:
+    """The threshold of the next pass: about ``target_edges`` edges (twice the last pass),
+    at least ``gap / 64`` higher (many reduced costs are tied at 0), at most the gap.
+
+    Growing the edge count rather than the threshold keeps the SCIP model buildable on
+    instances whose far outliers make the gap worth hundreds of edges per node.
+    """
+    ru = r[np.triu_indices(r.shape[0], k=1)]
+    k = min(target_edges, ru.size - 1)
+    by_count = float(np.partition(ru, k)[k])
+    return min(gap, max(by_count, threshold + gap / 64.0))
 
 
 def _upper(tour: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:

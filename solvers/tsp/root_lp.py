@@ -159,7 +159,8 @@ class _IncrementalLp:
     def add_subtours(self, sets: list[NDArray[np.bool_]]) -> None:
         for s in sets:
             cols = np.nonzero(s[self.ei] != s[self.ej])[0]
-            self.subtour_rows.append(self._add_row(cols, np.ones(cols.size), 2.0, highspy.kHighsInf))
+            row = self._add_row(cols, np.ones(cols.size), 2.0, highspy.kHighsInf)
+            self.subtour_rows.append(row)
             self.pool.subtours.append(s)
 
     def add_blossoms(self, blossoms: list[Blossom]) -> None:
