@@ -2,7 +2,7 @@
 
 Deliberately naive (no bounds, no dynamic programming) so that it shares no cleverness
 with the solvers it checks.  Problem A enumerates the ``(n-1)!`` orders; problem B the
-``((n-1)!)^2`` (order, informer) sequences of SPEC 3.  Use for n <= 7.
+``((n-1)!)^2`` (order, informer) sequences of docs/spec.md §3.  Use for n <= 7.
 """
 
 from __future__ import annotations

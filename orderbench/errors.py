@@ -45,7 +45,7 @@ class InstanceFileError(FieldError):
 
 
 class RecordError(FieldError):
-    """A solve record (SPEC 5) cannot be read back: the message names its source and field."""
+    """A solve record (docs/spec.md §5) cannot be read back: the message names its source and field."""
 
 
 class ParameterError(OrderbenchError, ValueError):

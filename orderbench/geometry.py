@@ -1,4 +1,4 @@
-"""Rotations and meeting points of agents that share one input (SPEC 1).
+"""Rotations and meeting points of agents that share one input (docs/spec.md §1).
 
 Agent i is at ``x_i + R(theta_i) u``.  Identifying the plane with the complex numbers,
 ``R(theta) u`` is ``exp(i theta) * u`` and the meeting condition
@@ -143,7 +143,7 @@ def pair_meeting_inputs(
 
 
 def meeting_point(x_i: ArrayLike, theta_i: float, x_j: ArrayLike, theta_j: float) -> NDArray[np.float64]:
-    """The input ``u_ij`` at which agents i and j are at the same place (SPEC 1).
+    """The input ``u_ij`` at which agents i and j are at the same place (docs/spec.md §1).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The agent model: an instance is n agents with positions and orientations (SPEC 1)."""
+"""The agent model: an instance is n agents with positions and orientations (docs/spec.md §1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The two ordering problems of an instance (SPEC 2 and 3).
+"""The two ordering problems of an instance (docs/spec.md §2 and §3).
 
 A problem object is what a solver receives: the instance plus the derived data a solver
 needs (points to visit, cost matrix, candidate meetings) and the feasibility facts.
@@ -64,7 +64,7 @@ class NoPropagationProblem:
 
     @cached_property
     def cost_matrix(self) -> NDArray[np.float64]:
-        """Distances with the return to node 0 free (``c_i0 = 0``): the TSP of SPEC 2."""
+        """Distances with the return to node 0 free (``c_i0 = 0``): the TSP of docs/spec.md §2."""
         c = np.array(self.distance_matrix)
         c[:, 0] = 0.0
         c.setflags(write=False)
@@ -89,7 +89,7 @@ class NoPropagationProblem:
 
 @dataclass(frozen=True, eq=False)
 class PropagationProblem:
-    """Problem B: any informed agent passes the information on (SPEC 3).
+    """Problem B: any informed agent passes the information on (docs/spec.md §3).
 
     A candidate meeting is an ordered pair (informer i, informee j) of agents that can
     meet, at input ``u_ij``; candidates are grouped into clusters ``C_j`` by informee.

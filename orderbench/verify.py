@@ -2,7 +2,7 @@
 
 It uses nothing of any solver: it recomputes each meeting point from the instance
 (:mod:`orderbench.geometry`) and the polyline length in float64 with compensated summation.
-On a violation it names the rule and the step (1-based, as in SPEC 3).
+On a violation it names the rule and the step (1-based, as in docs/spec.md §3).
 
 Rules are checked in this order, and the first broken one is reported:
 
@@ -72,7 +72,7 @@ class Verdict:
 
 
 class InvalidSolutionError(OrderbenchError):
-    """A solution breaks a rule of SPEC 2/3."""
+    """A solution breaks a rule of docs/spec.md §8 (the rules of §2 and §3, in order)."""
 
     exit_status = 1
 
@@ -123,7 +123,7 @@ def polyline_length(instance: Instance, pairs: Sequence[tuple[int, int]]) -> flo
 
 
 def verify(instance: Instance, problem: str | ProblemKind, meetings: Any) -> Verdict:
-    """Check a meeting sequence against every rule of SPEC 2 (no-propagation) or 3
+    """Check a meeting sequence against every rule of docs/spec.md §2 (no-propagation) or 3
     (propagation) and recompute its cost.
 
     Parameters

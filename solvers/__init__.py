@@ -7,8 +7,8 @@ The registry (:mod:`orderbench.registry`) imports a class only when it is asked 
 Layout:
 
 - ``solvers/tsp/``: the TSP core on a cost matrix (open path from a fixed start, closed tour);
-- ``solvers/no_propagation/``: problem A solvers built on that core (SPEC 2);
-- ``solvers/propagation/``: problem B solvers (SPEC 3);
+- ``solvers/no_propagation/``: problem A solvers built on that core (docs/spec.md §2);
+- ``solvers/propagation/``: problem B solvers (docs/spec.md §3);
 - ``solvers/kit/``: the plumbing all of them share (deadlines, seeding, MIP backends, ...).
 """
 
@@ -20,7 +20,7 @@ def _register(name: str, target: str) -> None:
     BUILTIN_SOLVERS.setdefault(name, []).append(target)
 
 
-# Problem B (SPEC 3): solvers/propagation/.
+# Problem B (docs/spec.md §3): solvers/propagation/.
 for _name, _target in (
     ("milp", "orderbench.solvers.propagation.milp:PropagationMILP"),
     ("exact-dp", "orderbench.solvers.propagation.exact_dp:PropagationExactDP"),
@@ -32,7 +32,7 @@ for _name, _target in (
 ):
     _register(_name, _target)
 
-# Problem A (SPEC 2): solvers/no_propagation/, on the TSP core in solvers/tsp/.
+# Problem A (docs/spec.md §2): solvers/no_propagation/, on the TSP core in solvers/tsp/.
 for _name, _target in (
     ("milp", "orderbench.solvers.no_propagation.milp:MilpSolver"),
     ("branch-and-cut", "orderbench.solvers.no_propagation.branch_and_cut:BranchAndCutSolver"),

@@ -1,4 +1,4 @@
-"""Rotations, orientation arithmetic and meeting points (SPEC 1 and 7)."""
+"""Rotations, orientation arithmetic and meeting points (docs/spec.md §1 and §7)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from orderbench.instance import Instance
 
 # --- an independent high-precision reference ---------------------------------------------
 # Decimal arithmetic at 60 digits with its own pi and Taylor series, and the *matrix* form
-# of SPEC 1, u = (R_i - R_j)^-1 (x_j - x_i), with no half-angle identity: agreement with it
+# of docs/spec.md §1, u = (R_i - R_j)^-1 (x_j - x_i), with no half-angle identity: agreement with it
 # shows that the float64 code is accurate, not merely self-consistent.
 
 _DIGITS = 60
@@ -189,7 +189,7 @@ def test_orientation_gap_is_symmetric_and_in_range():
     assert g[1] == pytest.approx(2 * math.pi - 6.0)
 
 
-# --- meeting points: the facts of SPEC 7 --------------------------------------------------
+# --- meeting points: the facts of docs/spec.md §7 --------------------------------------------------
 
 
 def _residual_ok(inst: Instance, i: int, j: int) -> bool:

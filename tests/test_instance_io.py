@@ -1,4 +1,4 @@
-"""Instance files (SPEC 4): writing, reading back, and every kind of bad file."""
+"""Instance files (docs/spec.md §4): writing, reading back, and every kind of bad file."""
 
 from __future__ import annotations
 
@@ -168,7 +168,7 @@ def test_instance_from_dict_in_memory():
 
 
 def test_solution_documents(tmp_path):
-    """A SPEC 5 result or a bare list gives the meetings; missing/null meetings are errors."""
+    """A docs/spec.md §5 result or a bare list gives the meetings; missing/null meetings are errors."""
     res = tmp_path / "res.json"
     res.write_text('{"problem": "propagation", "meetings": [[0, 1]], "cost": 1.0}')
     assert read_solution_meetings(res) == [[0, 1]]

@@ -1,4 +1,4 @@
-"""Problem objects of SPEC 2 (no-propagation) and SPEC 3 (propagation)."""
+"""Problem objects of docs/spec.md §2 (no-propagation) and docs/spec.md §3 (propagation)."""
 
 from __future__ import annotations
 

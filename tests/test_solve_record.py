@@ -50,7 +50,7 @@ def test_json_is_byte_for_byte_as_before():
 
 
 def test_unknown_status_is_refused():
-    """A status outside SPEC 5 cannot make a record."""
+    """A status outside docs/spec.md §5 cannot make a record."""
     with pytest.raises(ValueError, match="done"):
         _record(status="done")
 

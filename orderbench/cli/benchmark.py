@@ -117,8 +117,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Left: the input u(t), a polyline through the meeting points "
                                    "u_ij. Right: every agent's path in the workspace with the "
                                    "meetings marked (as in the paper's Figs. 3-4).")
-    s.add_argument("instance", help="instance file (SPEC 4)")
-    s.add_argument("result", help="solve-result JSON (SPEC 5) or a bare list of meetings")
+    s.add_argument("instance", help="instance file (docs/spec.md §4)")
+    s.add_argument("result", help="solve-result JSON (docs/spec.md §5) or a bare list of meetings")
     add_problem_argument(s, default=None,
                          help="problem, A or B (default: the result file's 'problem')")
     add_output_argument(s, metavar="FILE", default=None,

@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     g = sub.add_parser(
         "generate", help="write seeded instances of a family",
-        description="Write seeded instance files (SPEC 4). The same family, n, seed and "
+        description="Write seeded instance files (docs/spec.md §4). The same family, n, seed and "
         "options give a byte-identical file on any machine. An existing file with other "
         "content is never overwritten without --force.")
     g.add_argument("--family", required=True, choices=tuple(FAMILIES))
@@ -68,12 +68,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     v = sub.add_parser(
         "verify", help="check a solution and recompute its cost",
-        description="Check a meeting sequence against every rule of SPEC 2/3 and print the "
+        description="Check a meeting sequence against every rule of docs/spec.md §8 and print the "
         "cost recomputed by the independent verifier. Exit status 0 when valid, 1 when a "
         "rule is broken (the rule and step are named), 2 when a file cannot be read.")
-    v.add_argument("instance", metavar="INSTANCE", help="instance file (SPEC 4)")
+    v.add_argument("instance", metavar="INSTANCE", help="instance file (docs/spec.md §4)")
     v.add_argument("solution", metavar="SOLUTION",
-                   help="solve-result JSON (SPEC 5; only 'meetings' is needed) or a bare "
+                   help="solve-result JSON (docs/spec.md §5; only 'meetings' is needed) or a bare "
                    "JSON list of [informer, informee] pairs")
     add_problem_argument(v, default=None,
                          help="problem to check against, A or B accepted (default: the "

@@ -121,7 +121,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from orderbench.instance_io import atomic_write_text
     from orderbench.solve import solve
 
-    # inf would be stored in the SPEC 5 record, which must stay valid JSON.
+    # inf would be stored in the docs/spec.md §5 record, which must stay valid JSON.
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     if args.seed < 0:

@@ -18,10 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     from orderbench.cli.conventions import add_output_argument
 
     p = sub.add_parser("gather", help="one input that packs all agents into the smallest disc",
-                       description="Solve the gathering SOCP (paper IV-C, SPEC 6.1): the input u "
+                       description="Solve the gathering SOCP (paper IV-C, docs/spec.md §6.1): the input u "
                                    "minimising the radius r of the smallest disc containing "
                                    "every x_i + R(theta_i) u; reports u, the disc, r0 and r/r0.")
-    p.add_argument("instance", help="instance file (JSON, SPEC 4)")
+    p.add_argument("instance", help="instance file (JSON, docs/spec.md §4)")
     p.add_argument("--method", choices=("socp", "cutting-plane"), default="socp",
                    help="socp: cvxpy + Clarabel (default); cutting-plane: Welzl + Kelley cuts "
                         "with a certified gap")
@@ -30,10 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     q = sub.add_parser("avoid", help="shortest input path that keeps disc-shaped agents apart",
                        description="Shortest collision-free input path from --start to --goal "
-                                   "(paper IV-D, SPEC 6.2), exact on the tangent graph of the "
+                                   "(paper IV-D, docs/spec.md §6.2), exact on the tangent graph of the "
                                    "pairs' collision discs, or the reason there is none. Exit "
                                    "status 1 when there is no path.")
-    q.add_argument("instance", help="instance file (JSON, SPEC 4)")
+    q.add_argument("instance", help="instance file (JSON, docs/spec.md §4)")
     q.add_argument("--radius", type=float, required=True, metavar="R",
                    help="radius of every agent (> 0)")
     q.add_argument("--start", type=float, nargs=2, required=True, metavar=("UX", "UY"),
@@ -45,10 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     r = sub.add_parser("unicycle", help="agent 0 meets everyone, agents are unicycles",
                        description="No-propagation ordering for unicycle agents with a minimum "
-                                   "turning radius (paper V, SPEC 6.3): each leg is the shortest "
+                                   "turning radius (paper V, docs/spec.md §6.3): each leg is the shortest "
                                    "forward path to the next meeting point from the heading the "
                                    "previous legs left; agents are simulated to check they meet.")
-    r.add_argument("instance", help="instance file (JSON, SPEC 4)")
+    r.add_argument("instance", help="instance file (JSON, docs/spec.md §4)")
     r.add_argument("--turning-radius", type=float, required=True, metavar="RHO",
                    dest="turning_radius", help="minimum turning radius (> 0)")
     r.add_argument("--method", choices=("auto", "exact", "heuristic"), default="auto",

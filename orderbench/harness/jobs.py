@@ -1,7 +1,7 @@
 """Jobs and the run matrix: instances x (problem, solver, options) x seeds.
 
 A :class:`Job` is everything a worker process needs to run one solve, and nothing it must
-look up elsewhere: the instance travels as its SPEC 4 document (so a remote Dask worker
+look up elsewhere: the instance travels as its docs/spec.md §4 document (so a remote Dask worker
 needs no shared file system for instances), the solver as its registry name or file spec.
 Its :attr:`Job.key` identifies the job across runs; the results store keeps one row per
 key, which is what makes ``--resume`` and "every job stored exactly once" work.

@@ -14,7 +14,7 @@ from orderbench.solution import SolveRecord, Status
 
 
 def failure_record(job: Job, status: Status, message: str, runtime_s: float) -> SolveRecord:
-    """The SPEC 5 record of a job that produced no answer (set-up failed, killed, crashed)."""
+    """The docs/spec.md §5 record of a job that produced no answer (set-up failed, killed, crashed)."""
     return SolveRecord.failed(instance=job.instance_name, problem=job.problem, solver=job.solver,
                               status=status, message=message, runtime_s=runtime_s,
                               seed=job.seed, time_limit_s=job.time_limit_s, options=job.options)

@@ -2,7 +2,7 @@
 
 Sources, for each instance (by name and content hash) and problem:
 
-- the instance file's ``reference`` block (SPEC 4, written by :mod:`orderbench.references`):
+- the instance file's ``reference`` block (docs/spec.md §4, written by :mod:`orderbench.references`):
   ``value`` is a best known cost, ``bound`` a proven lower bound;
 - every stored job with a verified solution (:attr:`Status.has_solution
   <orderbench.solution.Status.has_solution>`: its verifier cost) and every stored job's

@@ -1,10 +1,10 @@
-"""Collision-free inputs (SPEC 6.2, paper IV-D).
+"""Collision-free inputs (docs/spec.md §6.2, paper IV-D).
 
 Agents are discs of radius ``rho``.  Agents i and j are ``d_ij(u) = ||(R_i - R_j) u + x_i -
 x_j|| = s_ij ||u - u_ij||`` apart, with ``s_ij = 2 |sin((theta_i - theta_j) / 2)|``, so they
 overlap exactly for u in the open disc centred at ``u_ij`` with radius
 ``2 rho / s_ij = 2 rho / sqrt(2 - 2 cos(theta_i - theta_j))`` (the pair's own
-orientations; SPEC 6.2 corrects the paper's typo).  Pairs with equal orientations have no
+orientations; docs/spec.md §6.2 corrects the paper's typo).  Pairs with equal orientations have no
 disc: their distance never changes, and if it is below ``2 rho`` they always overlap.
 
 :func:`plan_collision_free_input` finds the exact shortest input path between a start and a

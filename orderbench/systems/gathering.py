@@ -1,4 +1,4 @@
-"""Gathering (SPEC 6.1, paper IV-C): one displacement that packs all agents into the
+"""Gathering (docs/spec.md §6.1, paper IV-C): one displacement that packs all agents into the
 smallest disc.
 
 Agent i ends at ``p_i(u) = x_i + R(theta_i) u``.  The problem is

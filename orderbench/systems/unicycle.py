@@ -1,4 +1,4 @@
-"""Unicycle agents (SPEC 6.3, paper V): one turning-rate input for every agent.
+"""Unicycle agents (docs/spec.md §6.3, paper V): one turning-rate input for every agent.
 
 Every agent drives forward at unit speed and receives the same turning rate ``v(t)``.
 The reference unicycle (start ``u = 0``, heading 0) traces the input curve ``u(t)``; agent

@@ -391,7 +391,7 @@ def check_bound_not_above_cost(solver: Any, kind: ProblemKind, settings: KitSett
 
 
 def check_result_pickles(solver: Any, kind: ProblemKind, settings: KitSettings) -> None:
-    """The result pickles to an equal result, and its stats serialise as SPEC 5 JSON."""
+    """The result pickles to an equal result, and its stats serialise as docs/spec.md §5 JSON."""
     run = solve_instance(solver, family_instance("uniform", min(5, solver.tags.max_n or 5), 2),
                          kind, time_limit_s=settings.solve_time_limit_s(solver.tags))
     result = run.result

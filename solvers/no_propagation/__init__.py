@@ -1,4 +1,4 @@
-"""Problem A solvers (SPEC 2): agent 0 meets every agent, a shortest open TSP path from 0.
+"""Problem A solvers (docs/spec.md §2): agent 0 meets every agent, a shortest open TSP path from 0.
 
 Every solver here is a thin :class:`~orderbench.solver_api.BaseSolver` over the TSP core
 (:mod:`orderbench.solvers.tsp`): it passes the problem's symmetric distance matrix with the fixed start

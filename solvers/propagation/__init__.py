@@ -1,4 +1,4 @@
-"""Solvers of problem B, information passing with propagation (SPEC 3).
+"""Solvers of problem B, information passing with propagation (docs/spec.md §3).
 
 A solution is a sequence of n - 1 meetings ``(informer, informee)`` whose informers are
 already informed; its cost is the length of the input polyline through the meeting points.

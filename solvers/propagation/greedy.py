@@ -127,7 +127,7 @@ def greedy_sequence(arrays: MeetingArrays, breadth: int = 1, reoptimise_informer
 
 
 class PropagationGreedy(BaseSolver):
-    """Nearest meeting point that informs someone new (SPEC 3).
+    """Nearest meeting point that informs someone new (docs/spec.md §3).
 
     Parameters
     ----------

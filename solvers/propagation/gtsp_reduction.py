@@ -3,7 +3,7 @@
 Every candidate meeting ``(i, j)`` (``can_meet[i, j]``, ``j >= 1``) is a GTSP node at the
 point ``u_ij`` and belongs to the cluster ``C_j`` of its informee.  A GTSP path starts at the
 origin ``u = 0`` and visits exactly one node of every cluster; its length is the polyline
-through the visited points.  Every valid meeting sequence of SPEC 3 is such a path, so the
+through the visited points.  Every valid meeting sequence of docs/spec.md §3 is such a path, so the
 GTSP relaxes problem B by dropping one rule only: **the informer of a visited node need not
 have been informed earlier**.  Hence the optimum of the GTSP over *all* candidate meetings
 is a lower bound on opt(B); over a reduced candidate set (see :func:`build_reduction`) it

@@ -1,6 +1,6 @@
 """Exact best informers for a fixed informee order: a shortest path through layers.
 
-For an informee order ``j_1 .. j_{n-1}`` (SPEC 3 notes) step k can use any informer already
+For an informee order ``j_1 .. j_{n-1}`` (docs/spec.md §3.4) step k can use any informer already
 informed, ``i in {0, j_1, .., j_{k-1}}`` with ``can_meet[i, j_k]``; layer k holds those
 points ``u_{i j_k}``.  The cheapest polyline from the origin through one point per layer is
 a shortest path in a layered DAG:

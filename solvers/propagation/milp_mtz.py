@@ -14,7 +14,7 @@ Why it is exact: every cluster has in-degree one (from the origin or another clu
 out-degree at most one, and the MTZ rows force t to increase strictly along arcs, so there
 is no cycle and the arcs form one path from the origin through every cluster, visiting
 exactly the chosen meeting of each; t then increases strictly along that path, so
-``t_i < t_j`` says "i is informed before j" and the last family is exactly SPEC 3's rule on
+``t_i < t_j`` says "i is informed before j" and the last family is exactly docs/spec.md §3's rule on
 informers (for informer 0 it holds always).  Conversely a valid sequence with ``t`` = its
 step numbers satisfies every row (the lifted term is valid because an arc ``k -> j`` means
 ``t_j = t_k + 1``).  The objective is the polyline length.

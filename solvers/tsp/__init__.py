@@ -1,7 +1,7 @@
 """A small TSP core on a symmetric float64 distance matrix.
 
 Two problems: the closed tour, and the open path from a fixed start that may end anywhere
-(problem A of SPEC 2).  Modules, one job each:
+(problem A of docs/spec.md §2).  Modules, one job each:
 
 - :mod:`~orderbench.solvers.tsp.tours`: lengths, the dummy-node reduction from paths to tours, results;
 - :mod:`~orderbench.solvers.tsp.held_karp`: exact dynamic programming for n <= 16;

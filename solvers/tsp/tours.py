@@ -5,7 +5,7 @@ problems are solved on it:
 
 - the *closed tour*: a cyclic order of all n nodes, length including the return edge;
 - the *open path from a fixed start*: an order starting at ``start`` that visits every node
-  once and may end anywhere (problem A of SPEC 2 is this on the distance matrix).
+  once and may end anywhere (problem A of docs/spec.md §2 is this on the distance matrix).
 
 An open path from ``start`` is a closed tour on n + 1 nodes: a dummy node ``n`` joined to
 ``start`` by a forced edge and to every other node by an edge of equal weight, so that the

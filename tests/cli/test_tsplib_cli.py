@@ -79,7 +79,7 @@ def test_tsplib_bad_input_is_one_line_and_nonzero(square, capsys, args, words):
 
 
 def test_solve_command_with_a_problem_a_solver(tmp_path, capsys):
-    """orderbench solve --problem no-propagation --solver milp --json prints SPEC 5."""
+    """orderbench solve --problem no-propagation --solver milp --json prints docs/spec.md §5."""
     path = tmp_path / "i.json"
     write_instance(generate("uniform", 12, 3), path)
     assert main(["solve", str(path), "--problem", "no-propagation", "--solver", "milp",

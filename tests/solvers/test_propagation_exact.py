@@ -86,7 +86,7 @@ def test_milp_and_exact_dp_agree_at_n8_and_n9(family, n):
 
 @pytest.mark.parametrize("family", FAMILY_NAMES)
 def test_propagation_optimum_not_above_no_propagation(family):
-    """opt(B) <= opt(A) (SPEC 3), both by exhaustive search and by exact-dp."""
+    """opt(B) <= opt(A) (docs/spec.md §3), both by exhaustive search and by exact-dp."""
     inst = small_instance(family, 6, seed=5)
     opt_a = brute_force(inst, "no-propagation")
     if not opt_a.feasible:
@@ -167,7 +167,7 @@ def test_cbc_log_bound_parsing():
 
 
 def test_milp_highs_time_out_gives_json_safe_record():
-    """HiGHS stopped early (no incumbent, infinite dual bound) still gives a SPEC 5 record."""
+    """HiGHS stopped early (no incumbent, infinite dual bound) still gives a docs/spec.md §5 record."""
     inst = generate("uniform", 11, 2)
     rec = solve_b(inst, "milp", time_limit_s=0.5, backend="highs")
     assert rec.status in ("feasible", "optimal")

@@ -139,7 +139,7 @@ def test_greedy_lookahead_rejects_breadth_one():
 
 @pytest.mark.parametrize("name", ALL_SOLVERS)
 def test_cli_solve_reaches_each_solver(name, tmp_path, capsys):
-    """``orderbench solve FILE --problem propagation --solver NAME --json`` prints SPEC 5."""
+    """``orderbench solve FILE --problem propagation --solver NAME --json`` prints docs/spec.md §5."""
     path = tmp_path / "inst.json"
     write_instance(generate("ring", 6, 2), path)
     limit = "20" if name in ("milp", "exact-dp") else "1"
