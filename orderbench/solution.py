@@ -70,6 +70,19 @@ class Status(StrEnum):
 Meeting = tuple[int, int]
 
 
+def agent_index(value: Any) -> int:
+    """``value`` as an agent index: an int or numpy integer (never a float, never a bool).
+
+    Raises
+    ------
+    TypeError
+        For anything else: ``int(1.9)`` would silently meet agent 1 instead of refusing.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"a meeting's agents must be integer indices, got {value!r}")
+    return int(value)
+
+
 @dataclass(frozen=True)
 class Solution:
     """A sequence of meetings ``(informer, informee)`` in visiting order.
@@ -81,16 +94,17 @@ class Solution:
     meetings: tuple[Meeting, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "meetings", tuple((int(i), int(j)) for i, j in self.meetings))
+        object.__setattr__(self, "meetings", tuple((agent_index(i), agent_index(j))
+                                                   for i, j in self.meetings))
 
     @classmethod
     def from_order(cls, informees: Iterable[int]) -> Solution:
         """No-propagation solution: agent 0 meets the given agents in this order."""
-        return cls(tuple((0, int(j)) for j in informees))
+        return cls(tuple((0, agent_index(j)) for j in informees))
 
     @classmethod
     def from_pairs(cls, pairs: Iterable[Sequence[int]]) -> Solution:
-        return cls(tuple((int(p[0]), int(p[1])) for p in pairs))
+        return cls(tuple((p[0], p[1]) for p in pairs))
 
     @property
     def informees(self) -> list[int]:

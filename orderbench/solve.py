@@ -26,6 +26,13 @@ log = logging.getLogger(__name__)
 #: A claimed bound may exceed the verified cost by this relative amount before the record
 #: is flagged (solvers with integer-scaled costs or MILP tolerances round a little).
 BOUND_TOLERANCE_REL = 1e-6
+#: A bound this far below 0 is refused (a MILP's -1e-9 is rounding, -1 is a bug).
+NEGATIVE_BOUND_TOLERANCE = 1e-9
+#: A result is flagged ``over_time_limit`` past ``limit * (1 + REL) + S`` seconds.
+OVER_LIMIT_TOLERANCE_REL = 0.10
+OVER_LIMIT_TOLERANCE_S = 0.5
+#: Messages longer than this are cut (a plug-in's 20 MB message must not fill the store).
+MAX_MESSAGE_CHARS = 4000
 
 
 def record_from_result(
@@ -58,13 +65,19 @@ def record_from_result(
             message = f"claimed bound {bound!r} exceeds every cost"
             status = Status.INVALID
         bound = None
+    canonical = _canonical_solution(result.solution) if status.has_solution else None
     if status.has_solution and not isinstance(result.solution, Solution):
         status = Status.INVALID
         message = (f"the result's solution is a {type(result.solution).__name__}, not an "
                    "orderbench.solution.Solution")
-    elif status.has_solution:
-        meetings = result.solution.to_list()
-        verdict = verify(instance, kind, result.solution)
+    elif isinstance(canonical, str):
+        status, message = Status.INVALID, f"the result's solution is malformed: {canonical}"
+    elif canonical is not None:
+        # The meetings are read once into a plain Solution, and that one object is both
+        # verified and stored: a subclass cannot show the verifier one order and the
+        # record another.
+        meetings = canonical.to_list()
+        verdict = verify(instance, kind, canonical)
         if verdict.ok:
             cost = verdict.cost
         else:
@@ -76,14 +89,54 @@ def record_from_result(
     if cost is not None and bound is not None and bound > cost * (1 + BOUND_TOLERANCE_REL) + 1e-12:
         status = Status.INVALID
         message = f"claimed bound {bound!r} exceeds the verified cost {cost!r}"
+    if bound is not None and bound < -NEGATIVE_BOUND_TOLERANCE:
+        # Every cost is a length, so a negative "lower bound" is no claim a correct solver
+        # makes: storing it would pass a bug off as a weak bound.
+        status = Status.INVALID
+        message = f"claimed bound {bound!r} is negative (costs are lengths, never below 0)"
     if status is Status.OPTIMAL and bound is None and cost is not None:
         bound = cost
+    stats = _json_safe(dict(result.stats))
+    if over_time_limit(runtime_s, time_limit_s):
+        stats["over_time_limit"] = True
+        note = (f"returned after {float(runtime_s):.3g} s, over its {float(time_limit_s):g} s "
+                "time limit")
+        message = f"{message}; {note}" if message else note
     return SolveRecord(
         instance=instance.name, problem=kind, solver=solver_name, status=status,
         cost=cost, bound=bound, meetings=meetings, runtime_s=float(runtime_s), seed=int(seed),
-        time_limit_s=time_limit_s, message=message, stats=_json_safe(dict(result.stats)),
+        time_limit_s=time_limit_s, message=cap_message(message), stats=stats,
         options=dict(options or {}),
     )
+
+
+def over_time_limit(runtime_s: float, time_limit_s: float | None) -> bool:
+    """Did a solve return later than its limit allows (:data:`OVER_LIMIT_TOLERANCE_REL` and
+    :data:`OVER_LIMIT_TOLERANCE_S` of slack for start-up and the answer's hand-over)?"""
+    if time_limit_s is None:
+        return False
+    allowed = float(time_limit_s) * (1 + OVER_LIMIT_TOLERANCE_REL) + OVER_LIMIT_TOLERANCE_S
+    return float(runtime_s) > allowed
+
+
+def cap_message(message: str, limit_chars: int | None = None) -> str:
+    """A message cut to ``limit_chars`` (default :data:`MAX_MESSAGE_CHARS`), saying so."""
+    limit = MAX_MESSAGE_CHARS if limit_chars is None else limit_chars
+    if not isinstance(message, str):
+        message = str(message)
+    if len(message) <= limit:
+        return message
+    return f"{message[:limit]}... [message cut: {len(message)} characters in all]"
+
+
+def _canonical_solution(solution: Any) -> Solution | str | None:
+    """A plain :class:`Solution` with the solver's meetings read once, or why it cannot be."""
+    if not isinstance(solution, Solution):
+        return None
+    try:
+        return Solution(tuple(tuple(m) for m in solution.meetings))
+    except (TypeError, ValueError) as exc:
+        return str(exc)
 
 
 def _json_safe(value: Any) -> Any:
@@ -103,6 +156,32 @@ def _json_safe(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value
+
+
+def _private_copy(instance: Instance) -> Instance:
+    """An equal instance with its own arrays (and its own copy of computed meeting points)."""
+    copy = Instance(instance.positions, instance.orientations, name=instance.name,
+                    meta=instance.meta, reference=instance.reference)
+    cached = instance.__dict__.get("_pairs")
+    if cached is not None:  # reuse the O(n^2) meeting points, copied, rather than recompute
+        points, can_meet = (np.array(a, copy=True) for a in cached)
+        points.setflags(write=False)
+        can_meet.setflags(write=False)
+        copy.__dict__["_pairs"] = (points, can_meet)
+    return copy
+
+
+def _same_instance(pristine: Instance, given: Instance) -> bool:
+    """The copy a solver had still equals the pristine instance (bit for bit)."""
+    if not (np.array_equal(pristine.positions, given.positions)
+            and np.array_equal(pristine.orientations, given.orientations)):
+        return False
+    cached = given.__dict__.get("_pairs")
+    if cached is None:
+        return True
+    points, can_meet = cached
+    return (np.array_equal(points, pristine.meeting_points, equal_nan=True)
+            and np.array_equal(can_meet, pristine.can_meet))
 
 
 def solve(
@@ -136,7 +215,10 @@ def solve(
         solver = cls(**(options or {}))
     name = name or getattr(solver, "name", type(solver).__name__)
     params = solver.get_params() if hasattr(solver, "get_params") else {}
-    prob = make_problem(instance, kind)
+    # The solver works on a copy: the verifier (and the harness's instance cache) keep a
+    # pristine instance whatever the solver writes into its arrays.
+    given = _private_copy(instance)
+    prob = make_problem(given, kind)
 
     def failed(status: Status, message: str, runtime_s: float) -> SolveRecord:
         return SolveRecord.failed(instance=instance.name, problem=kind, solver=name,
@@ -154,6 +236,9 @@ def solve(
     if not isinstance(result, SolverResult):
         return failed(Status.INVALID, f"solve() returned {type(result).__name__}, not a "
                       "SolverResult", runtime)
+    if not _same_instance(instance, given):
+        return failed(Status.INVALID, "the solver modified its input instance (positions, "
+                      "orientations or meeting points)", runtime)
     try:
         return record_from_result(instance, kind, name, result, runtime_s=runtime, seed=seed,
                                   time_limit_s=time_limit_s, options=params)
