@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench import instance as instance_module
-from orderbench.instance import Instance
+from orderbench.instance import MAX_AGENTS, Instance
 
 #: Bumped whenever a family's output changes; recorded in every generated file.
 #: 2: one random stream per (family, seed) instead of per seed.
@@ -65,8 +65,10 @@ def _uniform(rng: np.random.Generator, n: int) -> tuple[NDArray, NDArray]:
 def _clustered(rng: np.random.Generator, n: int, clusters: int | None = None,
                spread: float = 0.08) -> tuple[NDArray, NDArray]:
     k = clusters if clusters is not None else max(2, round(math.sqrt(n) / 1.5))
-    if k < 1:
-        raise ValueError(f"clustered: clusters must be >= 1, got {k}")
+    # More clusters than the largest instance has agents is a typo; 10**12 would be a
+    # MemoryError while drawing the centres.
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= MAX_AGENTS:
+        raise ValueError(f"clustered: clusters must be an integer in [1, {MAX_AGENTS}], got {k!r}")
     if not spread > 0:
         raise ValueError(f"clustered: spread must be positive, got {spread}")
     centres = rng.random((k, 2))

@@ -14,7 +14,7 @@ RUN_FLAGS: dict[str, str] = {
     "patterns": "--instances", "items": "--option", "options": "--option",
     "time_limit_s": "--time-limit", "seeds": "--seeds", "workers": "--workers",
     "executor": "--executor", "scheduler": "--scheduler", "address": "--scheduler",
-    "schedule_seed": "--schedule-seed",
+    "schedule_seed": "--schedule-seed", "grace_s": "--grace",
 }
 
 if TYPE_CHECKING:  # the report package is imported by the commands that use it
@@ -128,6 +128,8 @@ def _run(args: argparse.Namespace) -> int:
     from orderbench.harness.local import WorkerSettings
     from orderbench.harness.run import RunConfig, run_benchmark
 
+    from orderbench.cli import arguments as arg
+
     if args.threads < 1:
         raise OrderbenchError(f"--threads must be at least 1, got {args.threads}")
     if args.memory_limit_mb < 0:
@@ -135,6 +137,13 @@ def _run(args: argparse.Namespace) -> int:
     # NaN would give the watchdog a deadline it never reaches (no kill, a busy loop).
     if args.grace_s is not None and not (math.isfinite(args.grace_s) and args.grace_s >= 0):
         raise OrderbenchError(f"--grace must be a number of seconds >= 0, got {args.grace_s}")
+    arg.check_seconds(args.grace_s, "--grace", allow_zero=True)
+    arg.check_seconds(args.time_limit_s, "--time-limit")
+    arg.check_int(args.seeds, "--seeds", minimum=1, maximum=arg.MAX_SEEDS_PER_RUN)
+    arg.check_int(args.schedule_seed, "--schedule-seed", minimum=0, maximum=arg.MAX_SEED)
+    arg.check_int(args.threads, "--threads", minimum=1, maximum=1024)
+    arg.check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
+    arg.check_patterns(args.instances, "--instances")
     settings = WorkerSettings(threads=args.threads, memory_limit_mb=args.memory_limit_mb or None,
                               grace_s=args.grace_s, warmup=not args.no_warmup)
     config = RunConfig(

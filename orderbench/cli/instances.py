@@ -125,10 +125,14 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     if args.count < 1:
         raise OrderbenchError(f"--count must be >= 1, got {args.count}")
+    from orderbench.cli import arguments as arg
+
+    arg.check_int(args.count, "--count", minimum=1, maximum=arg.MAX_GENERATE_COUNT)
     if args.output is not None and args.count != 1:
         raise OrderbenchError("--count needs --out-dir (-o writes a single file)")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
+    arg.check_int(args.seed, "--seed", minimum=0, maximum=arg.MAX_SEED - args.count)
     from orderbench.cli.solving import parse_options
 
     options = parse_options(args.option, bare_strings=False)
@@ -299,6 +303,9 @@ def cmd_plot_instance(args: argparse.Namespace) -> int:
     out = figure_path(args.output)
     if args.dpi < 10:
         raise OrderbenchError(f"--dpi must be >= 10, got {args.dpi}")
+    from orderbench.cli import arguments as arg
+
+    arg.check_int(args.dpi, "--dpi", minimum=10, maximum=arg.MAX_DPI)
     instance = read_instance(args.file)
     solution = None
     if args.solution is not None:

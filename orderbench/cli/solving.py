@@ -65,6 +65,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
+    from orderbench.cli import arguments as arg
+
+    arg.check_seconds(args.time_limit_s, "--time-limit")
+    arg.check_int(args.seed, "--seed", minimum=0, maximum=arg.MAX_SEED)
     instance = read_instance(args.instance)
     options = parse_options(args.option)
     try:

@@ -271,6 +271,12 @@ def _resolve(
     return choices, notes
 
 
+#: Longest per-job time limit (one week; the CLI's bound too).
+MAX_TIME_LIMIT_S = 7 * 24 * 3600.0
+#: Most seeds per job of one run (the matrix is built in memory).
+MAX_SEEDS = 10_000
+
+
 def build_matrix(
     instances: Sequence[InstanceEntry],
     choices: Sequence[SolverChoice],
@@ -284,12 +290,13 @@ def build_matrix(
     repeat the same solve.  A solver whose ``tags.max_n`` is below an instance's n is
     skipped for it, with the reason recorded.
     """
-    if seeds < 1:
-        raise HarnessParameterError("seeds", f"must be at least 1, got {seeds}")
-    # A job's key is canonical JSON and the watchdog needs a deadline: no inf or NaN.
-    if not (math.isfinite(time_limit_s) and time_limit_s > 0):
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise HarnessParameterError("seeds", f"must be in [1, {MAX_SEEDS}], got {seeds}")
+    # A job's key is canonical JSON and the watchdog needs a deadline: no inf or NaN, and
+    # none so far off that ``monotonic() + limit`` overflows a timeout.
+    if not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_LIMIT_S):
         raise HarnessParameterError("time_limit_s", "must be a positive number of seconds, "
-                                    f"got {time_limit_s}")
+                                    f"at most {MAX_TIME_LIMIT_S:g}, got {time_limit_s}")
     jobs: list[Job] = []
     skips: list[Skip] = []
     for entry in instances:

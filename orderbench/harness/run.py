@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import logging
+import math
 import secrets
 import sys
 import time
@@ -20,6 +21,7 @@ from typing import Any
 
 from orderbench.harness.jobs import (
     HarnessError,
+    MAX_TIME_LIMIT_S,
     HarnessParameterError,
     InstanceEntry,
     Matrix,
@@ -148,6 +150,9 @@ def find_instance_files(patterns: Sequence[str]) -> list[Path]:
         patterns = [str(default)]
     files: list[Path] = []
     for pattern in patterns:
+        if not pattern.strip():  # Path("") is the current folder: every *.json in it
+            raise HarnessParameterError("patterns", "is empty: name files, folders or globs",
+                                        item=pattern)
         p = Path(pattern)
         if p.is_dir():
             found = sorted(p.glob("*.json"))
@@ -188,8 +193,14 @@ def _check_executor(config: RunConfig) -> None:
         raise HarnessParameterError("scheduler", "is needed with the Dask executor (its address)")
     if config.executor == "local" and config.workers < 1:
         raise HarnessParameterError("workers", f"must be at least 1, got {config.workers}")
-    if config.schedule_seed is not None and config.schedule_seed < 0:
-        raise HarnessParameterError("schedule_seed", f"must be >= 0, got {config.schedule_seed}")
+    if config.schedule_seed is not None and not 0 <= config.schedule_seed < 2**63:
+        # Stored as SQLite INTEGER (signed 64 bits).
+        raise HarnessParameterError("schedule_seed", "must be in [0, 2**63 - 1], got "
+                                    f"{config.schedule_seed}")
+    grace = config.settings.grace_s
+    if grace is not None and not (math.isfinite(grace) and 0 <= grace <= MAX_TIME_LIMIT_S):
+        raise HarnessParameterError("grace_s", f"must be in [0, {MAX_TIME_LIMIT_S:g}] seconds, "
+                                    f"got {grace}")
 
 
 def _make_executor(config: RunConfig):

@@ -56,3 +56,54 @@ def test_run_rejects_out_of_range_numbers_before_starting(extra, flag, instance_
                  "--results", str(results), "--no-progress", *extra]) == 2
     assert flag in _error_line(capsys)
     assert not (results / "orderbench.sqlite").exists()
+
+
+# --- issue 11, point 9: huge values are one-line errors, not tracebacks or hangs ----------
+
+@pytest.mark.parametrize("extra, flag", [
+    (["--time-limit", "1e300"], "--time-limit"),
+    (["--grace", "1e300"], "--grace"),
+    (["--schedule-seed", str(2**200)], "--schedule-seed"),
+    (["--seeds", "100000000"], "--seeds"),
+])
+def test_run_rejects_huge_numbers_before_starting(extra, flag, instance_file, tmp_path, capsys):
+    results = tmp_path / "results"
+    assert main(["run", "--instances", str(instance_file), "--solvers", "greedy",
+                 "--results", str(results), "--no-progress", *extra]) == 2
+    assert flag in _error_line(capsys)
+    assert not (results / "orderbench.sqlite").exists()
+
+
+def test_run_refuses_an_empty_instances_pattern(tmp_path, capsys, monkeypatch):
+    """``--instances ''`` used to mean every *.json in the current folder."""
+    monkeypatch.chdir(tmp_path)
+    write_instance(generate("uniform", 4, seed=0), tmp_path / "stray.json")
+    assert main(["run", "--instances", "", "--solvers", "greedy", "--results", "r",
+                 "--no-progress"]) == 2
+    assert "--instances" in _error_line(capsys)
+    assert not (tmp_path / "r" / "orderbench.sqlite").exists()
+
+
+def test_solve_rejects_a_huge_time_limit(instance_file, capsys):
+    assert main(["solve", str(instance_file), "--problem", "no-propagation", "--solver",
+                 "greedy", "--time-limit", "1e300"]) == 2
+    assert "--time-limit" in _error_line(capsys)
+
+
+@pytest.mark.parametrize("extra, flag", [
+    (["--count", "1000000000000"], "--count"),
+    (["--option", "clusters=1000000000000"], "clusters"),
+    (["--option", "clusters=2.5"], "clusters"),
+])
+def test_generate_rejects_huge_counts_and_options(extra, flag, tmp_path, capsys):
+    assert main(["generate", "--family", "clustered", "--n", "5", "--out-dir",
+                 str(tmp_path / "out"), *extra]) == 2
+    assert flag in _error_line(capsys)
+    assert not list((tmp_path / "out").glob("*.json"))
+
+
+def test_plot_instance_rejects_a_huge_dpi(instance_file, tmp_path, capsys):
+    assert main(["plot-instance", str(instance_file), "-o", str(tmp_path / "x.png"),
+                 "--dpi", "100000"]) == 2
+    assert "--dpi" in _error_line(capsys)
+    assert not (tmp_path / "x.png").exists()
