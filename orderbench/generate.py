@@ -68,7 +68,8 @@ def _clustered(rng: np.random.Generator, n: int, clusters: int | None = None,
     # More clusters than the largest instance has agents is a typo; 10**12 would be a
     # MemoryError while drawing the centres.
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= MAX_AGENTS:
-        raise ValueError(f"clustered: clusters must be an integer in [1, {MAX_AGENTS}], got {k!r}")
+        raise ValueError(f"clustered: clusters must be >= 1 and <= {MAX_AGENTS} (an integer), "
+                         f"got {k!r}")
     if not spread > 0:
         raise ValueError(f"clustered: spread must be positive, got {spread}")
     centres = rng.random((k, 2))
