@@ -49,15 +49,15 @@ def check_seconds(value: float | None, flag: str, *, allow_zero: bool = False,
     >>> check_seconds(1e300, "--time-limit")
     Traceback (most recent call last):
     ...
-    orderbench.cli.arguments.ArgumentRangeError: --time-limit must be a number of seconds in (0, 604800], got 1e+300
+    orderbench.cli.arguments.ArgumentRangeError: --time-limit must be a positive number of seconds in (0, 604800], got 1e+300
     """
     if value is None:
         return None
     low = "[0" if allow_zero else "(0"
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0) and value <= maximum
     if not ok:
-        raise ArgumentRangeError(f"{flag} must be a number of seconds in {low}, {maximum:g}], "
-                                 f"got {value:g}")
+        raise ArgumentRangeError(f"{flag} must be a positive number of seconds in {low}, "
+                                 f"{maximum:g}], got {value:g}")
     return float(value)
 
 

@@ -138,8 +138,6 @@ def _run(args: argparse.Namespace) -> int:
     if args.grace_s is not None and not (math.isfinite(args.grace_s) and args.grace_s >= 0):
         raise OrderbenchError(f"--grace must be a number of seconds >= 0, got {args.grace_s}")
     arg.check_seconds(args.grace_s, "--grace", allow_zero=True)
-    arg.check_seconds(args.time_limit_s, "--time-limit")
-    arg.check_int(args.seeds, "--seeds", minimum=1, maximum=arg.MAX_SEEDS_PER_RUN)
     arg.check_int(args.schedule_seed, "--schedule-seed", minimum=0, maximum=arg.MAX_SEED)
     arg.check_int(args.threads, "--threads", minimum=1, maximum=1024)
     arg.check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)

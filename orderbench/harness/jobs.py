@@ -290,8 +290,10 @@ def build_matrix(
     repeat the same solve.  A solver whose ``tags.max_n`` is below an instance's n is
     skipped for it, with the reason recorded.
     """
-    if not 1 <= seeds <= MAX_SEEDS:
-        raise HarnessParameterError("seeds", f"must be in [1, {MAX_SEEDS}], got {seeds}")
+    if seeds < 1:
+        raise HarnessParameterError("seeds", f"must be at least 1, got {seeds}")
+    if seeds > MAX_SEEDS:
+        raise HarnessParameterError("seeds", f"must be at most {MAX_SEEDS}, got {seeds}")
     # A job's key is canonical JSON and the watchdog needs a deadline: no inf or NaN, and
     # none so far off that ``monotonic() + limit`` overflows a timeout.
     if not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_LIMIT_S):
