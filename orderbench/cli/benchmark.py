@@ -52,6 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"results directory (default {DEFAULT_RESULTS_DIR}/)")
     p.add_argument("--resume", action="store_true",
                    help="skip jobs already stored (otherwise they are re-run and replaced)")
+    p.add_argument("--retry-errors", action="store_true", dest="retry_errors",
+                   help="with --resume: run again the stored jobs of status error")
     p.add_argument("--schedule-seed", type=int, default=None, metavar="SEED",
                    help="seed of the shuffled job order (default: drawn and recorded)")
     p.add_argument("--threads", type=int, default=1,
@@ -142,6 +144,8 @@ def _run(args: argparse.Namespace) -> int:
     arg.check_int(args.threads, "--threads", minimum=1, maximum=1024)
     arg.check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
     arg.check_patterns(args.instances, "--instances")
+    if args.retry_errors and not args.resume:
+        raise OrderbenchError("--retry-errors needs --resume (without it every job runs again)")
     settings = WorkerSettings(threads=args.threads, memory_limit_mb=args.memory_limit_mb or None,
                               grace_s=args.grace_s, warmup=not args.no_warmup)
     config = RunConfig(
@@ -150,6 +154,7 @@ def _run(args: argparse.Namespace) -> int:
         seeds=args.seeds,
         workers=args.workers if args.workers is not None else os.cpu_count() or 1, executor=args.executor,
         scheduler=args.scheduler, results_dir=args.results_dir, resume=args.resume,
+        retry_errors=args.retry_errors,
         schedule_seed=args.schedule_seed, settings=settings, progress=not args.no_progress,
     )
     summary = run_benchmark(config, command_line=["orderbench", *sys.argv[1:]])

@@ -42,6 +42,8 @@ log = logging.getLogger(__name__)
 THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                    "NUMBA_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
+#: How a user runs a job again whose worker died (killed from outside, a crash).
+RETRY_HINT = "`orderbench run --resume --retry-errors` runs it again"
 #: A worker that has not said "ready" after this long is considered broken.
 STARTUP_TIMEOUT_S = 120.0
 
@@ -421,7 +423,8 @@ class LocalExecutor:
         elif req is not None and was_ready:
             elapsed = time.monotonic() - w.phase_started if w.phase == "solve" else 0.0
             where = "while solving" if w.phase == "solve" else "before the job began"
-            msg = f"worker process died {where} ({how})" + (f"; stderr: {tail}" if tail else "")
+            msg = (f"worker process died {where} ({how})" + (f"; stderr: {tail}" if tail else "")
+                   + f"; {RETRY_HINT}")
             yield JobOutcome.failure(req.job, Status.ERROR, msg, runtime_s=elapsed,
                                      worker=w.name)
         elif req is not None and not was_ready:

@@ -32,6 +32,7 @@ from orderbench.harness.jobs import (
     shuffled,
 )
 from orderbench.harness.local import THREAD_ENV_VARS, LocalExecutor, WorkerSettings
+from orderbench.harness.lock import run_lock
 from orderbench.harness.metadata import run_metadata
 from orderbench.harness.outcome import JobOutcome
 from orderbench.harness.store import ResultStore
@@ -45,6 +46,8 @@ DEFAULT_INSTANCES = "instances/quick"
 #: the largest quick instances may use it, which keeps the default run to a few minutes.
 DEFAULT_TIME_LIMIT_S = 10.0
 DEFAULT_RESULTS_DIR = "results"
+#: Statuses that ``--resume --retry-errors`` runs again.
+RETRIED_STATUSES = ("error",)
 #: The executors a run can use (:attr:`RunConfig.executor`).
 EXECUTORS = ("local", "dask")
 
@@ -72,6 +75,9 @@ class RunConfig:
         Directory of the store and the report.
     resume : bool
         Skip jobs already in the store (without it, stored jobs are re-run and replaced).
+    retry_errors : bool
+        With ``resume``: run again the stored jobs of status ``error`` (a worker killed from
+        outside, a crash that may not recur); their rows are replaced.
     schedule_seed : int or None
         Seed of the shuffled order; None draws one (and records it).
     settings : WorkerSettings
@@ -91,6 +97,7 @@ class RunConfig:
     scheduler: str | None = None
     results_dir: str = DEFAULT_RESULTS_DIR
     resume: bool = False
+    retry_errors: bool = False
     schedule_seed: int | None = None
     settings: WorkerSettings = field(default_factory=WorkerSettings)
     progress: bool = True
@@ -248,7 +255,7 @@ def _metadata(config: RunConfig, plan: _Plan, argv: list[str], schedule_seed: in
         "memory_limit_mb": config.settings.memory_limit_mb, "grace_s": config.settings.grace_s,
         "grace_rule": "2 s + 10% of the limit", "warmup": config.settings.warmup,
         "time_limit_s": config.time_limit_s, "seeds": config.seeds, "problems": plan.problems,
-        "resume": config.resume, "instances": [e.path for e in plan.entries],
+        "resume": config.resume, "retry_errors": config.retry_errors, "instances": [e.path for e in plan.entries],
     }
     return run_metadata(solvers=solvers, settings=settings, command_line=argv,
                         schedule_seed=schedule_seed)
@@ -267,13 +274,16 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     _check_executor(config)
     plan = _plan(config)  # every argument error surfaces here, before anything is started
     with contextlib.ExitStack() as stack:
+        # Before any worker starts: a second live run on this store is refused, not merged.
+        stack.enter_context(run_lock(config.results_dir))
         executor = stack.enter_context(_make_executor(config))
         schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
                          else int(config.schedule_seed))
         store = stack.enter_context(ResultStore(config.results_dir))
         # A stored job counts as done only if it ran the same solver version: a solver whose
         # algorithm changed (version bumped) is re-run, and its row replaced.
-        stored = store.stored_versions() if config.resume else {}
+        stored = (store.stored_versions(except_statuses=RETRIED_STATUSES if config.retry_errors
+                                        else ()) if config.resume else {})
         todo = [j for j in plan.matrix.jobs if stored.get(j.key) != j.solver_version]
         schedule = shuffled(todo, schedule_seed)
         run_id = store.start_run(" ".join(argv), schedule_seed,

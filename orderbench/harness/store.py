@@ -198,9 +198,12 @@ class ResultStore:
         """Keys of every stored job."""
         return {r[0] for r in self.conn.execute("SELECT job_key FROM jobs")}
 
-    def stored_versions(self) -> dict[str, str]:
-        """``{job key: solver version}`` of every stored job (what ``--resume`` compares)."""
-        return dict(self.conn.execute("SELECT job_key, solver_version FROM jobs").fetchall())
+    def stored_versions(self, except_statuses: Iterable[str] = ()) -> dict[str, str]:
+        """``{job key: solver version}`` of the stored jobs (what ``--resume`` compares),
+        leaving out those whose status is in ``except_statuses``."""
+        skip = set(except_statuses)
+        rows = self.conn.execute("SELECT job_key, solver_version, status FROM jobs").fetchall()
+        return {key: version for key, version, status in rows if status not in skip}
 
     def count_jobs(self) -> int:
         """Number of stored jobs."""
