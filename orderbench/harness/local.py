@@ -44,6 +44,8 @@ THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
 
 #: How a user runs a job again whose worker died (killed from outside, a crash).
 RETRY_HINT = "`orderbench run --resume --retry-errors` runs it again"
+#: How often the executor looks at the worker logs' sizes while jobs run.
+LOG_CHECK_INTERVAL_S = 0.5
 #: A worker that has not said "ready" after this long is considered broken.
 STARTUP_TIMEOUT_S = 120.0
 
@@ -66,6 +68,9 @@ class WorkerSettings:
         Run each solver once, untimed, on a tiny instance in each worker before its first job.
     warmup_time_limit_s : float
         Time limit given to the warm-up solve.
+    max_log_bytes : int
+        Cap of a worker's log (its stdout and stderr); a job whose output grows it past the
+        cap is stopped and recorded as ``error``.
     """
 
     threads: int = 1
@@ -73,6 +78,7 @@ class WorkerSettings:
     grace_s: float | None = None
     warmup: bool = True
     warmup_time_limit_s: float = 1.0
+    max_log_bytes: int = 64 * 2**20
 
     def grace_for(self, time_limit_s: float) -> float:
         """Seconds past ``time_limit_s`` before the watchdog kills a job."""
@@ -97,6 +103,20 @@ def _signal_name(returncode: int | None) -> str:
     return f"exit status {returncode}"
 
 
+def _open_log(path: Path):
+    """Open a worker log for appending; a symlink planted there is replaced, not followed
+    (it could point anywhere outside the results directory)."""
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError:
+        if not path.is_symlink():
+            raise
+        path.unlink()
+        fd = os.open(path, flags, 0o644)
+    return os.fdopen(fd, "ab")
+
+
 class _WorkerProcess:
     """One worker subprocess, its reader thread and the job it holds."""
 
@@ -105,7 +125,7 @@ class _WorkerProcess:
         self.index = index
         self.log_path = log_dir / f"worker-{index}.log"
         # Open for the worker's whole life (closed in kill/stop), hence no with-block.
-        self.stderr = open(self.log_path, "ab")  # noqa: SIM115
+        self.stderr = _open_log(self.log_path)
         cmd = [sys.executable, "-m", "orderbench.harness.worker"]
         if settings.memory_limit_mb:
             cmd += ["--memory-bytes", str(int(settings.memory_limit_mb) * 1024 * 1024)]
@@ -116,6 +136,7 @@ class _WorkerProcess:
         self.ready = False
         self.pid = self.proc.pid
         self.request: WorkRequest | None = None
+        self.log_start = 0
         self.phase = "queued"
         self.phase_started = self.started
         self.deadline: float | None = None
@@ -141,6 +162,7 @@ class _WorkerProcess:
         """Send a request; the watchdog clock starts when the worker reports its phase."""
         assert self.proc.stdin is not None
         self.request = request
+        self.log_start = self.log_bytes()  # the log is shared by every job of this worker
         self.phase = "queued"
         self.phase_started = time.monotonic()
         self.deadline = None
@@ -183,6 +205,13 @@ class _WorkerProcess:
         except subprocess.TimeoutExpired:
             self._kill_group()
         self.stderr.close()
+
+    def log_bytes(self) -> int:
+        """Current size of the worker's log."""
+        try:
+            return self.log_path.stat().st_size
+        except OSError:
+            return 0
 
     def stderr_tail(self, chars: int = 400) -> str:
         """The last characters of the worker's stderr log, on one line."""
@@ -236,6 +265,7 @@ class LocalExecutor:
         self._no_warmup: set[tuple[str, str]] = set()
         self._failed_starts = 0
         self._requeued: set[str] = set()
+        self._last_log_check = 0.0
 
     def __enter__(self) -> Self:
         return self
@@ -316,7 +346,8 @@ class LocalExecutor:
     def _wait(self, busy: dict[int, _WorkerProcess], idle: list[_WorkerProcess],
               pending: deque[Job]) -> Iterator[JobOutcome]:
         next_deadline = min(self._deadline_of(w) for w in busy.values())
-        timeout = max(0.0, next_deadline - time.monotonic())
+        # Wake at least every LOG_CHECK_INTERVAL_S to look at the log sizes.
+        timeout = min(max(0.0, next_deadline - time.monotonic()), LOG_CHECK_INTERVAL_S)
         try:
             w, msg = self._inbox.get(timeout=timeout)
         except queue.Empty:
@@ -324,7 +355,9 @@ class LocalExecutor:
             for job_id, w in list(busy.items()):
                 if now >= self._deadline_of(w):
                     yield from self._overrun(w, busy, idle, pending, job_id, now)
+            yield from self._check_logs(busy, idle)
             return
+        yield from self._check_logs(busy, idle)
         if w.dead:
             return  # a message from a worker already killed and replaced
         kind = msg[0]
@@ -344,7 +377,15 @@ class LocalExecutor:
             busy.pop(job_id, None)
             job = w.request.job if w.request is not None else None
             w.request, w.deadline = None, None
-            idle.append(w)
+            if reply.extra.get("leftovers"):
+                # Threads or processes the solver left behind would slow the next jobs
+                # of this worker: a fresh one takes its place (the record says why).
+                log.info("%s left %s running; its worker is replaced",
+                         job.label() if job is not None else "a job", reply.extra["leftovers"])
+                self._replace(w)
+                idle.append(self._spawn())
+            else:
+                idle.append(w)
             if job is not None:
                 yield self._finished(job, reply, w)
         elif kind == "bad-reply":
@@ -393,6 +434,37 @@ class LocalExecutor:
         self._replace(w)
         idle.append(self._spawn())
         yield JobOutcome.failure(job, Status.TIMEOUT, msg, runtime_s=elapsed, worker=w.name)
+
+    def _check_logs(self, busy: dict[int, _WorkerProcess],
+                    idle: list[_WorkerProcess]) -> Iterator[JobOutcome]:
+        now = time.monotonic()
+        if now - self._last_log_check < LOG_CHECK_INTERVAL_S:
+            return
+        self._last_log_check = now
+        for job_id, w in list(busy.items()):
+            if not w.dead and w.log_bytes() - w.log_start > self.settings.max_log_bytes:
+                yield from self._chatty(w, busy, idle, job_id)
+
+    def _chatty(self, w: _WorkerProcess, busy: dict[int, _WorkerProcess],
+                idle: list[_WorkerProcess], job_id: int) -> Iterator[JobOutcome]:
+        """Stop a job whose output has grown its worker log past the cap."""
+        busy.pop(job_id, None)
+        req = w.request
+        assert req is not None
+        elapsed = time.monotonic() - w.phase_started
+        cap = self.settings.max_log_bytes
+        self._replace(w)
+        try:  # keep the first part of the log (the cause is usually near its start)
+            os.truncate(w.log_path, w.log_start + cap)
+            with _open_log(w.log_path) as fh:
+                fh.write(b"\n[orderbench: log cut here, the solver wrote past the cap]\n")
+        except OSError:
+            pass
+        idle.append(self._spawn())
+        yield JobOutcome.failure(
+            req.job, Status.ERROR, f"the solver wrote more than {cap / 2**20:g} MiB to "
+            f"stdout/stderr; stopped after {elapsed:.1f} s (log {w.log_path} cut at the cap)",
+            runtime_s=elapsed, worker=w.name)
 
     def _died(self, w: _WorkerProcess, busy: dict[int, _WorkerProcess],
               idle: list[_WorkerProcess], pending: deque[Job]) -> Iterator[JobOutcome]:

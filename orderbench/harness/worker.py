@@ -33,6 +33,8 @@ if TYPE_CHECKING:  # the worker imports the library only once it has said "ready
 
 #: n of the instance each solver is warmed up on (small: the point is imports and JIT).
 WARMUP_N = 5
+#: Largest reply a worker sends (pickled); the meetings of n = 20,000 take about 0.3 MiB.
+MAX_REPLY_BYTES = 8 * 2**20
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,106 @@ def _set_parent_death_signal() -> None:
         libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
     except (OSError, AttributeError):  # best effort: EOF on stdin also ends the worker
         pass
+
+
+def _start_group_reaper() -> int:
+    """Start a tiny process that SIGKILLs this worker's process group once the worker is gone.
+
+    When the harness is killed, the worker dies with it (death signal), but a solver's own
+    subprocesses (CBC) would run on, reparented to init.  The reaper, a double-forked
+    process in the worker's group (so it is not the worker's child and the watchdog's group
+    kill ends it too), notices the worker's end and takes the whole group down.  Returns the
+    write end of the pipe whose closing the reaper waits for (kept open for life).
+    """
+    import select
+    import signal
+
+    worker_pid = os.getpid()
+    read_end, write_end = os.pipe()  # not inherited by exec'd children (PEP 446)
+    first = os.fork()
+    if first == 0:  # pragma: no cover - runs in the forked processes
+        try:
+            if os.fork() != 0:
+                os._exit(0)
+            os.close(write_end)
+            while True:
+                ready, _, _ = select.select([read_end], [], [], 1.0)
+                if ready and not os.read(read_end, 1):
+                    break  # every write end closed: the worker is gone
+                try:
+                    os.kill(worker_pid, 0)
+                except ProcessLookupError:
+                    break  # gone, while a forked child still holds the pipe open
+            os.killpg(os.getpgid(0), signal.SIGKILL)
+        finally:
+            os._exit(0)
+    os.close(read_end)
+    os.waitpid(first, 0)
+    return write_end
+
+
+def _set_child_subreaper() -> None:
+    """Adopt orphaned descendants, so a solver's grandchildren are found after its job."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        pr_set_child_subreaper = 36
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_child_subreaper, 1, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
+def _child_processes() -> list[str]:
+    """Descendants of this worker still alive (``pid name``); zombies are reaped."""
+    try:
+        if os.waitid(os.P_ALL, 0, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None:
+            pass  # children exist, none has exited: look at them below
+    except ChildProcessError:
+        return []  # the common case, one system call: no children at all
+    while True:  # reap the exited ones (a zombie is no leftover)
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return []
+        if pid == 0:
+            break
+    me = os.getpid()
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as fh:
+                stat = fh.read()
+        except OSError:
+            continue
+        name = stat[stat.find(b"(") + 1:stat.rfind(b")")].decode("utf-8", "replace")
+        fields = stat[stat.rfind(b")") + 2:].split()
+        if len(fields) > 1 and int(fields[1]) == me and fields[0] != b"Z":
+            found.append(f"{entry} {name}")
+    return found
+
+
+def _leftovers(threads_before: set[int]) -> str:
+    """What a job left running in this worker: Python threads and child processes."""
+    import threading
+
+    threads = [t.name for t in threading.enumerate()
+               if t.ident not in threads_before and t.is_alive()]
+    children = _child_processes()
+    parts = []
+    if threads:
+        parts.append(f"{len(threads)} thread(s) ({', '.join(threads[:5])})")
+    if children:
+        parts.append(f"{len(children)} child process(es) ({', '.join(children[:5])})")
+        for child in children:
+            try:
+                os.kill(int(child.split()[0]), 9)
+            except (ProcessLookupError, PermissionError):
+                pass
+    return " and ".join(parts)
 
 
 def _cap_memory(limit_bytes: int | None) -> None:
@@ -158,6 +260,9 @@ class _Worker:
             rec = failure_record(job, Status.ERROR, "setting up the solver failed: "
                                  f"{type(exc).__name__}: {exc}", 0.0)
             return WorkReply(rec, 0.0, 0.0, warmed, warmup_error)
+        import threading
+
+        threads_before = {t.ident for t in threading.enumerate()}
         self.send(("phase", request.job_id, "solve"))
         cpu0, wall0 = _cpu_seconds(), time.perf_counter()
         # The record carries the job's solver name (the registered one), which for a
@@ -165,7 +270,39 @@ class _Worker:
         rec = solve(instance, job.problem, solver, time_limit_s=job.time_limit_s, seed=job.seed,
                     options=job.options, name=job.solver)
         cpu, wall = _cpu_seconds() - cpu0, time.perf_counter() - wall0
-        return WorkReply(rec, cpu, wall, warmed, warmup_error)
+        reply = WorkReply(rec, cpu, wall, warmed, warmup_error)
+        left = _leftovers(threads_before)
+        if left:
+            # Whatever keeps running would steal time from the next jobs of this worker: the
+            # parent replaces the worker, and the record says why.
+            reply.extra["leftovers"] = left
+            note = f"the solver left {left} running after it returned; the worker was replaced"
+            reply.record = dataclasses.replace(
+                rec, message=f"{rec.message}; {note}" if rec.message else note,
+                stats={**rec.stats, "harness_leftovers": left})
+        return reply
+
+
+def _capped(request: WorkRequest, reply: WorkReply) -> WorkReply:
+    """The reply, or an ``error`` record in its place when it is over :data:`MAX_REPLY_BYTES`.
+
+    A reply of hundreds of megabytes takes seconds to pass through the pipe (the watchdog
+    would call it a timeout) and bloats the store; the record says what happened instead.
+    """
+    try:
+        size = len(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
+    except Exception:  # noqa: BLE001 - unpicklable stats are handled by the caller
+        return reply
+    if size <= MAX_REPLY_BYTES:
+        return reply
+    from orderbench.harness.outcome import failure_record
+    from orderbench.solution import Status
+
+    rec = failure_record(request.job, Status.ERROR,
+                         f"the solver's result is {size / 2**20:.1f} MiB, over the "
+                         f"{MAX_REPLY_BYTES / 2**20:g} MiB cap of a result (message, stats "
+                         "and meetings); it was not stored", reply.record.runtime_s)
+    return dataclasses.replace(reply, record=rec)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -174,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--memory-bytes", type=int, default=0)
     args = parser.parse_args(argv)
     _set_parent_death_signal()
+    reaper_pipe = _start_group_reaper()  # noqa: F841 - held open for the worker's life
+    _set_child_subreaper()
     # Keep the protocol channel private, then point fd 1 at stderr so that a solver's
     # print() or a C library writing to stdout cannot interleave with pickled replies.
     out = os.fdopen(os.dup(1), "wb")
@@ -191,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         if request is None:
             return 0
         reply = worker.run(request)
+        reply = _capped(request, reply)
         try:
             worker.send(("done", request.job_id, reply))
         except (pickle.PicklingError, TypeError, AttributeError) as exc:

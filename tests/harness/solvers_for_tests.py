@@ -184,3 +184,74 @@ class NeedsArgument(BaseSolver):
 
     def _solve(self, problem, *, time_limit_s, seed):
         return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class LeavesThread(BaseSolver):
+    """Answers at once but leaves a busy background thread running (issue 11, point 2)."""
+
+    name = "bad-thread"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import threading
+
+        def spin():
+            while True:
+                time.sleep(0.01)
+
+        threading.Thread(target=spin, daemon=True, name="leftover-spinner").start()
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class LeavesChild(BaseSolver):
+    """Answers at once but leaves a child process running; writes its pid to ``pid_file``."""
+
+    name = "bad-child"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def __init__(self, pid_file: str = "", hang: bool = False):
+        self.pid_file = pid_file
+        self.hang = hang
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import subprocess
+        import sys
+
+        child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+        if self.pid_file:
+            with open(self.pid_file, "a") as fh:
+                fh.write(f"{child.pid}\n")
+        if self.hang:
+            time.sleep(3600)
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
+class HugeAnswer(BaseSolver):
+    """Answers at once with a 20 MB message or 20 MB of stats (issue 11, point 6)."""
+
+    name = "bad-huge"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def __init__(self, where: str = "message"):
+        self.where = where
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        blob = "x" * 20_000_000
+        order = Solution.from_order(range(1, problem.n))
+        if self.where == "message":
+            return SolverResult(Status.FEASIBLE, order, message=blob)
+        return SolverResult(Status.FEASIBLE, order, stats={"blob": blob})
+
+
+class Chatty(BaseSolver):
+    """Prints without end (issue 11, point 6)."""
+
+    name = "bad-chatty"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import sys
+
+        line = "y" * 1000 + "\n"
+        while True:
+            sys.stdout.write(line)
