@@ -7,6 +7,9 @@ import json
 
 from orderbench.problems import PROBLEM_KINDS
 
+#: Default per-check limit with ``--quick`` (its checks take a few seconds each).
+QUICK_CHECK_TIME_LIMIT_S = 120.0
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -28,6 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--check", action="append", default=None, metavar="NAME", dest="checks",
                    help="run only this check, may repeat")
     p.add_argument("--json", action="store_true", help="print the reports as JSON")
+    p.add_argument("--check-time-limit", type=float, default=None, metavar="S",
+                   dest="check_time_limit_s",
+                   help="wall-clock limit of each check; one that overruns is killed and fails "
+                        "(default 600, 120 with --quick)")
+    p.add_argument("--memory-limit", type=int, default=4096, metavar="MB", dest="memory_limit_mb",
+                   help="address-space cap of the checking process in MiB (0: none; default 4096)")
     p.set_defaults(func=cmd_check_solver)
 
 
@@ -47,25 +56,42 @@ def cmd_check_solver(args: argparse.Namespace) -> int:
     from orderbench.cli.solving import parse_options
     from orderbench.errors import OrderbenchError
     from orderbench.registry import SolverSource, find_solver_classes
-    from orderbench.testing import check_solver
 
+    from orderbench.cli.arguments import check_int, check_seconds
+    from orderbench.testing.isolated import DEFAULT_CHECK_TIME_LIMIT_S, check_solver_isolated
+    from orderbench.testing.kit import solver_checks, validate_expected
+
+    check_limit_s = check_seconds(args.check_time_limit_s, "--check-time-limit")
+    if check_limit_s is None:
+        check_limit_s = QUICK_CHECK_TIME_LIMIT_S if args.quick else DEFAULT_CHECK_TIME_LIMIT_S
+    check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
     options = parse_options(args.option)
     expected = _expected(args.expect_fail)
-    targets = find_solver_classes(args.solver)
+    # The index in find_solver_classes' list is how the child process finds the same class.
+    targets = list(enumerate(find_solver_classes(args.solver)))
     if args.problem is not None:
-        targets = [(e, c) for e, c in targets if args.problem in c.tags.problems]
+        targets = [(k, (e, c)) for k, (e, c) in targets if args.problem in c.tags.problems]
         if not targets:
             raise OrderbenchError(f"solver {args.solver!r} does not solve {args.problem} problems")
     reports = []
-    for entry, cls in targets:
+    for index, (entry, cls) in targets:
         try:
             solver = cls(**options)
         except TypeError as exc:
             raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
-        try:
-            report = check_solver(solver, problem=args.problem, quick=args.quick,
-                                  expected_failed_checks=expected, checks=args.checks)
+        try:  # argument errors are found here, before a process is started
+            validate_expected(expected)
+            solver_checks(solver, problem=args.problem, quick=args.quick, checks=args.checks)
         except ValueError as exc:  # unknown check names in --check / --expect-fail
+            raise OrderbenchError(str(exc)) from None
+        # The checks themselves run in a limited child process: a solver that exits,
+        # crashes, hangs or eats memory fails its check instead of ending this command.
+        try:
+            report = check_solver_isolated(
+                args.solver, index, options=options, problem=args.problem, quick=args.quick,
+                checks=args.checks, expected_failed_checks=expected,
+                check_time_limit_s=check_limit_s, memory_limit_mb=args.memory_limit_mb or None)
+        except RuntimeError as exc:
             raise OrderbenchError(str(exc)) from None
         reports.append((entry, report))
         if not args.json:

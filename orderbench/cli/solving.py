@@ -71,9 +71,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     arg.check_int(args.seed, "--seed", minimum=0, maximum=arg.MAX_SEED)
     instance = read_instance(args.instance)
     options = parse_options(args.option)
+    from orderbench.watchdog import watchdog
+
     try:
-        record = solve(instance, args.problem, args.solver, time_limit_s=args.time_limit_s,
-                       seed=args.seed, options=options)
+        # A solver that ignores its limit must not block the command forever.
+        with watchdog(args.time_limit_s, what=f"solver {args.solver!r}"):
+            record = solve(instance, args.problem, args.solver, time_limit_s=args.time_limit_s,
+                           seed=args.seed, options=options)
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     if args.json:

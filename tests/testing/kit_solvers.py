@@ -107,3 +107,65 @@ class PlainProtocolSolver:
             return SolverResult(Status.INFEASIBLE, message=problem.infeasibility_reason() or "")
         order = range(problem.n - 1, 0, -1) if self.reverse else range(1, problem.n)
         return SolverResult(Status.FEASIBLE, Solution.from_order(order))
+
+
+class ExitsCleanly(BaseSolver):
+    """Calls sys.exit(0) from solve(): in-process, the checker printed nothing and exited 0."""
+
+    name = "exits-cleanly"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import sys
+
+        sys.exit(0)
+
+
+class HardExit(BaseSolver):
+    """Calls os._exit(1) from solve()."""
+
+    name = "hard-exit"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import os
+
+        os._exit(1)
+
+
+class Segfaults(BaseSolver):
+    """Crashes the interpreter."""
+
+    name = "segfaults"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import ctypes
+
+        ctypes.string_at(0)
+
+
+class HangsForever(BaseSolver):
+    """Ignores its time limit."""
+
+    name = "hangs-forever"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import time
+
+        time.sleep(3600)
+
+
+class EatsMemory(BaseSolver):
+    """Allocates until the cap stops it."""
+
+    name = "eats-memory"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        import numpy as np
+
+        hoard = []
+        while True:
+            hoard.append(np.empty(32 * 2**20))  # address space: the cap is hit at once
