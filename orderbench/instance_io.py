@@ -85,6 +85,19 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     _fsync_directory(target.parent)
 
 
+def atomic_save_figure(fig: Any, path: str | os.PathLike[str], **savefig_kwargs: Any) -> Path:
+    """``fig.savefig`` through :func:`atomic_write_bytes`: a kill mid-write leaves the old
+    figure (or none), never a truncated file; the format comes from the file's suffix."""
+    import io
+
+    target = Path(path)
+    buffer = io.BytesIO()
+    fmt = target.suffix.lstrip(".").lower() or None
+    fig.savefig(buffer, format=fmt, **savefig_kwargs)
+    atomic_write_bytes(target, buffer.getvalue())
+    return target
+
+
 def _fsync_directory(folder: Path) -> None:
     """Make a rename in ``folder`` durable (a no-op where directories cannot be opened)."""
     try:

@@ -10,6 +10,7 @@ from typing import Any
 
 from orderbench.cli.figures import figure_path
 from orderbench.errors import OrderbenchError
+from orderbench.instance_io import atomic_save_figure
 
 DEFAULT_FIGURE_DIR = "results/figures"
 
@@ -80,7 +81,8 @@ def _check_figure_path(path: str | None) -> Path | None:
 def _save(fig: Any, out: Path) -> None:
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=150, metadata=None if out.suffix.lower() == ".png" else {"Date": None})
+        atomic_save_figure(fig, out, dpi=150,
+                           metadata=None if out.suffix.lower() == ".png" else {"Date": None})
     except OSError as exc:
         raise OrderbenchError(f"{out}: cannot write the figure ({exc.strerror})") from None
 

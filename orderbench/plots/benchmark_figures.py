@@ -7,6 +7,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from orderbench.instance_io import atomic_save_figure
 from orderbench.plots.gap_vs_n import plot_gap_vs_n
 from orderbench.plots.profiles import plot_performance_profile
 from orderbench.plots.runtime_vs_n import plot_runtime_vs_n
@@ -53,6 +54,6 @@ def write_benchmark_figures(analysis: Analysis, out_dir: str | os.PathLike[str],
         figures[f"runtime_vs_n_{problem}"] = fig
         for name, fig in figures.items():
             path = out / f"{name}.{fmt}"
-            fig.savefig(path, dpi=120)
+            atomic_save_figure(fig, path, dpi=120)
             written.append(path)
     return written

@@ -23,6 +23,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from orderbench.instance import Instance
+from orderbench.instance_io import atomic_save_figure
 from orderbench.solution import Solution
 
 #: Above this many agents, labels would only clutter the figure.
@@ -198,5 +199,5 @@ def save_instance_plot(instance: Instance, path: str | os.PathLike[str], *,
     # same file (diffable figures in a repository).
     vector = target.suffix.lower() in (".svg", ".pdf")
     with matplotlib.rc_context({"svg.hashsalt": "orderbench"}):
-        fig.savefig(target, dpi=dpi, metadata={"Date": None} if vector else None)
+        atomic_save_figure(fig, target, dpi=dpi, metadata={"Date": None} if vector else None)
     return target

@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from orderbench.brute_force import brute_force
 from orderbench.generate import generate
 from orderbench.instance import Instance
+from orderbench.instance_io import atomic_save_figure
 from orderbench.plots.collision import plot_collision
 from orderbench.plots.gathering import plot_gathering
 from orderbench.plots.instance import plot_instance
@@ -179,6 +180,6 @@ def write_paper_figures(out_dir: str | os.PathLike[str], instance: Instance | No
         assert fig is not None
         path = target / f"{name}.{fmt}"
         # No timestamps in vector output, so regenerating gives the same file.
-        fig.savefig(path, dpi=dpi, metadata=None if fmt == "png" else {"Date": None})
+        atomic_save_figure(fig, path, dpi=dpi, metadata=None if fmt == "png" else {"Date": None})
         written.append(path)
     return written

@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from orderbench.errors import InstanceFileError
 from orderbench.instance import Instance
-from orderbench.instance_io import read_instance, read_solution_meetings
+from orderbench.instance_io import atomic_save_figure, read_instance, read_solution_meetings
 from orderbench.problems import ProblemKind
 from orderbench.solution import Solution
 from orderbench.verify import InvalidSolutionError, verify
@@ -125,5 +125,5 @@ def save_solution_figure(instance_path: str | os.PathLike[str], result_path: str
     fig = solution_figure(instance, kind, meetings)
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_path, dpi=120)
+    atomic_save_figure(fig, out_path, dpi=120)
     return out_path

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
 from orderbench.harness.jobs import HarnessError
-from orderbench.instance_io import atomic_write_text
+from orderbench.instance_io import atomic_write_bytes, atomic_write_text
 from orderbench.report.analysis import Analysis
 
 EXPORT_FORMATS = ("csv", "parquet")
@@ -55,6 +56,10 @@ def export_analysis(analysis: Analysis, out_dir: str | os.PathLike[str],
                 except ImportError:
                     raise HarnessError("Parquet export needs pyarrow: pip install "
                                        "'orderbench[parquet]' (or --format csv)") from None
-                table.to_parquet(path, index=False)
+                # Written whole to memory, then renamed over the target: a kill during the
+                # export leaves the previous file intact, never a 0-byte one.
+                buffer = io.BytesIO()
+                table.to_parquet(buffer, index=False)
+                atomic_write_bytes(path, buffer.getvalue())
             written.append(path)
     return written
