@@ -668,6 +668,7 @@ class PropagationMILP(BaseSolver):
                                        "milp: the time limit ran out while building the model")
         bound: float | None = None
         finished = False
+        stopped_on_limit = False  # the backend's search ended at its time limit
         if self.warm_start:
             model.warm_start(start.to_solution())
         if backend == "cbc":
@@ -696,6 +697,7 @@ class PropagationMILP(BaseSolver):
                     log_text = fh.read()
                 bound = _cbc_bound(log_text)
                 finished = "Result - Optimal solution found" in log_text
+                stopped_on_limit = "Result - Stopped on time" in log_text
             finally:
                 os.unlink(log_path)
         else:
@@ -724,9 +726,12 @@ class PropagationMILP(BaseSolver):
         if finished and objective is not None:
             bound = objective  # a finished search proves its incumbent optimal
         if solution is None:
-            if status_text == "Infeasible":
+            # CBC reports "Infeasible" also when it stops at its time limit before finding an
+            # integer solution: that is a stopped search, not a proof.
+            if status_text == "Infeasible" and not stopped_on_limit:
                 return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
                                     "feasible instance (a modelling bug)", stats=stats)
+            stats["stopped_on_time_limit"] = stopped_on_limit
             return SolverResult(Status.FEASIBLE, start.to_solution(),
                                 bound=fallback_bound if bound is None else max(bound, fallback_bound),
                                 objective=start.cost, stats=stats,
