@@ -53,11 +53,10 @@ def check_seconds(value: float | None, flag: str, *, allow_zero: bool = False,
     """
     if value is None:
         return None
-    low = "[0" if allow_zero else "(0"
+    kind = "a number of seconds in [0" if allow_zero else "a positive number of seconds in (0"
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0) and value <= maximum
     if not ok:
-        raise ArgumentRangeError(f"{flag} must be a positive number of seconds in {low}, "
-                                 f"{maximum:g}], got {value:g}")
+        raise ArgumentRangeError(f"{flag} must be {kind}, {maximum:g}], got {value:g}")
     return float(value)
 
 

@@ -119,7 +119,8 @@ def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
                      "that a solver or an instance file claimed as proven. One of the two is "
                      "wrong.")))
     legend = ("solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
-              "cost / best known - 1 over jobs with a verified cost; sgm = shifted geometric "
+              "cost / best known - 1 over jobs with a verified cost; over_limit = answers "
+              "returned past their time limit (+10 % + 0.5 s); sgm = shifted geometric "
               f"mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their time "
               "limit); wins: lowest cost per instance, ties to the faster solver; skipped = "
               "cells not run (see below).")

@@ -22,6 +22,7 @@ import pandas as pd
 
 from orderbench.report.references import ABS_TOL, REL_TOL
 from orderbench.solution import Status
+from orderbench.solve import OVER_LIMIT_TOLERANCE_REL, OVER_LIMIT_TOLERANCE_S
 
 _SOLVED = Status.members_where("is_solved")
 _PROVEN = Status.members_where("is_proven")
@@ -33,7 +34,7 @@ _COUNTED = (Status.TIMEOUT, Status.ERROR, Status.INVALID)
 SGM_SHIFT_S = 1.0
 
 SUMMARY_COLUMNS = ["problem", "solver", "jobs", "solved", "proven", "timeout", "error", "invalid",
-                   "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
+                   "over_limit", "mean_gap_pct", "max_gap_pct", "sgm_runtime_s", "wins", "skipped"]
 BY_SIZE_COLUMNS = ["problem", "solver", "n", "jobs", "solved", "proven", "mean_gap_pct",
                    "max_gap_pct", "sgm_runtime_s"]
 
@@ -90,6 +91,16 @@ def _group_stats(g: pd.DataFrame) -> dict[str, float | int]:
     }
 
 
+def over_limit_count(jobs: pd.DataFrame) -> int:
+    """Jobs that returned later than their time limit allows (the rule of
+    :func:`orderbench.solve.over_time_limit`; the watchdog's kills are timeouts, not counted)."""
+    if not len(jobs):
+        return 0
+    allowed = jobs["time_limit_s"] * (1 + OVER_LIMIT_TOLERANCE_REL) + OVER_LIMIT_TOLERANCE_S
+    answered = jobs["status"] != Status.TIMEOUT.value
+    return int(((jobs["wall_s"] > allowed) & answered).sum())
+
+
 def summary_table(jobs: pd.DataFrame, skips: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per (problem, solver): the numbers of :data:`SUMMARY_COLUMNS`.
 
@@ -101,6 +112,7 @@ def summary_table(jobs: pd.DataFrame, skips: pd.DataFrame | None = None) -> pd.D
         row = {"problem": problem, "solver": solver, **_group_stats(g)}
         for status in _COUNTED:
             row[status.value] = int((g["status"] == status.value).sum())
+        row["over_limit"] = over_limit_count(g)
         row["wins"] = int(wins.get((problem, solver), 0))
         row["skipped"] = 0
         rows.append(row)

@@ -64,3 +64,22 @@ def test_a_planted_symlink_at_a_figure_is_replaced_not_followed(tmp_path):
     save_instance_plot(generate("uniform", 5, seed=0), tmp_path / "figs" / "inst.png")
     assert outside.read_text() == "keep me"
     assert not (tmp_path / "figs" / "inst.png").is_symlink()
+
+
+def test_results_returned_past_the_time_limit_are_counted(tmp_path):
+    """Issue 11, point 7: an answer at twice the limit shows in the summary's over_limit."""
+    from report_helpers import entry, outcome
+
+    from orderbench.harness.store import ResultStore
+    from orderbench.report import build_report
+
+    a = entry("inst-a", 5, 0)
+    with ResultStore(tmp_path / "r") as store:
+        run = store.start_run("hand", 1, {})
+        store.add_instances([a])
+        store.add_outcome(run, outcome(a, "late", "feasible", 5.0, 20.0))   # limit 10 s
+        store.add_outcome(run, outcome(a, "prompt", "feasible", 5.0, 1.0))
+        store.finish_run(run, {})
+    summary = build_report(analyse(load_results(tmp_path / "r"))).summary.set_index("solver")
+    assert summary.loc["late", "over_limit"] == 1
+    assert summary.loc["prompt", "over_limit"] == 0
