@@ -7,6 +7,7 @@ claim of infeasibility on a feasible instance is ``invalid`` too.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -33,6 +34,8 @@ OVER_LIMIT_TOLERANCE_REL = 0.10
 OVER_LIMIT_TOLERANCE_S = 0.5
 #: Messages longer than this are cut (a plug-in's 20 MB message must not fill the store).
 MAX_MESSAGE_CHARS = 4000
+#: Stats whose JSON is longer than this are replaced by a note.
+MAX_STATS_BYTES = 256 * 1024
 
 
 def record_from_result(
@@ -56,7 +59,7 @@ def record_from_result(
     status = Status(result.status)
     cost = None
     meetings = None
-    message = result.message
+    message = cap_message(result.message)  # before the gate appends its own notes
     bound = result.bound
     if bound is not None and not math.isfinite(bound):
         # NaN says nothing and +-inf cannot be stored as JSON; +inf beside a solution is
@@ -96,7 +99,10 @@ def record_from_result(
         message = f"claimed bound {bound!r} is negative (costs are lengths, never below 0)"
     if status is Status.OPTIMAL and bound is None and cost is not None:
         bound = cost
-    stats = _json_safe(dict(result.stats))
+    stats = _capped_stats(_json_safe(dict(result.stats)))
+    if "stats_dropped" in stats:
+        note = f"the solver's stats were dropped: {stats['stats_dropped']}"
+        message = f"{message}; {note}" if message else note
     if over_time_limit(runtime_s, time_limit_s):
         stats["over_time_limit"] = True
         note = (f"returned after {float(runtime_s):.3g} s, over its {float(time_limit_s):g} s "
@@ -117,6 +123,18 @@ def over_time_limit(runtime_s: float, time_limit_s: float | None) -> bool:
         return False
     allowed = float(time_limit_s) * (1 + OVER_LIMIT_TOLERANCE_REL) + OVER_LIMIT_TOLERANCE_S
     return float(runtime_s) > allowed
+
+
+def _capped_stats(stats: dict[str, Any]) -> dict[str, Any]:
+    """The stats, or a note in their place when their JSON is over :data:`MAX_STATS_BYTES`
+    (every record is a row of the store; 20 MB of stats per job fill it)."""
+    try:
+        size = len(json.dumps(stats, default=str))
+    except (TypeError, ValueError, RecursionError):
+        return {"stats_dropped": "not serialisable as JSON"}
+    if size <= MAX_STATS_BYTES:
+        return stats
+    return {"stats_dropped": f"{size} bytes of JSON, over the {MAX_STATS_BYTES}-byte cap"}
 
 
 def cap_message(message: str, limit_chars: int | None = None) -> str:

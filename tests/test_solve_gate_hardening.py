@@ -104,3 +104,20 @@ def test_a_solver_editing_its_input_cannot_fool_the_verifier(inst):
     np.testing.assert_array_equal(inst.positions, before)
     later = solve(inst, "no-propagation", "greedy", time_limit_s=30)
     assert later.status.has_solution and later.cost > 0
+
+
+class _BigStats(BaseSolver):
+    name = "big-stats"
+    tags = SolverTags(problems=("no-propagation",), exact=False)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)),
+                            stats={"blob": "x" * 2_000_000}, message="y" * 50_000)
+
+
+def test_huge_stats_and_messages_are_capped_with_a_note(inst):
+    """Issue 11, point 6: a 20 MB answer must not become a 20 MB row of the store."""
+    rec = solve(inst, "no-propagation", _BigStats(), time_limit_s=5)
+    assert rec.status is Status.FEASIBLE
+    assert set(rec.stats) == {"stats_dropped"} and "over the" in rec.stats["stats_dropped"]
+    assert len(rec.message) < 5000 and "message cut" in rec.message
