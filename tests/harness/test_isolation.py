@@ -103,9 +103,30 @@ def test_a_huge_answer_is_an_error_not_a_timeout(tmp_path):
         outcomes = list(ex.run(jobs))
     message_job = next(o for o in outcomes if o.job.options == {})
     stats_job = next(o for o in outcomes if o.job.options)
-    # A long message is cut and the answer kept; huge stats make the reply too big to keep.
+    # A long message is cut and huge stats dropped, with a note; the answer is kept.
     assert message_job.record.status == "feasible" and len(message_job.record.message) < 5000
-    assert stats_job.record.status == "error" and "MiB cap" in stats_job.record.message
+    assert stats_job.record.status == "feasible"
+    assert "stats_dropped" in stats_job.record.stats and len(message_job.worker) > 0
+
+
+def test_a_reply_over_the_cap_becomes_an_error_record(tmp_path):
+    """The worker's backstop for whatever else could make a reply huge."""
+    import dataclasses
+
+    from orderbench.harness import worker
+
+    (job,) = _jobs(tmp_path, ["InOrder"], [5])
+    rec = dataclasses.replace(_record(job), stats={"blob": "x" * (worker.MAX_REPLY_BYTES + 1)})
+    reply = worker._capped(worker.WorkRequest(1, job, False, 1.0),
+                           worker.WorkReply(rec, 0.1, 0.1, False))
+    assert reply.record.status == "error" and "MiB cap" in reply.record.message
+
+
+def _record(job):
+    from orderbench.harness.outcome import failure_record
+    from orderbench.solution import Status
+
+    return failure_record(job, Status.TIMEOUT, "", 0.1)
 
 
 def test_endless_output_is_stopped_at_the_log_cap(tmp_path):
