@@ -125,11 +125,10 @@ def _set_child_subreaper() -> None:
 
 def _child_processes() -> list[str]:
     """Descendants of this worker still alive (``pid name``); zombies are reaped."""
-    try:
-        if os.waitid(os.P_ALL, 0, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None:
-            pass  # children exist, none has exited: look at them below
+    try:  # the common case costs one system call: no children at all
+        os.waitid(os.P_ALL, 0, os.WEXITED | os.WNOHANG | os.WNOWAIT)
     except ChildProcessError:
-        return []  # the common case, one system call: no children at all
+        return []
     while True:  # reap the exited ones (a zombie is no leftover)
         try:
             pid, _ = os.waitpid(-1, os.WNOHANG)
