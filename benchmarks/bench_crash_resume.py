@@ -181,7 +181,8 @@ def _store_counts(results: Path) -> tuple[set[tuple], int, int]:
     with sqlite3.connect(results / "orderbench.sqlite") as conn:
         rows = conn.execute("SELECT instance, problem, seed, status FROM jobs").fetchall()
         dup = conn.execute("SELECT COUNT(*) FROM (SELECT instance, problem, solver, seed, "
-                           "COUNT(*) AS c FROM jobs GROUP BY 1, 2, 3, 4 HAVING c > 1)").fetchone()[0]
+                           "COUNT(*) AS c FROM jobs GROUP BY 1, 2, 3, 4 HAVING c > 1)"
+                           ).fetchone()[0]
     keys = {(i, p, s) for i, p, s, _ in rows}
     errors = sum(1 for *_, st in rows if st == "error")
     return keys, int(dup), errors

@@ -249,7 +249,8 @@ def fuzz(time_budget_s: float, seed: int, case_timeout_s: float,
         end = time.monotonic() + time_budget_s
         while time.monotonic() < end:
             case = fuzzer.next_case()
-            log(f"case {sum(tried.values()) + 1}: {case.target}: {' '.join(map(repr, case.argv))[:300]}")
+            shown = " ".join(map(repr, case.argv))[:300]
+            log(f"case {sum(tried.values()) + 1}: {case.target}: {shown}")
             faulthandler.dump_traceback_later(case_timeout_s, exit=True)
             try:
                 what = run_case(case)
@@ -287,7 +288,10 @@ def main(argv: list[str] | None = None) -> int:
     add_output_arguments(parser, "fuzz_inputs.md")
     args = parser.parse_args(argv)
     paths = output_paths(args)
-    log = (lambda line: print(line, file=sys.stderr, flush=True)) if args.verbose else (lambda _: None)
+    def log(line: str) -> None:
+        if args.verbose:
+            print(line, file=sys.stderr, flush=True)
+
     tried, failures = fuzz(args.time_budget, args.seed, args.case_timeout, log)
     table = _table(tried, failures, args.seed, args.time_budget)
     print(table)

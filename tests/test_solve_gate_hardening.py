@@ -26,7 +26,8 @@ class _Hostile(BaseSolver):
     def _solve(self, problem, *, time_limit_s, seed):
         order = list(range(1, problem.n))
         if self.how == "float-meetings":
-            return SolverResult(Status.FEASIBLE, _FloatSolution(tuple((0.0, j + 0.9) for j in order)))
+            meetings = tuple((0.0, j + 0.9) for j in order)
+            return SolverResult(Status.FEASIBLE, _FloatSolution(meetings))
         if self.how == "negative-bound":
             return SolverResult(Status.FEASIBLE, Solution.from_order(order), bound=-1.0)
         if self.how == "slow":

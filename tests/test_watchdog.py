@@ -16,7 +16,8 @@ HANGS = Path(__file__).parent / "harness" / "solvers_for_tests.py"
 def test_solve_on_a_hanging_solver_is_stopped_with_one_line(tmp_path):
     inst = write_instance(generate("uniform", 5, seed=0), tmp_path / "u5.json")
     proc = subprocess.run(
-        [sys.executable, "-c", "import sys; from orderbench.cli import main; sys.exit(main())", "solve", str(inst), "--problem", "no-propagation",
+        [sys.executable, "-c", "import sys; from orderbench.cli import main; sys.exit(main())",
+         "solve", str(inst), "--problem", "no-propagation",
          "--solver", f"{HANGS}:Hangs", "--time-limit", "0.5"],
         capture_output=True, text=True, timeout=300)
     assert proc.returncode == EXIT_STATUS

@@ -72,7 +72,8 @@ def check_int(value: int | None, flag: str, *, minimum: int, maximum: int) -> in
         return None
     if not minimum <= value <= maximum:
         shown = str(value) if abs(value) < 10**30 else f"a {len(str(abs(value)))}-digit number"
-        raise ArgumentRangeError(f"{flag} must be an integer in [{minimum}, {maximum}], got {shown}")
+        raise ArgumentRangeError(f"{flag} must be an integer in [{minimum}, {maximum}], "
+                                 f"got {shown}")
     return int(value)
 
 

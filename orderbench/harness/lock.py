@@ -59,7 +59,8 @@ def run_lock(results_dir: str | os.PathLike[str]) -> Iterator[Path]:
                 f"{folder}: another orderbench run is using this results directory ({holder}); "
                 "wait for it to finish, or give this run another --results directory") from None
         os.ftruncate(fd, 0)
-        os.pwrite(fd, f"pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
+        holder = f"pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}"
+        os.pwrite(fd, holder.encode(), 0)
         yield path
     finally:
         os.close(fd)  # closing the descriptor releases the lock

@@ -125,7 +125,8 @@ def _failure(check_id: str, expected: dict[str, str], reason: str, elapsed: floa
                         expected_reason=reason_expected or "", duration_s=elapsed)
 
 
-def check_solver_isolated(spec: str, target_index: int = 0, *, options: dict[str, Any] | None = None,
+def check_solver_isolated(spec: str, target_index: int = 0, *,
+                          options: dict[str, Any] | None = None,
                           problem: str | None = None, quick: bool = False,
                           checks: list[str] | None = None,
                           expected_failed_checks: dict[str, str] | None = None,

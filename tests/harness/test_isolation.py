@@ -3,7 +3,6 @@ symlinks, and subprocesses outliving a killed harness (issue 11, points 2, 6, 10
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
