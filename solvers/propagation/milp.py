@@ -158,7 +158,7 @@ class Reduction:
 
 
 def reduce_by_bound(arrays: MeetingArrays, upper: float | None,
-                    keep: Solution | None = None) -> Reduction:
+                    keep: Solution | None = None, deadline: Deadline | None = None) -> Reduction:
     """Drop meetings and arcs that no sequence of length <= ``upper`` can use.
 
     A sequence that contains meeting q visits every other cluster C_k either after q (then
@@ -167,11 +167,20 @@ def reduce_by_bound(arrays: MeetingArrays, upper: float | None,
     k, the smaller of the two is a lower bound for every sequence through q.  For an arc
     q -> r the same argument with "before q" or "after r" bounds sequences using the arc.
     With ``upper`` None nothing is dropped; the meetings and arcs of ``keep`` always stay.
+
+    Raises
+    ------
+    TimeoutError
+        ``deadline`` expired (the arc set grows as n^4: at n = 60 it takes minutes).
     """
     n = arrays.n
     nodes = [(int(i), int(j)) for j in range(1, n) for i in range(n) if arrays.can_meet[i, j]]
     # b = (l, k) may follow a = (i, j) unless it informs a's cluster or a's informer.
-    arcs = {(a, b) for a in nodes for b in nodes if b[1] != a[1] and b[1] != a[0]}
+    arcs: set[tuple[tuple[int, int], tuple[int, int]]] = set()
+    for a in nodes:
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while reducing the model")
+        arcs.update((a, b) for b in nodes if b[1] != a[1] and b[1] != a[0])
     if upper is None:
         return Reduction(nodes, arcs)
     limit = upper * (1 + 1e-7) + 1e-12
@@ -366,7 +375,17 @@ class LayerBounds:
         return float(self.prefix[-1].min())
 
 
-def layer_bounds(arrays: MeetingArrays, reduction: Reduction) -> LayerBounds:
+def _reach_bound(arrays: MeetingArrays) -> float:
+    """max over agents j of the distance from the origin to j's nearest meeting point: a
+    lower bound on every sequence (each agent is met once), computed in O(n^2)."""
+    dist = np.hypot(arrays.points[..., 0], arrays.points[..., 1])
+    dist = np.where(arrays.can_meet, dist, np.inf)
+    nearest = dist[:, 1:].min(axis=0)
+    return float(nearest[np.isfinite(nearest)].max(initial=0.0))
+
+
+def layer_bounds(arrays: MeetingArrays, reduction: Reduction,
+                 deadline: Deadline | None = None) -> LayerBounds:
     """Shortest prefix and suffix walks in the time-expanded network of the reduction.
 
     A meeting whose informer is not agent 0 cannot be step 1 (only agent 0 is informed
@@ -385,9 +404,13 @@ def layer_bounds(arrays: MeetingArrays, reduction: Reduction) -> LayerBounds:
     prefix = np.full((n_steps, len(nodes)), np.inf)
     prefix[0] = np.where(np.array([a[0] == 0 for a in nodes]), dist0, np.inf)
     for k in range(1, n_steps):
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while bounding the model")
         prefix[k] = (prefix[k - 1][:, None] + leg).min(axis=0)
     suffix = np.zeros((n_steps, len(nodes)))
     for k in range(n_steps - 2, -1, -1):
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while bounding the model")
         suffix[k] = (leg + suffix[k + 1][None, :]).min(axis=1)
     return LayerBounds(nodes, dist0, dist, arc_ok, prefix, suffix)
 
@@ -640,13 +663,22 @@ class PropagationMILP(BaseSolver):
             assert found is not None
             start = Sequence(np.array(found.informees), np.array(found.informers),
                              sequence_cost(arrays, np.array(found.informers), np.array(found.informees)))
-        reduction = reduce_by_bound(arrays, start.cost if self.reduce_by_bound else None,
-                                    keep=start.to_solution())
-        stats: dict = {"backend": backend, "formulation": self.formulation,
-                       "meetings_kept": len(reduction.nodes), "arcs_kept": len(reduction.arcs)}
-        # Valid whatever happens next: a sequence shorter than the warm start lies in the
-        # reduction, and no walk through the reduction is shorter than this.
-        fallback_bound = min(start.cost, layer_bounds(arrays, reduction).walk_lower_bound)
+        stats: dict = {"backend": backend, "formulation": self.formulation}
+        try:
+            reduction = reduce_by_bound(arrays, start.cost if self.reduce_by_bound else None,
+                                        keep=start.to_solution(), deadline=deadline)
+            stats.update({"meetings_kept": len(reduction.nodes),
+                          "arcs_kept": len(reduction.arcs)})
+            # Valid whatever happens next: a sequence shorter than the warm start lies in
+            # the reduction, and no walk through the reduction is shorter than this.
+            fallback_bound = min(start.cost,
+                                 layer_bounds(arrays, reduction, deadline).walk_lower_bound)
+        except TimeoutError as exc:
+            # Out of time before a model exists: the warm start, with the bound that every
+            # sequence must reach the farthest agent's nearest meeting point.
+            stats["build_s"] = deadline.elapsed()
+            return self._stopped_early(start, min(start.cost, _reach_bound(arrays)), stats,
+                                       str(exc))
         try:
             if deadline.remaining() <= _MIN_BACKEND_S:
                 raise TimeoutError("milp: the time limit ran out before the model was built")

@@ -47,3 +47,14 @@ def test_a_real_infeasible_model_is_still_reported(inst, monkeypatch):
     monkeypatch.setattr(pulp.LpProblem, "solve", _cbc_proves_infeasible)
     rec = solve(inst, "propagation", "milp", time_limit_s=4, options={"backend": "cbc"})
     assert rec.status is Status.ERROR and "modelling bug" in rec.message
+
+
+def test_a_model_too_large_to_reduce_in_time_stops_with_the_warm_start():
+    """At n = 45 the arc set alone has ~4 million pairs (it took 112 s at n = 60 of a 10 s
+    limit): the reduction now watches the deadline and the warm start is returned."""
+    inst = generate("uniform", 45, seed=1)
+    rec = solve(inst, "propagation", "milp", time_limit_s=0.5,
+                options={"formulation": "layered", "backend": "cbc"})
+    assert rec.status.has_solution, rec.message
+    assert "while reducing the model" in rec.message or "while bounding" in rec.message
+    assert rec.bound is not None and 0 < rec.bound <= rec.cost
