@@ -375,6 +375,10 @@ class LayerBounds:
         return float(self.prefix[-1].min())
 
 
+#: Share of the time left after the warm start that reducing and building the model may use.
+BUILD_TIME_SHARE = 0.5
+
+
 def _reach_bound(arrays: MeetingArrays) -> float:
     """max over agents j of the distance from the origin to j's nearest meeting point: a
     lower bound on every sequence (each agent is met once), computed in O(n^2)."""
@@ -664,15 +668,19 @@ class PropagationMILP(BaseSolver):
             start = Sequence(np.array(found.informees), np.array(found.informers),
                              sequence_cost(arrays, np.array(found.informers), np.array(found.informees)))
         stats: dict = {"backend": backend, "formulation": self.formulation}
+        # Reducing and building must leave the backend time, and freeing a half-built
+        # model of millions of arcs takes a good share of the time spent building it: set-up
+        # that has not finished by half of what is left stops, so the call keeps its limit.
+        build_deadline = Deadline(BUILD_TIME_SHARE * max(0.0, deadline.remaining()))
         try:
             reduction = reduce_by_bound(arrays, start.cost if self.reduce_by_bound else None,
-                                        keep=start.to_solution(), deadline=deadline)
+                                        keep=start.to_solution(), deadline=build_deadline)
             stats.update({"meetings_kept": len(reduction.nodes),
                           "arcs_kept": len(reduction.arcs)})
             # Valid whatever happens next: a sequence shorter than the warm start lies in
             # the reduction, and no walk through the reduction is shorter than this.
             fallback_bound = min(start.cost,
-                                 layer_bounds(arrays, reduction, deadline).walk_lower_bound)
+                                 layer_bounds(arrays, reduction, build_deadline).walk_lower_bound)
         except TimeoutError as exc:
             # Out of time before a model exists: the warm start, with the bound that every
             # sequence must reach the farthest agent's nearest meeting point.
@@ -684,7 +692,7 @@ class PropagationMILP(BaseSolver):
                 raise TimeoutError("milp: the time limit ran out before the model was built")
             if self.formulation == "layered":
                 model = _LayeredModel(arrays, reduction, start.cost if self.reduce_by_bound else None,
-                                      keep=start.to_solution(), deadline=deadline)
+                                      keep=start.to_solution(), deadline=build_deadline)
             else:
                 model = _Model(arrays, self.formulation, reduction)
         except TimeoutError as exc:
