@@ -1,4 +1,4 @@
-"""Instance files (SPEC 4) and solve-result files (SPEC 5): reading and writing.
+"""Instance files (docs/spec.md §4) and solve-result files (docs/spec.md §5): reading and writing.
 
 Every reading error is an :class:`~orderbench.errors.InstanceFileError` whose message names
 the file and the field, so the CLI can print one line and exit with status 2.
@@ -27,7 +27,7 @@ VERSION = 1
 
 
 def instance_to_dict(instance: Instance) -> dict[str, Any]:
-    """The SPEC 4 document of an instance (keys in a fixed order)."""
+    """The docs/spec.md §4 document of an instance (keys in a fixed order)."""
     doc: dict[str, Any] = {
         "format": FORMAT,
         "version": VERSION,
@@ -83,6 +83,19 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         tmp.unlink(missing_ok=True)
         raise
     _fsync_directory(target.parent)
+
+
+def atomic_save_figure(fig: Any, path: str | os.PathLike[str], **savefig_kwargs: Any) -> Path:
+    """``fig.savefig`` through :func:`atomic_write_bytes`: a kill mid-write leaves the old
+    figure (or none), never a truncated file; the format comes from the file's suffix."""
+    import io
+
+    target = Path(path)
+    buffer = io.BytesIO()
+    fmt = target.suffix.lstrip(".").lower() or None
+    fig.savefig(buffer, format=fmt, **savefig_kwargs)
+    atomic_write_bytes(target, buffer.getvalue())
+    return target
 
 
 def _fsync_directory(folder: Path) -> None:
@@ -277,7 +290,7 @@ def _parse_positions(path: Path, raw: Any, n: int) -> list[list[float]]:
 
 
 def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> Instance:
-    """Validate a parsed SPEC 4 document and build the instance."""
+    """Validate a parsed docs/spec.md §4 document and build the instance."""
     p = Path(path)
     if not isinstance(doc, dict):
         raise InstanceFileError(str(p), None, "the top level must be a JSON object")
@@ -316,7 +329,7 @@ def instance_from_dict(doc: Any, path: str | os.PathLike[str] = "<memory>") -> I
 
 
 def read_instance(path: str | os.PathLike[str]) -> Instance:
-    """Read and validate an instance file (SPEC 4).
+    """Read and validate an instance file (docs/spec.md §4).
 
     Raises
     ------
@@ -329,7 +342,7 @@ def read_instance(path: str | os.PathLike[str]) -> Instance:
 
 
 def read_solution_document(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """A solve-result file (SPEC 5) as a dict whose ``meetings`` is present and not null.
+    """A solve-result file (docs/spec.md §5) as a dict whose ``meetings`` is present and not null.
 
     A bare JSON list of meetings is accepted too and returned as ``{"meetings": list}``.
     The meetings themselves are not validated here: the verifier judges them.
@@ -354,5 +367,5 @@ def read_solution_document(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def read_solution_meetings(path: str | os.PathLike[str]) -> Any:
-    """The ``meetings`` of a solve-result file (SPEC 5), unvalidated (the verifier judges)."""
+    """The ``meetings`` of a solve-result file (docs/spec.md §5), unvalidated (the verifier judges)."""
     return read_solution_document(path)["meetings"]

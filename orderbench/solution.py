@@ -1,4 +1,4 @@
-"""Solutions, solver results and the solve-result record of SPEC 5."""
+"""Solutions, solver results and the solve-result record of docs/spec.md §5."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from orderbench.problems import PROBLEM_KINDS
 
 
 class Status(StrEnum):
-    """Outcome of a solve (SPEC 5).  ``INVALID`` is the harness's verdict on a solver whose
+    """Outcome of a solve (docs/spec.md §5).  ``INVALID`` is the harness's verdict on a solver whose
     returned solution failed the verifier."""
 
     OPTIMAL = "optimal"
@@ -70,6 +70,19 @@ class Status(StrEnum):
 Meeting = tuple[int, int]
 
 
+def agent_index(value: Any) -> int:
+    """``value`` as an agent index: an int or numpy integer (never a float, never a bool).
+
+    Raises
+    ------
+    TypeError
+        For anything else: ``int(1.9)`` would silently meet agent 1 instead of refusing.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"a meeting's agents must be integer indices, got {value!r}")
+    return int(value)
+
+
 @dataclass(frozen=True)
 class Solution:
     """A sequence of meetings ``(informer, informee)`` in visiting order.
@@ -81,16 +94,17 @@ class Solution:
     meetings: tuple[Meeting, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "meetings", tuple((int(i), int(j)) for i, j in self.meetings))
+        object.__setattr__(self, "meetings", tuple((agent_index(i), agent_index(j))
+                                                   for i, j in self.meetings))
 
     @classmethod
     def from_order(cls, informees: Iterable[int]) -> Solution:
         """No-propagation solution: agent 0 meets the given agents in this order."""
-        return cls(tuple((0, int(j)) for j in informees))
+        return cls(tuple((0, agent_index(j)) for j in informees))
 
     @classmethod
     def from_pairs(cls, pairs: Iterable[Sequence[int]]) -> Solution:
-        return cls(tuple((int(p[0]), int(p[1])) for p in pairs))
+        return cls(tuple((p[0], p[1]) for p in pairs))
 
     @property
     def informees(self) -> list[int]:
@@ -150,14 +164,14 @@ class SolverResult:
             self.bound = float(self.bound)
 
 
-#: The fields of a SPEC 5 record that may be left out when reading one back (SPEC 5's own
+#: The fields of a docs/spec.md §5 record that may be left out when reading one back (docs/spec.md §5's own
 #: example has none of them).
 _RECORD_OPTIONAL_FIELDS = ("message", "stats", "options")
 
 
 @dataclass
 class SolveRecord:
-    """The solve-result JSON of SPEC 5: a solver's outcome with the verifier's cost.
+    """The solve-result JSON of docs/spec.md §5: a solver's outcome with the verifier's cost.
 
     Records are built in two ways only: :func:`orderbench.solve.record_from_result` passes
     a solver's answer through the verification gate, and :meth:`failed` records a solve
@@ -217,7 +231,7 @@ class SolveRecord:
 
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "solve record") -> SolveRecord:
-        """Read a record back from its :meth:`to_dict` form (a parsed SPEC 5 JSON).
+        """Read a record back from its :meth:`to_dict` form (a parsed docs/spec.md §5 JSON).
 
         Parameters
         ----------

@@ -14,7 +14,7 @@ RUN_FLAGS: dict[str, str] = {
     "patterns": "--instances", "items": "--option", "options": "--option",
     "time_limit_s": "--time-limit", "seeds": "--seeds", "workers": "--workers",
     "executor": "--executor", "scheduler": "--scheduler", "address": "--scheduler",
-    "schedule_seed": "--schedule-seed",
+    "schedule_seed": "--schedule-seed", "grace_s": "--grace",
 }
 
 if TYPE_CHECKING:  # the report package is imported by the commands that use it
@@ -63,6 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "set keeps their reports apart")
     p.add_argument("--resume", action="store_true",
                    help="skip jobs already stored (otherwise they are re-run and replaced)")
+    p.add_argument("--retry-errors", action="store_true", dest="retry_errors",
+                   help="with --resume: run again the stored jobs of status error")
     p.add_argument("--schedule-seed", type=int, default=None, metavar="SEED",
                    help="seed of the shuffled job order (default: drawn and recorded)")
     p.add_argument("--threads", type=int, default=1,
@@ -176,6 +178,7 @@ def _run(args: argparse.Namespace) -> int:
     import math
     import os
 
+    from orderbench.cli import arguments as arg
     from orderbench.harness.jobs import parse_solver_options
     from orderbench.harness.local import WorkerSettings
     from orderbench.harness.run import DEFAULT_RESULTS_DIR, RunConfig, run_benchmark
@@ -187,6 +190,13 @@ def _run(args: argparse.Namespace) -> int:
     # NaN would give the watchdog a deadline it never reaches (no kill, a busy loop).
     if args.grace_s is not None and not (math.isfinite(args.grace_s) and args.grace_s >= 0):
         raise OrderbenchError(f"--grace must be a number of seconds >= 0, got {args.grace_s}")
+    arg.check_seconds(args.grace_s, "--grace", allow_zero=True)
+    arg.check_int(args.schedule_seed, "--schedule-seed", minimum=0, maximum=arg.MAX_SEED)
+    arg.check_int(args.threads, "--threads", minimum=1, maximum=1024)
+    arg.check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
+    arg.check_patterns(args.instances, "--instances")
+    if args.retry_errors and not args.resume:
+        raise OrderbenchError("--retry-errors needs --resume (without it every job runs again)")
     if args.suite is not None and args.results_dir == DEFAULT_RESULTS_DIR:
         # One store per suite, so that reports never mix sets run at other times.
         args.results_dir = os.path.join(DEFAULT_RESULTS_DIR, args.suite)
@@ -199,6 +209,7 @@ def _run(args: argparse.Namespace) -> int:
         seeds=args.seeds,
         workers=args.workers if args.workers is not None else os.cpu_count() or 1, executor=args.executor,
         scheduler=args.scheduler, results_dir=args.results_dir, resume=args.resume,
+        retry_errors=args.retry_errors,
         schedule_seed=args.schedule_seed, settings=settings, progress=not args.no_progress,
     )
     command_line = ["orderbench", *sys.argv[1:]]

@@ -101,6 +101,10 @@ def parse_options(items: list[str], *, bare_strings: bool = True) -> dict[str, o
     return out
 
 
+#: Seconds the untimed warm-up may take (a first numba compilation takes tens of seconds).
+WARMUP_LIMIT_S = 300.0
+
+
 def _warm_up(problem: str, solver: str, options: dict[str, object]) -> None:
     """Solve a tiny instance once, untimed, as the harness's workers do, so that imports
     and JIT compilation (or loading cached kernels) are not charged to the timed solve."""
@@ -109,9 +113,17 @@ def _warm_up(problem: str, solver: str, options: dict[str, object]) -> None:
     from orderbench.registry import find_solver_class
     from orderbench.solve import solve
 
-    cls = find_solver_class(solver, problem)[1]
+    from orderbench.registry import SolverSource
+    from orderbench.watchdog import watchdog
+
+    entry, cls = find_solver_class(solver, problem)
+    if entry.source is not SolverSource.BUILT_IN:
+        # Plug-ins are warmed up by the harness, whose watchdog can skip a warm-up that
+        # hangs; here a hanging warm-up would hang the command before its own watchdog.
+        return
     n = WARMUP_N if not cls.tags.max_n else min(WARMUP_N, cls.tags.max_n)
-    solve(generate("uniform", n, seed=0), problem, cls(**options), time_limit_s=1.0, seed=0)
+    with watchdog(WARMUP_LIMIT_S, what=f"the warm-up of {solver!r}"):
+        solve(generate("uniform", n, seed=0), problem, cls(**options), time_limit_s=1.0, seed=0)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -126,6 +138,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
     if args.seed < 0:
         raise OrderbenchError(f"--seed must be >= 0, got {args.seed}")
+    from orderbench.cli import arguments as arg
+    from orderbench.watchdog import watchdog
+
+    arg.check_seconds(args.time_limit_s, "--time-limit")
+    arg.check_int(args.seed, "--seed", minimum=0, maximum=arg.MAX_SEED)
     if Path(args.instance).suffix.lower() == ".tsp":
         raise OrderbenchError(f"{args.instance}: a TSPLIB file, not an orderbench instance; "
                               f"solve its tour with: orderbench tsplib {args.instance} "
@@ -135,8 +152,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if not args.no_warmup:
         _warm_up(args.problem, args.solver, options)
     try:
-        record = solve(instance, args.problem, args.solver, time_limit_s=args.time_limit_s,
-                       seed=args.seed, options=options)
+        # A solver that ignores its limit must not block the command forever.
+        with watchdog(args.time_limit_s, what=f"solver {args.solver!r}"):
+            record = solve(instance, args.problem, args.solver, time_limit_s=args.time_limit_s,
+                           seed=args.seed, options=options)
     except TypeError as exc:
         raise OrderbenchError(f"solver {args.solver!r}: bad option ({exc})") from None
     if args.output is not None:

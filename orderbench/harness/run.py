@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import logging
+import math
 import secrets
 import sys
 import time
@@ -20,6 +21,7 @@ from typing import Any
 
 from orderbench.harness.jobs import (
     HarnessError,
+    MAX_TIME_LIMIT_S,
     HarnessParameterError,
     InstanceEntry,
     Matrix,
@@ -30,6 +32,7 @@ from orderbench.harness.jobs import (
     shuffled,
 )
 from orderbench.harness.local import THREAD_ENV_VARS, LocalExecutor, WorkerSettings
+from orderbench.harness.lock import run_lock
 from orderbench.harness.metadata import run_metadata
 from orderbench.harness.outcome import JobOutcome
 from orderbench.harness.store import ResultStore
@@ -43,6 +46,8 @@ DEFAULT_INSTANCES = "instances/quick"
 #: the largest quick instances may use it, which keeps the default run to a few minutes.
 DEFAULT_TIME_LIMIT_S = 10.0
 DEFAULT_RESULTS_DIR = "results"
+#: Statuses that ``--resume --retry-errors`` runs again.
+RETRIED_STATUSES = ("error",)
 #: The executors a run can use (:attr:`RunConfig.executor`).
 EXECUTORS = ("local", "dask")
 
@@ -70,6 +75,9 @@ class RunConfig:
         Directory of the store and the report.
     resume : bool
         Skip jobs already in the store (without it, stored jobs are re-run and replaced).
+    retry_errors : bool
+        With ``resume``: run again the stored jobs of status ``error`` (a worker killed from
+        outside, a crash that may not recur); their rows are replaced.
     schedule_seed : int or None
         Seed of the shuffled order; None draws one (and records it).
     settings : WorkerSettings
@@ -89,6 +97,7 @@ class RunConfig:
     scheduler: str | None = None
     results_dir: str = DEFAULT_RESULTS_DIR
     resume: bool = False
+    retry_errors: bool = False
     schedule_seed: int | None = None
     settings: WorkerSettings = field(default_factory=WorkerSettings)
     progress: bool = True
@@ -148,6 +157,9 @@ def find_instance_files(patterns: Sequence[str]) -> list[Path]:
         patterns = [str(default)]
     files: list[Path] = []
     for pattern in patterns:
+        if not pattern.strip():  # Path("") is the current folder: every *.json in it
+            raise HarnessParameterError("patterns", "is empty: name files, folders or globs",
+                                        item=pattern)
         p = Path(pattern)
         if p.is_dir():
             found = sorted(p.glob("*.json"))
@@ -188,8 +200,14 @@ def _check_executor(config: RunConfig) -> None:
         raise HarnessParameterError("scheduler", "is needed with the Dask executor (its address)")
     if config.executor == "local" and config.workers < 1:
         raise HarnessParameterError("workers", f"must be at least 1, got {config.workers}")
-    if config.schedule_seed is not None and config.schedule_seed < 0:
-        raise HarnessParameterError("schedule_seed", f"must be >= 0, got {config.schedule_seed}")
+    if config.schedule_seed is not None and not 0 <= config.schedule_seed < 2**63:
+        # Stored as SQLite INTEGER (signed 64 bits).
+        raise HarnessParameterError("schedule_seed", "must be in [0, 2**63 - 1], got "
+                                    f"{config.schedule_seed}")
+    grace = config.settings.grace_s
+    if grace is not None and not (math.isfinite(grace) and 0 <= grace <= MAX_TIME_LIMIT_S):
+        raise HarnessParameterError("grace_s", f"must be in [0, {MAX_TIME_LIMIT_S:g}] seconds, "
+                                    f"got {grace}")
 
 
 def _make_executor(config: RunConfig):
@@ -237,7 +255,7 @@ def _metadata(config: RunConfig, plan: _Plan, argv: list[str], schedule_seed: in
         "memory_limit_mb": config.settings.memory_limit_mb, "grace_s": config.settings.grace_s,
         "grace_rule": "2 s + 10% of the limit", "warmup": config.settings.warmup,
         "time_limit_s": config.time_limit_s, "seeds": config.seeds, "problems": plan.problems,
-        "resume": config.resume, "instances": [e.path for e in plan.entries],
+        "resume": config.resume, "retry_errors": config.retry_errors, "instances": [e.path for e in plan.entries],
     }
     return run_metadata(solvers=solvers, settings=settings, command_line=argv,
                         schedule_seed=schedule_seed)
@@ -256,13 +274,16 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     _check_executor(config)
     plan = _plan(config)  # every argument error surfaces here, before anything is started
     with contextlib.ExitStack() as stack:
+        # Before any worker starts: a second live run on this store is refused, not merged.
+        stack.enter_context(run_lock(config.results_dir))
         executor = stack.enter_context(_make_executor(config))
         schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
                          else int(config.schedule_seed))
         store = stack.enter_context(ResultStore(config.results_dir))
         # A stored job counts as done only if it ran the same solver version: a solver whose
         # algorithm changed (version bumped) is re-run, and its row replaced.
-        stored = store.stored_versions() if config.resume else {}
+        stored = (store.stored_versions(except_statuses=RETRIED_STATUSES if config.retry_errors
+                                        else ()) if config.resume else {})
         todo = [j for j in plan.matrix.jobs if stored.get(j.key) != j.solver_version]
         schedule = shuffled(todo, schedule_seed)
         run_id = store.start_run(" ".join(argv), schedule_seed,

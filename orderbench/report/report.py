@@ -178,7 +178,8 @@ def _sections(report: Report) -> list[tuple[str, pd.DataFrame, str]]:
                      "Wilcoxon p: two-sided Wilcoxon signed-rank test of the paired cost "
                      "differences (ties dropped; '-' when no pair differs).")))
     legend = ("solved = optimal, feasible or infeasible; proven = optimal or infeasible; gap = "
-              "cost / best known - 1 over jobs with a verified cost; sgm time = shifted "
+              "cost / best known - 1 over jobs with a verified cost; over limit = answers "
+              "returned past their time limit (+10 % + 0.5 s); sgm time = shifted "
               f"geometric mean of the wall time (shift {SGM_SHIFT_S:g} s, unsolved jobs at their "
               "time limit); wins: lowest cost per instance, ties to the faster solver; skipped "
               "= cells not run (see above).")

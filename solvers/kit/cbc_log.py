@@ -13,6 +13,8 @@ import re
 _NUMBER = r"(-?[0-9][0-9.eE+-]*)"
 #: The line CBC prints when the search finished (the incumbent is optimal within the gap).
 CBC_OPTIMAL_LINE = "Result - Optimal solution found"
+#: The log line of a CBC search that stopped at its time limit (found a solution or not).
+CBC_STOPPED_ON_TIME_LINE = "Result - Stopped on time"
 
 
 def cbc_log_bound(log_text: str) -> float | None:

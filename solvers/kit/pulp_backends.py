@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import pulp
 
-from orderbench.solvers.kit.cbc_log import CBC_OPTIMAL_LINE, cbc_log_bound
+from orderbench.solvers.kit.cbc_log import CBC_OPTIMAL_LINE, CBC_STOPPED_ON_TIME_LINE, cbc_log_bound
 from orderbench.solvers.kit.highs_start import HighsWithStart
 from orderbench.solvers.kit.mip import MIP_GAP_REL, MipBackend
 from orderbench.solvers.kit.seeding import library_seed
@@ -67,10 +67,14 @@ class MipRun:
     finished : bool
         The backend reports a completed search (CBC); HiGHS's completion shows in
         ``bound`` instead.
+    stopped_on_limit : bool
+        CBC's log says its search stopped at the time limit (then PuLP may report
+        "Infeasible" for a search that simply found no integer solution yet).
     """
 
     bound: float | None
     finished: bool
+    stopped_on_limit: bool = False
 
 
 def add_variable(prob: pulp.LpProblem, name: str, low_bound: float | None = None,
@@ -116,4 +120,5 @@ def run_model(prob: pulp.LpProblem, backend: MipBackend, settings: MipSettings) 
             log_text = fh.read()
     finally:
         os.unlink(log_path)
-    return MipRun(cbc_log_bound(log_text), CBC_OPTIMAL_LINE in log_text)
+    return MipRun(cbc_log_bound(log_text), CBC_OPTIMAL_LINE in log_text,
+                  CBC_STOPPED_ON_TIME_LINE in log_text)

@@ -53,9 +53,17 @@ from orderbench.solvers.propagation.milp_flow import add_flow_order
 from orderbench.solvers.propagation.milp_layered import LayeredModel
 from orderbench.solvers.propagation.milp_mtz import add_mtz_order
 from orderbench.solvers.propagation.milp_path import PathModel
-from orderbench.solvers.propagation.milp_reduction import Reduction, layer_bounds, reduce_by_bound
+from orderbench.solvers.propagation.milp_reduction import (
+    Reduction,
+    layer_bounds,
+    reach_bound,
+    reduce_by_bound,
+)
 
 log = logging.getLogger(__name__)
+
+#: Share of the time left after the warm start that reducing and building the model may use.
+BUILD_TIME_SHARE = 0.5
 
 #: Share of the time limit given to the warm-start local search by default.
 WARM_START_TIME_SHARE = 0.05
@@ -161,16 +169,29 @@ class PropagationMILP(BaseSolver):
         arrays = MeetingArrays.from_problem(problem)
         start = self._warm_start(problem, arrays, settings, seed, deadline)
         upper = start.cost if settings.reduce_by_bound else None
-        reduction = reduce_by_bound(arrays, upper, keep=start.to_solution())
-        stats: dict = {"backend": settings.backend.value, "formulation": settings.formulation.value,
-                       "meetings_kept": len(reduction.nodes), "arcs_kept": len(reduction.arcs)}
-        # Valid whatever happens next: a sequence shorter than the warm start lies in the
-        # reduction, and no walk through the reduction is shorter than this.
-        fallback_bound = min(start.cost, layer_bounds(arrays, reduction).walk_lower_bound)
+        stats: dict = {"backend": settings.backend.value, "formulation": settings.formulation.value}
+        # Reducing and building must leave the backend time, and freeing a half-built model
+        # of millions of arcs takes a good share of the time spent building it: set-up that
+        # has not finished by BUILD_TIME_SHARE of what is left stops, so the call keeps its limit.
+        build_deadline = deadline.sub(share=BUILD_TIME_SHARE)
+        try:
+            reduction = reduce_by_bound(arrays, upper, keep=start.to_solution(),
+                                        deadline=build_deadline)
+            stats.update({"meetings_kept": len(reduction.nodes), "arcs_kept": len(reduction.arcs)})
+            # Valid whatever happens next: a sequence shorter than the warm start lies in
+            # the reduction, and no walk through the reduction is shorter than this.
+            fallback_bound = min(start.cost,
+                                 layer_bounds(arrays, reduction, build_deadline).walk_lower_bound)
+        except TimeoutError as exc:
+            # Out of time before a model exists: the warm start, with the bound that every
+            # sequence must reach the farthest agent's nearest meeting point.
+            stats["build_s"] = deadline.elapsed_s()
+            return _stopped_early(start, min(start.cost, reach_bound(arrays)), stats, str(exc))
         try:
             if deadline.remaining_s() <= MIN_BACKEND_TIME_S:
                 raise TimeoutError("milp: the time limit ran out before the model was built")
-            model = build_model(arrays, settings.formulation, reduction, start, upper, deadline)
+            model = build_model(arrays, settings.formulation, reduction, start, upper,
+                                build_deadline)
         except TimeoutError as exc:
             stats["build_s"] = deadline.elapsed_s()
             return _stopped_early(start, fallback_bound, stats, str(exc))
@@ -197,6 +218,7 @@ class PropagationMILP(BaseSolver):
                                   f"solution ({exc}); the warm start is returned")
         stats["pulp_status"] = pulp.LpStatus[model.prob.status]
         stats["runtime_s"] = deadline.elapsed_s()
+        stats["stopped_on_time_limit"] = run.stopped_on_limit
         return _result(arrays, model, run.bound, run.finished, start, fallback_bound, stats)
 
     def _warm_start(self, problem, arrays: MeetingArrays, settings: _Settings, seed: int,
@@ -231,7 +253,9 @@ def _result(arrays: MeetingArrays, model: PathModel | LayeredModel, bound: float
     if finished and objective is not None:
         bound = objective  # a finished search proves its incumbent optimal
     if solution is None:
-        if status_text == "Infeasible":
+        # CBC reports "Infeasible" also when it stops at its time limit before finding an
+        # integer solution: that is a stopped search, not a proof.
+        if status_text == "Infeasible" and not stats.get("stopped_on_time_limit", False):
             return SolverResult(Status.ERROR, message="milp: the model is infeasible on a "
                                 "feasible instance (a modelling bug)", stats=stats)
         return SolverResult(Status.FEASIBLE, start.to_solution(),

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orderbench.solution import Solution
+from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
 
 
@@ -36,7 +37,7 @@ class Reduction:
 
 
 def reduce_by_bound(arrays: MeetingArrays, upper: float | None,
-                    keep: Solution | None = None) -> Reduction:
+                    keep: Solution | None = None, deadline: Deadline | None = None) -> Reduction:
     """Drop meetings and arcs that no sequence of length <= ``upper`` can use.
 
     A sequence that contains meeting q visits every other cluster C_k either after q (then
@@ -45,11 +46,21 @@ def reduce_by_bound(arrays: MeetingArrays, upper: float | None,
     k, the smaller of the two is a lower bound for every sequence through q.  For an arc
     q -> r the same argument with "before q" or "after r" bounds sequences using the arc.
     With ``upper`` None nothing is dropped; the meetings and arcs of ``keep`` always stay.
+
+    Raises
+    ------
+    TimeoutError
+        ``deadline`` expired before the arcs were built.
     """
     n = arrays.n
     nodes = [(int(i), int(j)) for j in range(1, n) for i in range(n) if arrays.can_meet[i, j]]
     # b = (l, k) may follow a = (i, j) unless it informs a's cluster or a's informer.
-    arcs = {(a, b) for a in nodes for b in nodes if b[1] != a[1] and b[1] != a[0]}
+    arcs: set[tuple[tuple[int, int], tuple[int, int]]] = set()
+    for a in nodes:
+        # The arc set grows as n^4 (minutes at n = 60): stop when the set-up time is up.
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while reducing the model")
+        arcs.update((a, b) for b in nodes if b[1] != a[1] and b[1] != a[0])
     if upper is None:
         return Reduction(nodes, arcs)
     limit = upper * (1 + 1e-7) + 1e-12
@@ -118,7 +129,17 @@ class LayerBounds:
         return float(self.prefix[-1].min())
 
 
-def layer_bounds(arrays: MeetingArrays, reduction: Reduction) -> LayerBounds:
+def reach_bound(arrays: MeetingArrays) -> float:
+    """max over agents j of the distance from the origin to j's nearest meeting point: a
+    lower bound on every sequence (each agent is met once), computed in O(n^2)."""
+    dist = np.hypot(arrays.points[..., 0], arrays.points[..., 1])
+    dist = np.where(arrays.can_meet, dist, np.inf)
+    nearest = dist[:, 1:].min(axis=0)
+    return float(nearest[np.isfinite(nearest)].max(initial=0.0))
+
+
+def layer_bounds(arrays: MeetingArrays, reduction: Reduction,
+                 deadline: Deadline | None = None) -> LayerBounds:
     """Shortest prefix and suffix walks in the time-expanded network of the reduction.
 
     A meeting whose informer is not agent 0 cannot be step 1 (only agent 0 is informed
@@ -137,8 +158,12 @@ def layer_bounds(arrays: MeetingArrays, reduction: Reduction) -> LayerBounds:
     prefix = np.full((n_steps, len(nodes)), np.inf)
     prefix[0] = np.where(np.array([a[0] == 0 for a in nodes]), dist0, np.inf)
     for k in range(1, n_steps):
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while bounding the model")
         prefix[k] = (prefix[k - 1][:, None] + leg).min(axis=0)
     suffix = np.zeros((n_steps, len(nodes)))
     for k in range(n_steps - 2, -1, -1):
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("milp: the time limit ran out while bounding the model")
         suffix[k] = (leg + suffix[k + 1][None, :]).min(axis=1)
     return LayerBounds(nodes, dist0, dist, arc_ok, prefix, suffix)
