@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from orderbench.problems import PROBLEM_KINDS
+from orderbench.cli.conventions import add_problem_argument
 
 #: Default per-check limit with ``--quick`` (its checks take a few seconds each).
 QUICK_CHECK_TIME_LIMIT_S = 120.0
@@ -19,8 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "check fails.")
     p.add_argument("solver", metavar="NAME",
                    help="registered solver name, or path/to/module.py:ClassName")
-    p.add_argument("--problem", choices=PROBLEM_KINDS,
-                   help="check only this problem (default: every problem the solver supports)")
+    add_problem_argument(p, default=None,
+                         help="check only this problem, by name or letter A/B (default: every "
+                              "problem the solver supports)")
     p.add_argument("--quick", action="store_true",
                    help="smaller instances and shorter time limits (a few seconds)")
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
