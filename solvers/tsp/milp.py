@@ -70,6 +70,7 @@ from orderbench.solvers.tsp.tours import (
     order_length,
     path_to_tour,
     rotate_tour,
+    tour_from_edges,
     tour_length,
     tour_to_path,
 )
@@ -166,19 +167,6 @@ def _lagrangian_bound(r: NDArray[np.float64], pi: NDArray[np.float64], lam: NDAr
                  + np.minimum(ru[~fixed], 0.0).sum())
 
 
-def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
-    adj: list[list[int]] = [[] for _ in range(m)]
-    for a, b in zip(ei.tolist(), ej.tolist()):
-        adj[a].append(b)
-        adj[b].append(a)
-    order = [0]
-    prev, cur = -1, 0
-    for _ in range(m - 1):
-        nxt = adj[cur][0] if adj[cur][0] != prev else adj[cur][1]
-        order.append(nxt)
-        prev, cur = cur, nxt
-    return np.array(order, dtype=np.int64)
-
 
 @dataclass
 class _MilpOutcome:
@@ -236,7 +224,7 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     if len(comps) > 1:
         pool.subtours.extend(normalise(c) for c in comps if not c[0])
         return _MilpOutcome(None, gap_lower_bound(obj) if optimal else None, False)
-    tour = _order_from_edges(m, ei[chosen], ej[chosen])
+    tour = tour_from_edges(m, ei[chosen], ej[chosen])
     return _MilpOutcome(tour, gap_lower_bound(obj) if optimal else None, optimal)
 
 
@@ -383,7 +371,7 @@ def solve_tsp_milp(
     if np.all(np.minimum(x, 1 - x) < 1e-9):  # integral LP optimum with no violated cut
         chosen = x > 0.5
         if len(components(m, edges.ei[chosen], edges.ej[chosen])) == 1:
-            tour = _order_from_edges(m, edges.ei[chosen], edges.ej[chosen])
+            tour = tour_from_edges(m, edges.ei[chosen], edges.ej[chosen])
             return finish(tour, bound, True)
     keep = np.triu(best_r <= (ub_c - best_lb) + FIXING_SLACK, k=1) | np.triu(fixed)
     ta, tb = _tour_edges(incumbent)

@@ -41,6 +41,7 @@ from pyscipopt import SCIP_PARAMSETTING, SCIP_RESULT, Conshdlr, Model, quicksum
 from orderbench.solvers.tsp.cuts import Blossom, CutPool, separate_blossoms
 from orderbench.solvers.tsp.separation import components, normalise
 from orderbench.solvers.tsp.shrinking import separate_subtours_exact
+from orderbench.solvers.tsp.tours import tour_from_edges
 
 log = logging.getLogger(__name__)
 
@@ -194,19 +195,6 @@ def _general_cuts_at_root_only(model: Model) -> None:
     model.setParam("separating/rapidlearning/freq", -1)
 
 
-def _order_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
-    adj: list[list[int]] = [[] for _ in range(m)]
-    for a, b in zip(ei.tolist(), ej.tolist()):
-        adj[a].append(b)
-        adj[b].append(a)
-    order = [0]
-    prev, cur = -1, 0
-    for _ in range(m - 1):
-        nxt = adj[cur][0] if adj[cur][0] != prev else adj[cur][1]
-        order.append(nxt)
-        prev, cur = cur, nxt
-    return np.array(order, dtype=np.int64)
-
 
 def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                forced: NDArray[np.bool_], pool: CutPool, incumbent: NDArray[np.int64],
@@ -290,6 +278,6 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
         x = np.array([model.getSolVal(best, v) for v in xs])
         chosen = x > 0.5
         if len(components(m, ei[chosen], ej[chosen])) == 1 and chosen.sum() == m:
-            tour = _order_from_edges(m, ei[chosen], ej[chosen])
+            tour = tour_from_edges(m, ei[chosen], ej[chosen])
     return TreeOutcome(tour, float(model.getDualbound()), status == "optimal", status,
                        int(model.getNNodes()), dict(handler.cuts), handler.pool, build_s)

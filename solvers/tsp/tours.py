@@ -161,3 +161,18 @@ def rotate_tour(tour: Any, first: int = 0) -> tuple[int, ...]:
 def is_permutation(order: Any, n: int) -> bool:
     o = np.asarray(order, dtype=np.int64)
     return o.shape == (n,) and np.array_equal(np.sort(o), np.arange(n))
+
+
+def tour_from_edges(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The tour (from node 0) of a Hamiltonian cycle given as its m edges ``(ei[k], ej[k])``."""
+    adj: list[list[int]] = [[] for _ in range(m)]
+    for a, b in zip(ei.tolist(), ej.tolist()):
+        adj[a].append(b)
+        adj[b].append(a)
+    order = [0]
+    prev, cur = -1, 0
+    for _ in range(m - 1):
+        nxt = adj[cur][0] if adj[cur][0] != prev else adj[cur][1]
+        order.append(nxt)
+        prev, cur = cur, nxt
+    return np.array(order, dtype=np.int64)
