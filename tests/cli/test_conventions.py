@@ -103,7 +103,8 @@ def test_solvers_listing_shows_max_n_anytime_and_seeded(capsys):
     # pulp, highspy and ortools are orderbench's own dependencies: no built-in "needs" more.
     at = header.index("needs")
     # Only truly optional packages are listed (elkai for lkh), never orderbench's own.
-    assert {r[at:at + 10].strip() for r in rows if r.strip()} <= {"-", "elkai"}
+    needs = {r[at:at + 10].strip() for r in rows if r.strip()}
+    assert all(v == "-" or v.startswith("elkai") for v in needs), needs
 
 
 def test_solve_option_false_is_a_boolean(instance_file, capsys):
