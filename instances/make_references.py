@@ -24,6 +24,7 @@ problem and size, the largest proven n per family, the largest gap, the time spe
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections import defaultdict
@@ -36,6 +37,9 @@ from orderbench.references import HeuristicRun, update_reference_file
 from orderbench.registry import available_solvers
 
 FOLDER = library.INSTANCES_DIR / "standard"
+
+#: The log of every run of this script (what REFERENCES.md lists under its runs).
+RUN_LOG = "references-runs.jsonl"
 
 #: Solvers whose only job is a lower bound; run for references when they are registered.
 BOUND_SOLVER_NAMES = ("lower-bound",)
@@ -92,7 +96,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def write_totals(folder: Path, args: argparse.Namespace, spent: dict[str, float],
                  wall_s: float) -> None:
-    """REFERENCES.md: what the library's references are, and what this run spent."""
+    """Log this run in ``RUN_LOG`` and rewrite REFERENCES.md."""
+    from orderbench.instance_io import atomic_write_text
+
+    log_path = folder / RUN_LOG
+    runs = _read_runs(log_path)
+    runs.append({"command": " ".join([".venv/bin/python instances/make_references.py",
+                                      *sys.argv[1:]]),
+                 "date": time.strftime("%Y-%m-%d", time.gmtime()),
+                 "solver_time_h": {p: round(s / 3600, 3) for p, s in spent.items()},
+                 "wall_time_h": round(wall_s / 3600, 3)})
+    atomic_write_text(log_path, "".join(json.dumps(r, sort_keys=True) + "\n" for r in runs))
+    render_totals(folder)
+
+
+def render_totals(folder: Path) -> None:
+    """REFERENCES.md: what the library's references are, and the runs that made them."""
     from orderbench.instance_io import atomic_write_text
 
     rows = library.load_manifest(folder)
@@ -120,12 +139,21 @@ def write_totals(folder: Path, args: argparse.Namespace, spent: dict[str, float]
                 proven[r.family] = max(proven.get(r.family, 0), r.n)
         lines += ["", "Largest n proven per family: " + ", ".join(
             f"{f} {n}" for f, n in sorted(proven.items())) + ".", ""]
-    lines += ["## The last run", "",
-              f"Command: `.venv/bin/python instances/make_references.py "
-              f"{' '.join(sys.argv[1:])}`".rstrip() + "; "
-              f"solver time {', '.join(f'{p} {s / 3600:.2f} h' for p, s in spent.items())}; "
-              f"wall time {wall_s / 3600:.2f} h.", ""]
-    atomic_write_text(folder / "REFERENCES.md", "\n".join(lines))
+    lines += ["## The runs that made them", "",
+              "| date | command | solver time (h) | wall time (h) |", "|---|---|---|---:|"]
+    for r in _read_runs(folder / RUN_LOG):
+        solver = ", ".join(f"{p} {h:g}" for p, h in r["solver_time_h"].items()) or "-"
+        lines.append(f"| {r['date']} | `{r['command']}` | {solver} | {r['wall_time_h']:g} |")
+    atomic_write_text(folder / "REFERENCES.md", "\n".join(lines) + "\n")
+
+
+def _read_runs(path: Path) -> list[dict]:
+    """The run log (one JSON object a line); a missing log is an empty one."""
+    try:
+        return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()
+                if line.strip()]
+    except FileNotFoundError:
+        return []
 
 
 if __name__ == "__main__":
