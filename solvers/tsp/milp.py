@@ -211,7 +211,14 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
         nz = np.nonzero(coef)[0]
         prob += (pulp.LpAffineExpression([(xs[e], float(coef[e])) for e in nz])
                  <= blossom.rhs), f"blossom{k}"
-    run_model(prob, backend, MipSettings(time_limit_s, threads=threads, warm_start=True))
+    try:
+        run_model(prob, backend, MipSettings(time_limit_s, threads=threads, warm_start=True))
+    except pulp.PulpSolverError as exc:
+        # CBC can exit without a solution file (killed for memory on a model of 10^5 edges
+        # at n = 1000, or given a sub-second limit): no tour and no bound from this solve;
+        # the caller keeps its incumbent and its LP bound.
+        log.info("milp: %s stopped without a solution (%s)", backend, exc)
+        return _MilpOutcome(None, None, False)
     status = pulp.LpStatus[prob.status]
     values = np.array([x.varValue if x.varValue is not None else 0.0 for x in xs])
     chosen = values > 0.5

@@ -11,7 +11,7 @@ from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.kit.mip import MipBackend, backend_available
 from orderbench.solvers.tsp.milp import solve_tsp_milp
 from orderbench.solvers.tsp.separation import _phase_cuts, separate_fractional
-from orderbench.solvers.tsp.tours import is_permutation
+from orderbench.solvers.tsp.tours import is_permutation, tour_length
 from tests.solvers._tsp_helpers import euclidean
 
 BACKENDS = ["cbc"] + (["highs"] if backend_available(MipBackend.HIGHS) else [])
@@ -150,3 +150,27 @@ def test_milp_is_never_beaten_by_a_long_local_search(seed):
     assert res.optimal
     assert res.length <= ils.length * (1 + 1e-9)
     assert res.stats["lagrangian_bound"] <= ils.length * (1 + 1e-9)
+
+
+def test_a_backend_that_dies_leaves_the_incumbent_and_the_lp_bound(monkeypatch):
+    """CBC exiting without a solution file (PulpSolverError) is not an error: the warm-start
+    tour and the cutting-plane bound are returned, unproven (seen at n = 1000)."""
+    import pulp
+
+    from orderbench.solvers.tsp import milp as tsp_milp
+
+    calls = []
+
+    def dies(*args, **kwargs):
+        calls.append(1)
+        raise pulp.PulpSolverError("Pulp: Error while trying to execute cbc")
+
+    monkeypatch.setattr(tsp_milp, "run_model", dies)
+    # 60 points, seed 0: the cutting-plane LP does not prove this one, so the MILP runs.
+    pts = np.random.default_rng(0).random((60, 2))
+    d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    res = tsp_milp.solve_tsp_milp(d, None, time_limit_s=5, rng=np.random.default_rng(0))
+    assert calls and not res.optimal
+    assert is_permutation(res.order, 60)
+    assert res.length == pytest.approx(tour_length(d, res.order))
+    assert res.lower_bound is not None and res.lower_bound <= res.length + 1e-9
