@@ -76,3 +76,49 @@ def write_table(paths: OutputPaths, text: str) -> None:
 
     atomic_write_text(paths.table, text)
     print(f"table written to {paths.table}", file=sys.stderr)
+
+
+def machine_facts(*packages: str) -> dict[str, object]:
+    """Date, platform, Python, cores, load average and the versions of ``packages``: the
+    header every benchmark record starts with (a shared machine's load explains its times)."""
+    import importlib
+    import os
+    import platform
+
+    facts: dict[str, object] = {
+        "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+        "platform": platform.platform(), "python": platform.python_version(),
+        "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg()}
+    for name in ("numpy", *packages):
+        try:
+            facts[name] = getattr(importlib.import_module(name), "__version__", "?")
+        except ImportError:
+            facts[name] = "not installed"
+    return facts
+
+
+class RunLog:
+    """Appends each run (a dataclass) to a JSON-lines file as soon as it finishes, after a
+    first line with the machine facts, so that a crash loses nothing measured."""
+
+    def __init__(self, path: Path, meta: dict[str, object]) -> None:
+        import json
+
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"meta": meta}) + "\n")
+        self.runs: list = []
+
+    def add(self, run):
+        """Record ``run`` (and keep it in :attr:`runs`); returns it."""
+        import json
+        from dataclasses import asdict
+
+        self.runs.append(run)
+        with self.path.open("a") as f:
+            f.write(json.dumps(asdict(run), default=str) + "\n")
+        self.show(run)
+        return run
+
+    def show(self, run) -> None:
+        """Print one progress line (subclasses say what)."""

@@ -26,16 +26,15 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
-import os
-import platform
 import statistics
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from _output import RunLog, machine_facts
 
 from orderbench.generate import generate
 from orderbench.solve import solve
@@ -87,33 +86,17 @@ class Run:
         return "/".join(str(self.stats.get(k, "-")) for k in keys)
 
 
-class Recorder:
-    """Appends every run to a JSONL file as soon as it finishes."""
+class Recorder(RunLog):
+    """The run log of this benchmark, with a progress line per run."""
 
-    def __init__(self, path: Path, meta: dict[str, Any]) -> None:
-        self.path = path
-        path.write_text(json.dumps({"meta": meta}) + "\n")
-        self.runs: list[Run] = []
-
-    def add(self, run: Run) -> Run:
-        self.runs.append(run)
-        with self.path.open("a") as f:
-            f.write(json.dumps(asdict(run), default=str) + "\n")
+    def show(self, run: Run) -> None:
         print(f"  {run.group:<8} {run.instance:<14} {run.status:<9} cost={run.cost!s:<20} "
               f"{run.runtime_s:7.2f} s  root gap {run.root_gap_pct:.3f} %  "
               f"nodes {run.stats.get('nodes', '-')}", flush=True)
-        return run
 
 
 def machine() -> dict[str, Any]:
-    import highspy
-    import pyscipopt
-
-    return {"date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
-            "platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
-            "numpy": np.__version__, "pyscipopt": pyscipopt.__version__,
-            "highspy": getattr(highspy, "__version__", "?")}
+    return machine_facts("pyscipopt", "highspy")
 
 
 def output_paths(stem: str, replace: bool) -> tuple[Path, Path]:

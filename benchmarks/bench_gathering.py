@@ -28,7 +28,6 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import clarabel
 import cvxpy

@@ -25,13 +25,9 @@ regenerates the shipped results/benchmarks/no_propagation.md and .jsonl).
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import statistics
 import time
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -42,7 +38,14 @@ from orderbench.problems import make_problem
 from orderbench.solution import Solution
 from orderbench.solve import solve
 from orderbench.verify import verify
-from _output import add_output_arguments, output_paths, require_modules, write_table
+from _output import (
+    RunLog,
+    add_output_arguments,
+    machine_facts,
+    output_paths,
+    require_modules,
+    write_table,
+)
 
 KIND = "no-propagation"
 LKH_INTEGER_TOP = 1e6
@@ -64,32 +67,12 @@ class Run:
     stats: dict[str, Any]
 
 
-class Recorder:
-    """Appends every run to a JSONL file as soon as it finishes."""
-
-    def __init__(self, path: Path, meta: dict[str, Any]) -> None:
-        self.path = path
-        path.write_text(json.dumps({"meta": meta}) + "\n")
-        self.runs: list[Run] = []
-
-    def add(self, run: Run) -> Run:
-        self.runs.append(run)
-        with self.path.open("a") as f:
-            f.write(json.dumps(asdict(run), default=str) + "\n")
-        return run
+class Recorder(RunLog):
+    """The run log of this benchmark (its progress lines are printed by run_solver)."""
 
 
 def machine() -> dict[str, Any]:
-    import numba
-    import ortools
-    import pulp
-    import scipy
-
-    return {"date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
-            "platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
-            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "ortools": ortools.__version__, "pulp": pulp.__version__}
+    return machine_facts("scipy", "numba", "ortools", "pulp")
 
 
 def run_solver(rec: Recorder, inst: Instance, solver: str, limit: float, seed: int = 0,

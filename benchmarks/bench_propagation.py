@@ -25,7 +25,6 @@ import os
 import platform
 import statistics
 import sys
-from pathlib import Path
 
 import numpy as np
 

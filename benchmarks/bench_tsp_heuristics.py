@@ -24,16 +24,16 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import os
-import platform
 import statistics
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from _output import RunLog, machine_facts
 
 from orderbench.generate import generate
 from orderbench.registry import find_solver_class
@@ -86,29 +86,15 @@ def configs(quick: bool) -> list[Config]:
 
 
 def machine() -> dict[str, Any]:
-    import numba
-
-    return {"date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
-            "platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
-            "numpy": np.__version__, "numba": numba.__version__}
+    return machine_facts("numba")
 
 
-class Recorder:
-    """Appends every run to a JSONL file as soon as it finishes."""
+class Recorder(RunLog):
+    """The run log of this benchmark, with a progress line per run."""
 
-    def __init__(self, path: Path, meta: dict[str, Any]) -> None:
-        self.path = path
-        path.write_text(json.dumps({"meta": meta}) + "\n")
-        self.runs: list[Run] = []
-
-    def add(self, run: Run) -> Run:
-        self.runs.append(run)
-        with self.path.open("a") as f:
-            f.write(json.dumps(asdict(run), default=str) + "\n")
+    def show(self, run: Run) -> None:
         print(f"  {run.instance:<14} {run.config:<20} seed={run.seed} cost={run.cost!s:<14} "
               f"{run.runtime_s:6.2f} s  load {run.load_average:.1f}", flush=True)
-        return run
 
 
 def run_tsplib(rec: Recorder, name: str, cfg: Config, seed: int) -> Run:

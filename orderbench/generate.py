@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench import instance as instance_module
-from orderbench.instance import MAX_AGENTS, Instance
+from orderbench.instance import Instance
 
 #: Bumped whenever a family's output changes; recorded in every generated file.
 #: 2: one random stream per (family, seed) instead of per seed.

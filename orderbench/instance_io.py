@@ -55,10 +55,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     (the temporary file is opened with mode 0o666, which the umask filters, rather than
     with ``mkstemp``'s private 0o600).
     """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
-    atomic_write_bytes(target, text.encode("utf-8"))
+    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
