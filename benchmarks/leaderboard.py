@@ -31,6 +31,7 @@ from orderbench.plots.profiles import plot_performance_profile
 from orderbench.report import analyse, load_results
 from orderbench.report.leaderboard import leaderboard, render_leaderboard
 from orderbench.report.profiles import performance_profile
+from orderbench.report.selection import Selection, select
 
 COMMITTED = RESULTS_DIR.parent / "leaderboard"
 
@@ -57,7 +58,10 @@ def main(argv: list[str] | None = None) -> int:
                                 seeds=suite.solver_seeds, workers=args.workers,
                                 results_dir=str(store_dir), resume=True, progress=True))
     cal = calibration.calibrate()
-    analysis = analyse(load_results(store_dir))
+    # Only the suite's instances: a resumed store may hold jobs of instances a redefined
+    # suite no longer has, and they must not enter its tables.
+    suite_only = Selection(instances=tuple(row.name for row in suite.rows()))
+    analysis = analyse(select(load_results(store_dir), suite_only))
     # The runs' own wall time (a resumed leaderboard only adds what was missing).
     runs = analysis.runs
     wall_s = float((runs["finished_at"] - runs["started_at"]).sum()) if len(runs) else \

@@ -135,13 +135,13 @@ SUITES: dict[str, Suite] = {s.name: s for s in (
     Suite("small", "The library up to n = 30 (every family, 3 seeds): references proven for "
           "both problems up to n = 20, best-known for propagation at n = 25 and 30.", "standard",
           (SizeTier("small", 1, 30, 10.0),)),
-    Suite("main", "The README's main job: one seed per family at n = 10, 20, 30, 100, 200 and "
-          "500: propagation's exact solvers stop proving at n = 20..30, no-propagation's at "
-          "n = 500 within its 10 s, and the heuristics' gaps differ; heuristics stop at the "
-          "certified bound, so the proven sizes take little time.", "standard",
+    Suite("main", "The README's main job: one seed per family at n = 10, 20, 30, 100 and 500: "
+          "propagation's exact solvers stop proving at n = 20..30, no-propagation's at n = 500 "
+          "within its 10 s, and the heuristics' gaps differ; heuristics stop at the certified "
+          "bound, so the proven sizes take little time.", "standard",
           (SizeTier("small", 1, 30, 5.0), SizeTier("medium", 100, 200, 10.0),
            SizeTier("large", 500, 500, 10.0)),
-          families=STANDARD_FAMILIES, seeds=(0,), sizes=(10, 20, 30, 100, 200, 500)),
+          families=STANDARD_FAMILIES, seeds=(0,), sizes=(10, 20, 30, 100, 500)),
     Suite("standard", "The whole library, n = 4..1000, every family, 3 seeds.", "standard",
           (SizeTier("small", 1, 30, 10.0), SizeTier("medium", 31, 200, 60.0),
            SizeTier("large", 201, 10**9, 300.0))),

@@ -62,10 +62,10 @@ def test_bad_size_ranges_are_one_line_errors(text):
 
 
 def test_suites_select_their_tiers_families_seeds_and_sizes():
-    """main: 4 families x 6 sizes x seed 0; small: n <= 30; large: n >= 500; limits by tier."""
+    """main: 4 families x 5 sizes x seed 0; small: n <= 30; large: n >= 500; limits by tier."""
     main_rows = get_suite("main").rows()
-    assert len(main_rows) == 24 and {r.seed for r in main_rows} == {0}
-    assert sorted({r.n for r in main_rows}) == [10, 20, 30, 100, 200, 500]
+    assert len(main_rows) == 20 and {r.seed for r in main_rows} == {0}
+    assert sorted({r.n for r in main_rows}) == [10, 20, 30, 100, 500]
     assert get_suite("main").time_limit_for(500) == 10.0
     assert all(r.n <= 30 for r in get_suite("small").rows())
     assert {r.n for r in get_suite("large").rows()} == {500, 1000}
