@@ -7,8 +7,9 @@ For each instance of ``instances/standard/`` (smallest first) and each problem, 
   budget of ``--exact-time-limit`` seconds (default 600: what can be proven in ten minutes
   on 2 cores is proven; a time-out still gives a verified incumbent and a proven bound);
 - the heuristic runs of ``--heuristics`` for the sizes above the exact solvers' reach
-  (default: ``local-search`` with 3 seeds of 60 s for both problems, plus the propagation
-  bounding solver when one is registered), each verified;
+  (default: 3 seeds of 60 s of each strong heuristic, ``STRONG_HEURISTIC_NAMES``:
+  ``local-search`` and ``lkh`` for no-propagation, ``local-search`` and ``gtsp`` for
+  propagation, plus the propagation bounding solver), each verified;
 
 and merges the findings into each file by the library's rules (docs/library.md): proven
 entries are skipped, best-known values improve only, a bound above a verified cost stops the
@@ -45,11 +46,20 @@ RUN_LOG = "references-runs.jsonl"
 #: Solvers whose only job is a lower bound; run for references when they are registered.
 BOUND_SOLVER_NAMES = ("lower-bound",)
 
+#: The strongest heuristics per problem at the sizes past the exact solvers (measured in
+#: docs/no-propagation-solvers.md and docs/propagation-solvers.md): LKH-3 beside our local
+#: search for the TSP core, and the GTSP reduction, well ahead of local search at n >= 100.
+#: Each runs when registered (``lkh`` needs the optional ``elkai``).
+STRONG_HEURISTIC_NAMES = {"no-propagation": ("local-search", "lkh"),
+                          "propagation": ("local-search", "gtsp")}
+
 
 def default_heuristics(problem: str, time_limit_s: float, seeds: int) -> tuple[HeuristicRun, ...]:
-    """local-search with ``seeds`` seeds, plus a registered bounding solver for the problem."""
-    runs = [HeuristicRun("local-search", seeds, time_limit_s)]
+    """The problem's strong heuristics with ``seeds`` seeds each, plus a registered bounding
+    solver for the problem (one run: it is deterministic in its bound)."""
     names = {entry.name for entry, cls in available_solvers(problem)}
+    runs = [HeuristicRun(name, seeds, time_limit_s) for name in STRONG_HEURISTIC_NAMES[problem]
+            if name in names]
     runs += [HeuristicRun(name, 1, time_limit_s) for name in BOUND_SOLVER_NAMES if name in names]
     return tuple(runs)
 
