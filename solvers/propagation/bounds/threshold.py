@@ -1,0 +1,99 @@
+"""The threshold-sweep bound: the exact bounded DP run with a target *below* the optimum.
+
+Derivation
+    :func:`~orderbench.solvers.propagation.exact_bounded.sparse_dp` with a threshold T
+    keeps only the states with ``V + h <= T`` (``h`` an admissible completion bound).
+    Every prefix of a path of cost at most T passes that test, so
+
+    - if no complete state survives (status ``ub-optimal``), no path costs at most T
+      and ``opt >= T``: T is a certified lower bound;
+    - if one does (status ``optimal``), the sweep found the optimum itself (below T);
+    - if the sweep stops at the time or memory limit, ``min(T, min over the live states
+      of the last finished layer of V + h)`` is still a bound (every path cheaper than
+      T crosses that layer in a live state).
+
+    A small T prunes hard, so the sweep is fast; the schedule raises T from the best
+    bound known towards the upper bound, keeping every T that was proven: the lower
+    bound of an iterative-deepening (IDA*-like) search over the same DP.
+
+Size
+    The tables of the sweep include an ``n^2 x n x n`` pair table (8 n^4 bytes: 50 MB at
+    n = 50), so the bound is tried only up to :data:`MAX_N`.  The state counts explode
+    quickly with ``T - h``: in measurements it helps up to about n = 30.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from numpy.typing import NDArray
+
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
+
+#: Largest n the sweep is tried at (the pair table is 8 n^4 bytes).
+MAX_N = 60
+#: First threshold: this share of the way from the known bound to the upper bound.
+FIRST_STEP = 0.5
+#: Memory the sweep may hold.
+MAX_BYTES = 1.5 * 2**30
+#: Relative rounding applied to every threshold reported as a bound.
+ROUND_DOWN = 1e-9
+
+
+@dataclass(frozen=True)
+class ThresholdOutcome:
+    """Best bound, the sweeps run, and whether the last one found the optimum."""
+
+    bound: float
+    sweeps: int
+    proven_optimal: bool
+
+
+def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: float,
+                    upper_bound: float, deadline_s: float, seed: int = 0,
+                    group_time_share: float = 0.2, max_groups: int = 16) -> ThresholdOutcome:
+    """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
+    ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
+
+    Each proven threshold becomes the new lower bound and the next threshold goes
+    :data:`FIRST_STEP` of the way to the upper bound; a sweep that runs out of time or
+    memory (each gets half of the time left) contributes its layer bound, and the step is
+    quartered for the next try.
+    """
+    n = arrays.n
+    best = max(0.0, float(lower_bound))
+    if n < 3 or n > MAX_N or not math.isfinite(upper_bound):
+        return ThresholdOutcome(best, 0, False)
+    budget_s = deadline_s - time.perf_counter()
+    if budget_s <= 0:
+        return ThresholdOutcome(best, 0, False)
+    tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
+                           max_groups=max_groups, max_bytes=0.25 * MAX_BYTES)
+    step = FIRST_STEP
+    sweeps = 0
+    while True:
+        left_s = deadline_s - time.perf_counter()
+        if left_s <= 0 or upper_bound - best <= ROUND_DOWN * upper_bound:
+            break
+        target = best + step * (upper_bound - best)
+        if upper_bound - target <= 1e-6 * upper_bound:
+            # Close enough: the sweep at the upper bound itself proves it (or finds better).
+            target = upper_bound
+        sweeps += 1
+        # Half of the time left per sweep: one that runs out leaves room for a lower target.
+        res = sparse_dp(arrays, target, deadline=Deadline(0.5 * left_s), max_bytes=MAX_BYTES,
+                        tables=tables)
+        if res.status == "optimal":
+            return ThresholdOutcome(max(best, res.best * (1 - ROUND_DOWN)), sweeps, True)
+        if res.status == "ub-optimal":
+            best = max(best, target * (1 - ROUND_DOWN))
+            continue
+        best = max(best, min(target, res.bound) * (1 - ROUND_DOWN))
+        step *= 0.25
+        if step < 1e-3:
+            break
+    return ThresholdOutcome(best, sweeps, False)
