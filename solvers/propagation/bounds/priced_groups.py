@@ -111,43 +111,105 @@ def _caps(sizes):  # pragma: no cover - numba
     return cap
 
 
+LEAF_SIZE = 8
+
+
+@dataclass(frozen=True)
+class PointTree:
+    """A static k-d tree over the meeting points, in implicit heap layout: tree node v
+    (root 1, children 2v and 2v+1) covers ``order[lo[v]:hi[v]]`` inside the box
+    ``box[v] = (xmin, ymin, xmax, ymax)``; nodes ``>= first_leaf`` are leaves."""
+
+    order: NDArray[np.int64]
+    lo: NDArray[np.int64]
+    hi: NDArray[np.int64]
+    box: NDArray[np.float64]
+    first_leaf: int
+
+    @classmethod
+    def of(cls, xy: NDArray[np.float64]) -> PointTree:
+        m = xy.shape[0]
+        depth = 0
+        while (1 << depth) * LEAF_SIZE < m:
+            depth += 1
+        size = 1 << (depth + 1)
+        lo = np.zeros(size, dtype=np.int64)
+        hi = np.zeros(size, dtype=np.int64)
+        box = np.zeros((size, 4))
+        order = np.arange(m, dtype=np.int64)
+        lo[1], hi[1] = 0, m
+        for v in range(1, size):
+            a, b = lo[v], hi[v]
+            seg = order[a:b]
+            if b > a:
+                pts = xy[seg]
+                box[v] = (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max())
+            else:
+                box[v] = (np.inf, np.inf, -np.inf, -np.inf)
+            if v < (1 << depth) and b > a:
+                axis = 0 if box[v, 2] - box[v, 0] >= box[v, 3] - box[v, 1] else 1
+                seg = seg[np.argsort(xy[seg, axis], kind="stable")]
+                order[a:b] = seg
+                mid = (a + b) // 2
+                lo[2 * v], hi[2 * v] = a, mid
+                lo[2 * v + 1], hi[2 * v + 1] = mid, b
+            elif v < (1 << depth):
+                lo[2 * v] = hi[2 * v] = lo[2 * v + 1] = hi[2 * v + 1] = a
+        return cls(order, lo, hi, box, 1 << depth)
+
+
 @numba.njit(cache=True)
-def priced_walk(xy, informee, from_group, to_group, pair, sizes, node_cost,
-                steps):  # pragma: no cover - numba
+def _box_dist(box, v, x, y):  # pragma: no cover - numba
+    dx = max(box[v, 0] - x, 0.0, x - box[v, 2])
+    dy = max(box[v, 1] - y, 0.0, y - box[v, 3])
+    return math.hypot(dx, dy)
+
+
+@numba.njit(cache=True)
+def priced_walk(xy, informee, from_group, to_group, pair, sizes, node_cost, steps,
+                order, lo, hi, box, first_leaf):  # pragma: no cover - numba
     """Cheapest walk of ``steps`` steps obeying (a)-(d) of the module docstring with
-    ``node_cost`` added per meeting; returns its value and how often each meeting is used."""
+    ``node_cost`` added per meeting; returns its value and how often each meeting is used.
+
+    Each ``min over sources q of V(q) + ||u_q - u_t||`` is a branch-and-bound search of a
+    k-d tree whose nodes carry the smallest V below them: a subtree is skipped only when
+    that value plus the distance from u_t to its box reaches the best found, so the
+    minimum is exact (distances from a point to a box never exceed those to its points).
+    """
     m = xy.shape[0]
     r = sizes.shape[0]
     nmask = 1 << r
     full = nmask - 1
     cap = _caps(sizes)
     inf = np.inf
+    ntree = lo.shape[0]
     V = np.full((nmask, m), inf)
     W = np.full((nmask, m), inf)
     back = np.full((max(steps - 1, 1), nmask, m), -1, dtype=np.int32)
     for t in range(m):
         if from_group[t] == 0:
             V[1 << (to_group[t] - 1), t] = math.hypot(xy[t, 0], xy[t, 1]) + node_cost[t]
-    src = np.empty(m, dtype=np.int64)
-    val = np.empty(m)
+    tmin = np.empty(ntree)
+    stack = np.empty(4 * 64, dtype=np.int64)
     for k in range(1, steps):
         W[:, :] = inf
         for mask in range(1, nmask):
             # Layer k: at least |M| and at most cap(M) agents informed.
             if cap[mask] < k:
                 continue
-            s = 0
-            for q in range(m):
-                if V[mask, q] < inf:
-                    src[s] = q
-                    s += 1
-            if s == 0:
+            vm = V[mask]
+            any_src = False
+            for v in range(ntree - 1, 0, -1):
+                if v >= first_leaf:
+                    b = inf
+                    for a in range(lo[v], hi[v]):
+                        if vm[order[a]] < b:
+                            b = vm[order[a]]
+                    tmin[v] = b
+                else:
+                    tmin[v] = min(tmin[2 * v], tmin[2 * v + 1])
+            if tmin[1] == inf:
                 continue
-            order = np.argsort(V[mask, src[:s]])
-            for a in range(s):
-                val[a] = V[mask, src[order[a]]]
-            for a in range(s):
-                order[a] = src[order[a]]
             inner_ok = k + 1 <= cap[mask]
             for t in range(m):
                 g = to_group[t] - 1
@@ -166,16 +228,33 @@ def priced_walk(xy, informee, from_group, to_group, pair, sizes, node_cost,
                 ty = xy[t, 1]
                 jt = informee[t]
                 pt = pair[t]
-                for a in range(s):
-                    if val[a] >= best:
-                        break
-                    q = order[a]
-                    if informee[q] == jt or pair[q] == pt:
+                sp = 0
+                stack[sp] = 1
+                sp += 1
+                while sp > 0:
+                    sp -= 1
+                    v = stack[sp]
+                    if tmin[v] >= best or tmin[v] + _box_dist(box, v, tx, ty) >= best:
                         continue
-                    d = val[a] + math.hypot(tx - xy[q, 0], ty - xy[q, 1])
-                    if d < best:
-                        best = d
-                        arg = q
+                    if v >= first_leaf:
+                        for a in range(lo[v], hi[v]):
+                            q = order[a]
+                            val = vm[q]
+                            if val >= best or informee[q] == jt or pair[q] == pt:
+                                continue
+                            d = val + math.hypot(tx - xy[q, 0], ty - xy[q, 1])
+                            if d < best:
+                                best = d
+                                arg = q
+                    else:
+                        c1 = 2 * v
+                        c2 = 2 * v + 1
+                        # Nearer child on top of the stack: it is searched first.
+                        if _box_dist(box, c1, tx, ty) < _box_dist(box, c2, tx, ty):
+                            c1, c2 = c2, c1
+                        stack[sp] = c1
+                        stack[sp + 1] = c2
+                        sp += 2
                 if arg >= 0:
                     W[target, t] = best
                     # Encode the source: its node and whether the mask was the same.
@@ -236,6 +315,7 @@ def priced_groups_ascent(gm: GroupedMeetings, *, upper_bound: float, max_iterati
     steps = n - 1
     lam = np.zeros(n) if prices is None else np.array(prices, dtype=np.float64)
     lam[0] = 0.0
+    tree = PointTree.of(gm.xy)
     best = 0.0
     theta = THETA_START
     stall = 0
@@ -244,7 +324,8 @@ def priced_groups_ascent(gm: GroupedMeetings, *, upper_bound: float, max_iterati
         began = time.perf_counter()
         node_cost = np.ascontiguousarray(-lam[gm.informee])
         value, uses = priced_walk(gm.xy, gm.informee, gm.from_group, gm.to_group, gm.pair,
-                                  gm.sizes, node_cost, steps)
+                                  gm.sizes, node_cost, steps, tree.order, tree.lo, tree.hi,
+                                  tree.box, tree.first_leaf)
         if not math.isfinite(value):
             break
         total = float(value) + math.fsum(lam[1:].tolist())

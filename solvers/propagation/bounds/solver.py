@@ -24,6 +24,8 @@ from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
+from orderbench.solvers.propagation.bounds.threshold import MAX_N as THRESHOLD_MAX_N
+from orderbench.solvers.propagation.bounds.threshold import threshold_bound
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
@@ -42,6 +44,11 @@ GROUP_TIME_SHARE = 0.6
 #: Arc relaxations per step-Lagrangian iteration aimed at when choosing how many exact
 #: predecessors to keep (about 0.5 s at that speed).
 LAGRANGIAN_WORK_PER_ITERATION = 5e7
+#: Where the threshold sweep runs (n <= its MAX_N) it gives the best bound in every
+#: measurement, so the others get small shares and the step Lagrangian is left out:
+#: the tree's and the groups' shares of the budget there.
+TREE_TIME_SHARE_WITH_SWEEP = 0.05
+GROUP_TIME_SHARE_WITH_SWEEP = 0.1
 
 
 class Relaxation(str, Enum):
@@ -51,6 +58,7 @@ class Relaxation(str, Enum):
     NEIGHBOUR_TREE = "neighbour-tree"
     GROUPS = "groups"
     STEP_LAGRANGIAN = "step-lagrangian"
+    THRESHOLD_SWEEP = "threshold-sweep"
 
     def __str__(self) -> str:
         return self.value
@@ -75,6 +83,7 @@ class BoundSettings:
     tree_iterations: int = 500
     lagrangian_iterations: int = 200
     neighbours_k: int = 8
+    threshold_sweep: bool = True
 
     def __post_init__(self) -> None:
         if not self.group_dp_work >= 0:
@@ -118,8 +127,12 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
         neighbour-tree ascent (up to :data:`TREE_TIME_SHARE` of it), the group DP (up to
         :data:`GROUP_TIME_SHARE` of what is left; its first r is sized from
         :data:`EVALS_PER_S`, larger r from the measured time), the step Lagrangian (the
-        rest; left out, bound 0, if one iteration would not fit).  Every iterate of an
-        ascent is a valid bound, so stopping early only weakens the result.
+        rest; left out, bound 0, if one iteration would not fit).  Where the threshold
+        sweep runs (3 <= n <= 60, ``settings.threshold_sweep``) the tree and the groups get
+        :data:`TREE_TIME_SHARE_WITH_SWEEP` and :data:`GROUP_TIME_SHARE_WITH_SWEEP`, the
+        step Lagrangian is left out and the sweep, started from the best bound so far,
+        gets the rest.  Every iterate of an ascent is a valid bound, so stopping early
+        only weakens the result.
     seed : int
         Seeds the k-means of the group relaxation.
     on_bound : callable, optional
@@ -129,26 +142,29 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
     settings = settings or BoundSettings()
     start = time.perf_counter()
     deadline_s = start + float(time_limit_s)
+    sweep = bool(settings.threshold_sweep) and 3 <= arrays.n <= THRESHOLD_MAX_N
+    tree_share = TREE_TIME_SHARE_WITH_SWEEP if sweep else TREE_TIME_SHARE
     out = [_timed(Relaxation.FARTHEST_CLUSTER, lambda: (farthest_cluster_bound(arrays), 0),
                   on_bound)]
 
     def tree():
         res = neighbour_tree_bound(arrays, upper_bound=upper_bound,
                                    max_iterations=settings.tree_iterations,
-                                   deadline_s=start + TREE_TIME_SHARE * float(time_limit_s))
+                                   deadline_s=start + tree_share * float(time_limit_s))
         return res.bound, res.iterations
     out.append(_timed(Relaxation.NEIGHBOUR_TREE, tree, on_bound))
 
     def groups():
         now = time.perf_counter()
-        planned_s = GROUP_TIME_SHARE * (deadline_s - now)
+        share = GROUP_TIME_SHARE_WITH_SWEEP if sweep else GROUP_TIME_SHARE
+        planned_s = share * (deadline_s - now)
         work = min(float(settings.group_dp_work), planned_s * EVALS_PER_S)
         res = group_bound(arrays, positions, seed=seed, budget=work, deadline_s=now + planned_s)
         return res.bound, res.groups
     out.append(_timed(Relaxation.GROUPS, groups, on_bound))
 
     def lagrangian():
-        if int(settings.lagrangian_iterations) == 0:
+        if int(settings.lagrangian_iterations) == 0 or sweep:
             return 0.0, 0
         cand = CandidateNodes.from_arrays(arrays)
         steps = max(1, arrays.n - 1)
@@ -163,6 +179,15 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
                                deadline_s=deadline_s)
         return res.bound, res.iterations
     out.append(_timed(Relaxation.STEP_LAGRANGIAN, lagrangian, on_bound))
+
+    def threshold():
+        if not sweep:
+            return 0.0, 0
+        known = max(v.bound for v in out)
+        res = threshold_bound(arrays, positions, lower_bound=known, upper_bound=upper_bound,
+                              deadline_s=deadline_s, seed=seed)
+        return res.bound, res.sweeps
+    out.append(_timed(Relaxation.THRESHOLD_SWEEP, threshold, on_bound))
     return out
 
 
@@ -183,6 +208,9 @@ class PropagationLowerBound(BaseSolver):
         Subgradient iterations of the step Lagrangian (0 leaves it out).
     neighbours_k : int
         Fewest nearest predecessors the step Lagrangian keeps exactly per meeting.
+    threshold_sweep : bool
+        Run the threshold sweep (``exact-bounded``'s DP with targets below the optimum,
+        n <= 60), which then gets most of the time.
     """
 
     name = "lower-bound"
@@ -191,12 +219,13 @@ class PropagationLowerBound(BaseSolver):
 
     def __init__(self, upper_bound_time_share: float = 0.3, group_dp_work: float = 2e9,
                  tree_iterations: int = 500, lagrangian_iterations: int = 200,
-                 neighbours_k: int = 8) -> None:
+                 neighbours_k: int = 8, threshold_sweep: bool = True) -> None:
         self.upper_bound_time_share = upper_bound_time_share
         self.group_dp_work = group_dp_work
         self.tree_iterations = tree_iterations
         self.lagrangian_iterations = lagrangian_iterations
         self.neighbours_k = neighbours_k
+        self.threshold_sweep = threshold_sweep
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         share = float(self.upper_bound_time_share)
@@ -204,7 +233,8 @@ class PropagationLowerBound(BaseSolver):
             raise ValueError(f"lower-bound: upper_bound_time_share must be in (0, 1), got {share}")
         try:
             settings = BoundSettings(float(self.group_dp_work), int(self.tree_iterations),
-                                     int(self.lagrangian_iterations), int(self.neighbours_k))
+                                     int(self.lagrangian_iterations), int(self.neighbours_k),
+                                     bool(self.threshold_sweep))
         except ValueError as exc:
             raise ValueError(f"lower-bound: {exc}") from None
         deadline = Deadline(time_limit_s, reserve_share=0.05)
@@ -228,7 +258,8 @@ class PropagationLowerBound(BaseSolver):
         stats: dict[str, object] = {f"bound_{v.relaxation.value}": v.bound for v in values}
         stats.update({f"time_s_{v.relaxation.value}": v.runtime_s for v in values})
         stats.update(best_relaxation=best.relaxation.value, upper_bound=cost,
-                     groups=values[2].detail, runtime_s=deadline.elapsed_s())
+                     groups=values[2].detail, threshold_sweeps=values[4].detail,
+                     runtime_s=deadline.elapsed_s())
         log.debug("lower-bound: %s", stats)
         return SolverResult(Status.FEASIBLE, heuristic.solution, bound=bound, objective=cost,
                             stats=stats)

@@ -37,7 +37,7 @@ from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
 #: Largest n the sweep is tried at (the pair table is 8 n^4 bytes).
 MAX_N = 60
 #: First threshold: this share of the way from the known bound to the upper bound.
-FIRST_STEP = 0.5
+FIRST_STEP = 0.25
 #: Memory the sweep may hold.
 MAX_BYTES = 1.5 * 2**30
 #: Relative rounding applied to every threshold reported as a bound.
@@ -59,10 +59,10 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
 
-    Each proven threshold becomes the new lower bound and the next threshold goes
-    :data:`FIRST_STEP` of the way to the upper bound; a sweep that runs out of time or
-    memory (each gets half of the time left) contributes its layer bound, and the step is
-    quartered for the next try.
+    Each proven threshold becomes the new lower bound; the next threshold goes a share
+    ``step`` of the way to the upper bound (:data:`FIRST_STEP` at first, doubled after a
+    fast sweep, halved after a slow one).  A sweep that runs out of time or memory (each
+    gets half of the time left) contributes its layer bound, and the step is quartered.
     """
     n = arrays.n
     best = max(0.0, float(lower_bound))
@@ -84,13 +84,23 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
             # Close enough: the sweep at the upper bound itself proves it (or finds better).
             target = upper_bound
         sweeps += 1
+        began = time.perf_counter()
         # Half of the time left per sweep: one that runs out leaves room for a lower target.
         res = sparse_dp(arrays, target, deadline=Deadline(0.5 * left_s), max_bytes=MAX_BYTES,
                         tables=tables)
+        took = time.perf_counter() - began
         if res.status == "optimal":
             return ThresholdOutcome(max(best, res.best * (1 - ROUND_DOWN)), sweeps, True)
         if res.status == "ub-optimal":
             best = max(best, target * (1 - ROUND_DOWN))
+            if target >= upper_bound:
+                return ThresholdOutcome(best, sweeps, True)
+            # The states grow about tenfold per few per cent of the target: a fast sweep
+            # may step further, a slow one must step less.
+            if took < 0.02 * left_s:
+                step = min(0.5, 2.0 * step)
+            elif took > 0.1 * left_s:
+                step *= 0.5
             continue
         best = max(best, min(target, res.bound) * (1 - ROUND_DOWN))
         step *= 0.25
