@@ -18,6 +18,12 @@ Usage::
         [--families uniform,clustered] [--seeds 2] [--out results/benchmarks/propagation_bounds.md]
         [--replace]
 
+With ``--candidates`` it instead runs the candidate relaxations of round 2 side by side on
+the same instances, each alone with the same budget (n = 20 against the exact-dp optimum,
+50 and 100 against the best local-search cost): the threshold sweep, the priced group
+DP, the plain group DP and the neighbour tree; it writes
+``results/benchmarks/propagation_bound_candidates.md``.
+
 With ``--no-precedence`` it instead measures, at n = 10, how far the exact optimum of the
 GTSP *without* precedence (each cluster once, any informer) is below the propagation
 optimum: the ceiling of every relaxation that forgets who is informed.
@@ -36,6 +42,7 @@ import os
 import platform
 import statistics
 import sys
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -45,7 +52,14 @@ import numpy as np
 from orderbench.generate import generate
 from orderbench.solution import SolveRecord
 from orderbench.solve import solve
+from orderbench.problems import make_problem
+from orderbench.solvers.propagation.bounds.groups import group_bound
+from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
+from orderbench.solvers.propagation.bounds.priced_groups import priced_groups_bound
 from orderbench.solvers.propagation.bounds.solver import Relaxation
+from orderbench.solvers.propagation.bounds.threshold import MAX_N as THRESHOLD_MAX_N
+from orderbench.solvers.propagation.bounds.threshold import threshold_bound
+from orderbench.solvers.propagation.common import MeetingArrays
 
 FAMILIES = ("uniform", "clustered", "near-parallel")
 SIZES = (20, 50, 100, 200, 500)
@@ -158,6 +172,81 @@ def no_precedence_report(families: list[str], seeds: int, header: list[str]) -> 
     return "\n".join(lines + [""])
 
 
+CANDIDATE_BUDGET_S = {20: 20.0, 50: 60.0, 100: 60.0}
+#: Seconds per (step x group set x meeting) of one priced-group iteration, measured at
+#: n = 50 on the loaded development machine; r is chosen so that an iteration takes about
+#: a twentieth of the budget.  Beyond n = 50 one iteration alone exceeds the budget.
+PRICED_S_PER_UNIT = 3.6e-6
+PRICED_MAX_N = 50
+
+
+def priced_group_count(n: int, budget_s: float) -> int:
+    m = n * (n - 1)
+    unit = (n - 1) * m * PRICED_S_PER_UNIT
+    r = 1
+    while r < n - 1 and unit * 2 ** (r + 1) <= budget_s / 20:
+        r += 1
+    return r
+
+
+def candidates_report(families: list[str], sizes: list[int], seeds: int,
+                      header: list[str]) -> str:
+    """Each candidate alone on the same instances with the same budget."""
+    names = ["threshold-sweep", "priced-groups", "groups", "neighbour-tree"]
+    lines = header + ["## Candidate relaxations side by side (each alone, same budget)", "",
+                      "Cells: bound / best known (time s, detail: sweeps, groups r or "
+                      "iterations). `-`: not run at this n (threshold sweep n <= "
+                      f"{THRESHOLD_MAX_N}: 63-bit set masks and an 8 n^4-byte pair table; "
+                      f"priced groups n <= {PRICED_MAX_N}: one iteration alone exceeds the "
+                      "budget beyond).", "",
+                      "| instance | budget (s) | best known | by | " + " | ".join(names) + " |",
+                      "| --- | --- | --- | --- | " + " | ".join("---" for _ in names) + " |"]
+    for n in sizes:
+        for family in families:
+            for seed in range(seeds):
+                inst = generate(family, n, seed)
+                known, how = best_known(inst, n, 2, min(60.0, 5.0 + n / 10.0))
+                arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
+                budget = CANDIDATE_BUDGET_S.get(n, 60.0)
+                cells = []
+                for name in names:
+                    start = time.perf_counter()
+                    deadline = start + budget
+                    if name == "threshold-sweep":
+                        if n > THRESHOLD_MAX_N:
+                            cells.append("-")
+                            continue
+                        res = threshold_bound(arrays, inst.positions, lower_bound=0.0,
+                                              upper_bound=known, deadline_s=deadline, seed=seed)
+                        value, detail = res.bound, f"{res.sweeps} sweeps"
+                    elif name == "priced-groups":
+                        if n > PRICED_MAX_N:
+                            cells.append("-")
+                            continue
+                        r = priced_group_count(n, budget)
+                        res = priced_groups_bound(arrays, inst.positions, groups=r,
+                                                  upper_bound=known, max_iterations=1000,
+                                                  deadline_s=deadline, seed=seed)
+                        value, detail = res.bound, f"r = {r}, {res.iterations} it."
+                    elif name == "groups":
+                        res = group_bound(arrays, inst.positions, seed=seed,
+                                          budget=budget * 1e8, deadline_s=deadline)
+                        value, detail = res.bound, f"r = {res.groups}"
+                    else:
+                        res = neighbour_tree_bound(arrays, upper_bound=known,
+                                                   max_iterations=5000, deadline_s=deadline)
+                        value, detail = res.bound, f"{res.iterations} it."
+                    took = time.perf_counter() - start
+                    if value > known * (1 + 1e-9):
+                        raise RuntimeError(f"BUG: {name} bound {value!r} above the verified "
+                                           f"cost {known!r} on {inst.name}")
+                    cells.append(f"{value / known:.3f} ({took:.1f} s, {detail})")
+                    print(f"{inst.name} {name}: {cells[-1]}", file=sys.stderr, flush=True)
+                lines.append(f"| {inst.name} | {budget:g} | {known:.5f} | {how} | "
+                             + " | ".join(cells) + " |")
+    return "\n".join(lines + [""])
+
+
 def free_path(path: Path, replace: bool) -> Path:
     """``path`` itself with ``--replace`` or when unused, else the first unused ``stem-K``."""
     if replace or not (path.exists() or path.with_suffix(".jsonl").exists()):
@@ -209,6 +298,7 @@ def report(rows: list[Row], header: list[str]) -> str:
 
 DEFAULT_OUT = "results/benchmarks/propagation_bounds.md"
 NO_PRECEDENCE_OUT = "results/benchmarks/propagation_no_precedence.md"
+CANDIDATES_OUT = "results/benchmarks/propagation_bound_candidates.md"
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -225,8 +315,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--replace", action="store_true", help="overwrite --out if it exists")
     ap.add_argument("--no-precedence", action="store_true",
                     help="only the n = 10 comparison with the GTSP without precedence")
+    ap.add_argument("--candidates", action="store_true",
+                    help="the round-2 candidate relaxations side by side (n = 20, 50, 100)")
     args = ap.parse_args(argv)
-    default_sizes = "20,50,100" if args.quick else ",".join(map(str, SIZES))
+    default_sizes = ("20,50,100" if args.quick or args.candidates
+                     else ",".join(map(str, SIZES)))
     try:
         args.sizes = [int(x) for x in (args.sizes or default_sizes).split(",")]
     except ValueError:
@@ -236,11 +329,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         if f not in FAMILIES:
             ap.error(f"--families: unknown family {f!r}; choose from {', '.join(FAMILIES)}")
     if args.seeds is None:
-        args.seeds = 1 if args.quick else 3
+        args.seeds = 1 if args.quick or args.candidates else 3
     if args.seeds < 1 or any(n < 2 for n in args.sizes):
         ap.error("--seeds must be >= 1 and every size >= 2")
     if args.out is None:
-        args.out = NO_PRECEDENCE_OUT if args.no_precedence else DEFAULT_OUT
+        args.out = (NO_PRECEDENCE_OUT if args.no_precedence
+                    else CANDIDATES_OUT if args.candidates else DEFAULT_OUT)
     return args
 
 
@@ -257,6 +351,11 @@ def main(argv: list[str] | None = None) -> int:
                f"{platform.python_version()}, numpy {np.__version__}); the machine was shared "
                "with other CPU-heavy work, so times are noisy."), "",
               "Gap = (best known - bound) / best known; every cost is the verifier's.", ""]
+    if args.candidates:
+        text = candidates_report(args.families, args.sizes, args.seeds, header)
+        out.write_text(text, encoding="utf-8")
+        print(text)
+        return 0
     if args.no_precedence:
         text = no_precedence_report(args.families, args.seeds, header)
         out.write_text(text, encoding="utf-8")
