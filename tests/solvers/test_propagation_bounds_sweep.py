@@ -93,11 +93,16 @@ def test_both_bounds_below_brute_force(family, n):
 
 
 def test_threshold_sweep_stopped_early_is_still_below_the_optimum():
-    """A deadline that cuts the sweeps short leaves a smaller, still valid bound."""
+    """A deadline that cuts the sweeps short leaves a smaller, still valid bound; a budget
+    too short for the tables leaves the given bound unchanged."""
     inst = generate("uniform", 16, 2)
     opt = solve_b(inst, "exact-dp").cost
-    bound = _sweep(inst, opt * 1.3, seconds=0.05)
-    assert 0.0 <= bound <= opt * (1 + REL_TOL)
+    bound = _sweep(inst, opt * 1.3, seconds=0.6)
+    assert 0.0 < bound <= opt * (1 + REL_TOL)
+    arrays = _arrays(inst)
+    skipped = threshold_bound(arrays, inst.positions, lower_bound=0.25, upper_bound=opt,
+                              deadline_s=time.perf_counter() + 1e-3)
+    assert skipped.bound == 0.25 and skipped.sweeps == 0
 
 
 def _reference_walk(gm: GroupedMeetings, node_cost, steps: int) -> float:

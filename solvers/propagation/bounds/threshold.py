@@ -42,6 +42,18 @@ FIRST_STEP = 0.25
 MAX_BYTES = 1.5 * 2**30
 #: Relative rounding applied to every threshold reported as a bound.
 ROUND_DOWN = 1e-9
+#: Seconds the tables take at n = 50 (measured at load 6 on the 2-core development
+#: machine): the pair table grows as n^5, the 8-group probe of the completion table as
+#: n^4.  The sweep is skipped when the budget is under four times the predicted sum, so
+#: that a short time limit is kept.
+BASE_TABLES_S_AT_50 = 2.5
+PROBE_TABLE_S_AT_50 = 3.5
+
+
+def predicted_tables_s(n: int) -> float:
+    """Predicted time of the sweep's tables (pair table plus the timed group probe)."""
+    x = n / 50.0
+    return BASE_TABLES_S_AT_50 * x ** 5 + PROBE_TABLE_S_AT_50 * x ** 4 + 0.05
 
 
 @dataclass(frozen=True)
@@ -58,6 +70,8 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
                     group_time_share: float = 0.2, max_groups: int = 16) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
+    Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
+    under four times :func:`predicted_tables_s`.
 
     Each proven threshold becomes the new lower bound; the next threshold goes a share
     ``step`` of the way to the upper bound (:data:`FIRST_STEP` at first, doubled after a
@@ -69,7 +83,7 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
     if n < 3 or n > MAX_N or not math.isfinite(upper_bound):
         return ThresholdOutcome(best, 0, False)
     budget_s = deadline_s - time.perf_counter()
-    if budget_s <= 0:
+    if budget_s < 4.0 * predicted_tables_s(n):
         return ThresholdOutcome(best, 0, False)
     tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
                            max_groups=max_groups, max_bytes=0.25 * MAX_BYTES)
