@@ -50,6 +50,37 @@ BASE_TABLES_S_AT_50 = 2.5
 PROBE_TABLE_S_AT_50 = 3.5
 
 
+#: Sweeps shorter than this are too noisy to fit the growth of the sweep time.
+MIN_FIT_S = 0.05
+#: Share of the time left the next sweep is aimed at (it may take up to half).
+AIM_SHARE = 0.3
+
+
+def _next_target(best: float, upper_bound: float, step: float,
+                 history: list[tuple[float, float]], failed_at: float, left_s: float) -> float:
+    """The next threshold.  Sweep times grow about exponentially in T (the live states
+    grow tenfold per few per cent of it), so with two timed proven sweeps (T_a, t_a),
+    (T_b, t_b) the next T is where ``t_b exp(alpha (T - T_b))``, ``alpha`` fitted through
+    both, reaches :data:`AIM_SHARE` of the time left; before that, ``best + step (UB -
+    best)``.  Never more than half-way to the upper bound, nor past half-way to a threshold
+    whose sweep ran out."""
+    gap = upper_bound - best
+    target = best + step * gap
+    if len(history) >= 2:
+        (ta, sa), (tb, sb) = history[-2], history[-1]
+        if tb > ta and sb > sa:
+            alpha = math.log(sb / sa) / (tb - ta)
+            target = tb + math.log(max(AIM_SHARE * left_s / sb, 1.0)) / alpha
+            target = max(target, best + 1e-3 * gap)
+    target = min(target, best + 0.5 * gap)
+    if math.isfinite(failed_at):
+        target = min(target, best + 0.5 * (failed_at - best))
+    if upper_bound - target <= 1e-6 * upper_bound:
+        # Close enough: the sweep at the upper bound itself proves it (or finds better).
+        target = upper_bound
+    return target
+
+
 def predicted_tables_s(n: int) -> float:
     """Predicted time of the sweep's tables (pair table plus the timed group probe)."""
     x = n / 50.0
@@ -75,8 +106,9 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
 
     Each proven threshold becomes the new lower bound; the next threshold goes a share
     ``step`` of the way to the upper bound (:data:`FIRST_STEP` at first, doubled after a
-    fast sweep, halved after a slow one).  A sweep that runs out of time or memory (each
-    gets half of the time left) contributes its layer bound, and the step is quartered.
+    fast sweep, halved after a slow one) until two timed sweeps allow the exponential fit
+    of :func:`_next_target`.  A sweep that runs out of time or memory (each gets half of
+    the time left) contributes its layer bound, and the step is quartered.
     """
     n = arrays.n
     best = max(0.0, float(lower_bound))
@@ -89,14 +121,13 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
                            max_groups=max_groups, max_bytes=0.25 * MAX_BYTES)
     step = FIRST_STEP
     sweeps = 0
+    history: list[tuple[float, float]] = []
+    failed_at = math.inf
     while True:
         left_s = deadline_s - time.perf_counter()
         if left_s <= 0 or upper_bound - best <= ROUND_DOWN * upper_bound:
             break
-        target = best + step * (upper_bound - best)
-        if upper_bound - target <= 1e-6 * upper_bound:
-            # Close enough: the sweep at the upper bound itself proves it (or finds better).
-            target = upper_bound
+        target = _next_target(best, upper_bound, step, history, failed_at, left_s)
         sweeps += 1
         began = time.perf_counter()
         # Half of the time left per sweep: one that runs out leaves room for a lower target.
@@ -109,14 +140,16 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
             best = max(best, target * (1 - ROUND_DOWN))
             if target >= upper_bound:
                 return ThresholdOutcome(best, sweeps, True)
-            # The states grow about tenfold per few per cent of the target: a fast sweep
-            # may step further, a slow one must step less.
+            if took >= MIN_FIT_S:
+                history.append((target, took))
+            # Without a fit yet: a fast sweep may step further, a slow one must step less.
             if took < 0.02 * left_s:
                 step = min(0.5, 2.0 * step)
             elif took > 0.1 * left_s:
                 step *= 0.5
             continue
         best = max(best, min(target, res.bound) * (1 - ROUND_DOWN))
+        failed_at = min(failed_at, target)
         step *= 0.25
         if step < 1e-3:
             break
