@@ -1,0 +1,156 @@
+"""The threshold-sweep bound: the exact bounded DP run with a target *below* the optimum.
+
+Derivation
+    :func:`~orderbench.solvers.propagation.exact_bounded.sparse_dp` with a threshold T
+    keeps only the states with ``V + h <= T`` (``h`` an admissible completion bound).
+    Every prefix of a path of cost at most T passes that test, so
+
+    - if no complete state survives (status ``ub-optimal``), no path costs at most T
+      and ``opt >= T``: T is a certified lower bound;
+    - if one does (status ``optimal``), the sweep found the optimum itself (below T);
+    - if the sweep stops at the time or memory limit, ``min(T, min over the live states
+      of the last finished layer of V + h)`` is still a bound (every path cheaper than
+      T crosses that layer in a live state).
+
+    A small T prunes hard, so the sweep is fast; the schedule raises T from the best
+    bound known towards the upper bound, keeping every T that was proven: the lower
+    bound of an iterative-deepening (IDA*-like) search over the same DP.
+
+Size
+    The tables of the sweep include an ``n^2 x n x n`` pair table (8 n^4 bytes: 50 MB at
+    n = 50), so the bound is tried only up to :data:`MAX_N`.  The state counts explode
+    quickly with ``T - h``: in measurements it helps up to about n = 30.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from numpy.typing import NDArray
+
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
+
+#: Largest n the sweep is tried at (the pair table is 8 n^4 bytes).
+MAX_N = 60
+#: First threshold: this share of the way from the known bound to the upper bound.
+FIRST_STEP = 0.25
+#: Memory the sweep may hold.
+MAX_BYTES = 1.5 * 2**30
+#: Relative rounding applied to every threshold reported as a bound.
+ROUND_DOWN = 1e-9
+#: Seconds the tables take at n = 50 (measured at load 6 on the 2-core development
+#: machine): the pair table grows as n^5, the 8-group probe of the completion table as
+#: n^4.  The sweep is skipped when the budget is under four times the predicted sum, so
+#: that a short time limit is kept.
+BASE_TABLES_S_AT_50 = 2.5
+PROBE_TABLE_S_AT_50 = 3.5
+
+
+#: Sweeps shorter than this are too noisy to fit the growth of the sweep time.
+MIN_FIT_S = 0.05
+#: Share of the time left the next sweep is aimed at (it may take up to half).
+AIM_SHARE = 0.3
+
+
+def _next_target(best: float, upper_bound: float, step: float,
+                 history: list[tuple[float, float]], failed_at: float, left_s: float) -> float:
+    """The next threshold.  Sweep times grow about exponentially in T (the live states
+    grow tenfold per few per cent of it), so with two timed proven sweeps (T_a, t_a),
+    (T_b, t_b) the next T is where ``t_b exp(alpha (T - T_b))``, ``alpha`` fitted through
+    both, reaches :data:`AIM_SHARE` of the time left; before that, ``best + step (UB -
+    best)``.  Never more than half-way to the upper bound, nor past half-way to a threshold
+    whose sweep ran out."""
+    gap = upper_bound - best
+    target = best + step * gap
+    if len(history) >= 2:
+        (ta, sa), (tb, sb) = history[-2], history[-1]
+        if tb > ta and sb > sa:
+            alpha = math.log(sb / sa) / (tb - ta)
+            target = tb + math.log(max(AIM_SHARE * left_s / sb, 1.0)) / alpha
+            target = max(target, best + 1e-3 * gap)
+    target = min(target, best + 0.5 * gap)
+    if math.isfinite(failed_at):
+        target = min(target, best + 0.5 * (failed_at - best))
+    if upper_bound - target <= 1e-6 * upper_bound:
+        # Close enough: the sweep at the upper bound itself proves it (or finds better).
+        target = upper_bound
+    return target
+
+
+def predicted_tables_s(n: int) -> float:
+    """Predicted time of the sweep's tables (pair table plus the timed group probe)."""
+    x = n / 50.0
+    return BASE_TABLES_S_AT_50 * x ** 5 + PROBE_TABLE_S_AT_50 * x ** 4 + 0.05
+
+
+@dataclass(frozen=True)
+class ThresholdOutcome:
+    """Best bound, the sweeps run, and whether the last one found the optimum."""
+
+    bound: float
+    sweeps: int
+    proven_optimal: bool
+
+
+def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: float,
+                    upper_bound: float, deadline_s: float, seed: int = 0,
+                    group_time_share: float = 0.2, max_groups: int = 16) -> ThresholdOutcome:
+    """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
+    ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
+    Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
+    under four times :func:`predicted_tables_s`.
+
+    Each proven threshold becomes the new lower bound; the next threshold goes a share
+    ``step`` of the way to the upper bound (:data:`FIRST_STEP` at first, doubled after a
+    fast sweep, halved after a slow one) until two timed sweeps allow the exponential fit
+    of :func:`_next_target`.  A sweep that runs out of time or memory (each gets half of
+    the time left) contributes its layer bound, and the step is quartered.
+    """
+    n = arrays.n
+    best = max(0.0, float(lower_bound))
+    if n < 3 or n > MAX_N or not math.isfinite(upper_bound):
+        return ThresholdOutcome(best, 0, False)
+    budget_s = deadline_s - time.perf_counter()
+    if budget_s < 4.0 * predicted_tables_s(n):
+        return ThresholdOutcome(best, 0, False)
+    tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
+                           max_groups=max_groups, max_bytes=0.25 * MAX_BYTES)
+    step = FIRST_STEP
+    sweeps = 0
+    history: list[tuple[float, float]] = []
+    failed_at = math.inf
+    while True:
+        left_s = deadline_s - time.perf_counter()
+        if left_s <= 0 or upper_bound - best <= ROUND_DOWN * upper_bound:
+            break
+        target = _next_target(best, upper_bound, step, history, failed_at, left_s)
+        sweeps += 1
+        began = time.perf_counter()
+        # Half of the time left per sweep: one that runs out leaves room for a lower target.
+        res = sparse_dp(arrays, target, deadline=Deadline(0.5 * left_s), max_bytes=MAX_BYTES,
+                        tables=tables)
+        took = time.perf_counter() - began
+        if res.status == "optimal":
+            return ThresholdOutcome(max(best, res.best * (1 - ROUND_DOWN)), sweeps, True)
+        if res.status == "ub-optimal":
+            best = max(best, target * (1 - ROUND_DOWN))
+            if target >= upper_bound:
+                return ThresholdOutcome(best, sweeps, True)
+            if took >= MIN_FIT_S:
+                history.append((target, took))
+            # Without a fit yet: a fast sweep may step further, a slow one must step less.
+            if took < 0.02 * left_s:
+                step = min(0.5, 2.0 * step)
+            elif took > 0.1 * left_s:
+                step *= 0.5
+            continue
+        best = max(best, min(target, res.bound) * (1 - ROUND_DOWN))
+        failed_at = min(failed_at, target)
+        step *= 0.25
+        if step < 1e-3:
+            break
+    return ThresholdOutcome(best, sweeps, False)
