@@ -107,10 +107,9 @@ from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
-from orderbench.solvers.kit.seeding import rng_from_seed
-from orderbench.solvers.propagation.bounds.groups import kmeans_groups
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
-from orderbench.solvers.propagation.exact_dp import PRUNE_TOL_REL, _cluster_reach, _pair_distances
+from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
+from orderbench.solvers.propagation.exact_dp import PRUNE_TOL_REL
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
 log = logging.getLogger(__name__)
@@ -119,154 +118,37 @@ log = logging.getLogger(__name__)
 STATE_BYTES = 12
 #: Candidate target sets handled per numba call (keeps deadline checks frequent).
 TARGETS_PER_CHUNK = 4096
-#: Groups of the timed first group completion table (fast at every n this solver meets).
-PROBE_GROUPS = 8
-#: Largest group completion table (``2^r n^2`` float64 values).
+#: Largest group completion tables (both together; ``2^r n(n-1)/2`` float32 values each).
 MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _pair_reach(D, H, can_meet):  # pragma: no cover - numba
-    """``P[a, k1, k2]``: shortest path from u_a through C_k1 and C_k2 in either order."""
-    n = can_meet.shape[0]
-    # via[a, k1, k2] = min over b in C_k1 of D[a, b] + H[b, k2]
-    P = np.full((n * n, n, n), np.inf)
-    for a in range(n * n):
-        for k1 in range(1, n):
-            for k2 in range(1, n):
-                if k1 == k2:
-                    continue
-                best = np.inf
-                for l in range(n):
-                    if can_meet[l, k1]:
-                        b = l * n + k1
-                        v = D[a, b] + H[b, k2]
-                        if v < best:
-                            best = v
-                P[a, k1, k2] = best
-        for k1 in range(1, n):
-            for k2 in range(k1 + 1, n):
-                v = min(P[a, k1, k2], P[a, k2, k1])
-                P[a, k1, k2] = v
-                P[a, k2, k1] = v
-    return P
-
-
-@numba.njit(cache=True)
-def _group_completion(D, can_meet, labels, r):  # pragma: no cover - numba
-    """``W[R, a]``: shortest path from ``u_a`` (any point code a) through one *first entry*
-    into every group of R (a bitmask over groups 1..r), where a first entry into G is a
-    meeting (i, j) with j in G whose informer's group is outside R at that moment (agent
-    0's group 0 always is).  Backward DP over R by increasing size."""
-    n = can_meet.shape[0]
-    full = 1 << r
-    W = np.full((full, n * n), np.inf)
-    W[0, :] = 0.0
-    # The meetings that can be a first entry at all: informee and informer in other groups.
-    cnt = 0
-    for i in range(n):
-        for j in range(1, n):
-            if can_meet[i, j] and labels[i] != labels[j]:
-                cnt += 1
-    node = np.empty(cnt, dtype=np.int64)
-    to_g = np.empty(cnt, dtype=np.int64)
-    from_g = np.empty(cnt, dtype=np.int64)
-    c = 0
-    for i in range(n):
-        for j in range(1, n):
-            if can_meet[i, j] and labels[i] != labels[j]:
-                node[c] = i * n + j
-                to_g[c] = labels[j]
-                from_g[c] = labels[i]
-                c += 1
-    cost = np.empty(cnt)
-    cand = np.empty(cnt, dtype=np.int64)
-    # R minus one group is numerically smaller than R, so increasing R is a valid order.
-    for R in range(1, full):
-        s = 0
-        for t in range(cnt):
-            g = to_g[t]
-            if not (R >> (g - 1)) & 1:
-                continue
-            f = from_g[t]
-            if f != 0 and (R >> (f - 1)) & 1:
-                continue
-            v = W[R & ~(1 << (g - 1)), node[t]]
-            if v < np.inf:
-                cost[s] = v
-                cand[s] = node[t]
-                s += 1
-        # Entries by increasing cost to go: a point stops at the first whose cost alone
-        # reaches its best (distances are >= 0), which keeps the minimum exact.
-        rank = np.argsort(cost[:s])
-        sc = cost[:s][rank]
-        sn = cand[:s][rank]
-        for a in range(n * n):
-            best = np.inf
-            for x in range(s):
-                if sc[x] >= best:
-                    break
-                v = D[a, sn[x]] + sc[x]
-                if v < best:
-                    best = v
-            W[R, a] = best
-    return W
-
-
-@numba.njit(cache=True)
-def _completion(H, P, a, mask, n, need, W, group_masks):  # pragma: no cover - numba
-    """Admissible ``h`` at point a with informed ``mask`` (bit k-1 = agent k); stops as soon
-    as it exceeds ``need`` (the caller only needs to know that the state is pruned)."""
-    # Groups nobody of which is informed yet: their first entries are still ahead.
-    R = 0
-    for g in range(group_masks.shape[0]):
-        if not mask & group_masks[g]:
-            R |= 1 << g
-    best = W[R, a]
-    if best > need:
-        return best
-    out = np.empty(n, dtype=np.int64)
-    c = 0
-    for k in range(1, n):
-        if not (mask >> (k - 1)) & 1:
-            out[c] = k
-            c += 1
-    if c == 1:
-        return max(best, H[a, out[0]])
-    for x in range(c):
-        k1 = out[x]
-        for y in range(x + 1, c):
-            v = P[a, k1, out[y]]
-            if v > best:
-                best = v
-                if best > need:
-                    return best
-    return best
-
-
-@numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, W, group_masks, ub):  # pragma: no cover - numba
-    """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, f-minimum."""
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no cover - numba
+    """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
+    of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
     masks = np.empty(n, dtype=np.int64)
     pts = np.empty(n, dtype=np.int32)
     vals = np.empty(n)
     c = 0
     fmin = np.inf
+    pruned_fmin = np.inf
     for k in range(1, n):
         if not can_meet[0, k]:
             continue
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
-        h = _completion(H, P, k, mask, n, ub - v, W, group_masks) if n > 2 else 0.0
+        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm) if n > 2 else 0.0
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
             vals[c] = v
             fmin = min(fmin, v + h)
             c += 1
+        else:
+            pruned_fmin = min(pruned_fmin, v + h)
     offsets = np.arange(c + 1).astype(np.int64)
-    return masks[:c].copy(), offsets, pts[:c].copy(), vals[:c].copy(), fmin
+    return masks[:c].copy(), offsets, pts[:c].copy(), vals[:c].copy(), fmin, pruned_fmin
 
 
 @numba.njit(cache=True)
@@ -292,12 +174,12 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
+def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             targets):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
-    V + h of each state, minimum of V + h, states pruned); the states of each set sorted
-    by value."""
+    V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
+    V + h over the pruned states); the states of each set sorted by value."""
     n = can_meet.shape[0]
     per_set = n * (n - 1) // 2
     out_masks = np.empty(targets.shape[0], dtype=np.int64)
@@ -315,6 +197,7 @@ def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
     nstates = 0
     fmin = np.inf
     pruned = 0
+    pruned_fmin = np.inf
     dominance = 0
     for t in range(targets.shape[0]):
         T = targets[t]
@@ -337,7 +220,7 @@ def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
                 if l == k or not can_meet[l, k]:
                     continue
                 b = l * n + k if l < k else k * n + l
-                col = l * n + k  # D is symmetric in ordered codes; any orientation works
+                leg = l * n + k  # D is symmetric in ordered codes; any orientation works
                 cur = best[b]
                 if cur == np.inf:
                     touched[nt] = b
@@ -346,7 +229,7 @@ def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
                     v = vals[q]
                     if v >= cur:
                         break
-                    d = v + D[pts[q], col]
+                    d = v + D[pts[q], leg]
                     if d < cur:
                         cur = d
                 best[b] = cur
@@ -357,9 +240,10 @@ def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
             best[b] = np.inf
             if v == np.inf:
                 continue
-            h = _completion(H, P, b, T, n, ub - v, W, group_masks) if c < n - 1 else 0.0
+            h = completion(H, P, b, T, n, ub - v, col, W, gm, F, fm) if c < n - 1 else 0.0
             if v + h > ub:
                 pruned += 1
+                pruned_fmin = min(pruned_fmin, v + h)
                 continue
             fmin = min(fmin, v + h)
             tmp_v[m] = v
@@ -393,7 +277,8 @@ def _extend(can_meet, D, H, P, W, group_masks, ub, masks, offsets, pts, vals,
         ns += 1
         out_off[ns] = nstates
     return (out_masks[:ns].copy(), out_off[:ns + 1].copy(), out_pts[:nstates].copy(),
-            out_vals[:nstates].copy(), out_f[:nstates].copy(), fmin, pruned, dominance)
+            out_vals[:nstates].copy(), out_f[:nstates].copy(), fmin, pruned, dominance,
+            pruned_fmin)
 
 
 @dataclass
@@ -478,10 +363,11 @@ def _keep_best(layer: Layer, f: NDArray[np.float64], width: int) -> Layer:
 
 @dataclass
 class SweepResult:
-    """Outcome of one sweep: ``status`` is "optimal" (``meetings`` is a cheapest path, of
-    cost ``best``), "ub-optimal" (nothing cheaper than the upper bound survived), "beam"
-    (a restricted sweep: ``meetings`` is a path of cost ``best`` if it found one), "time" or
-    "memory" (stopped; ``bound`` is what the finished layers prove)."""
+    """Outcome of one sweep with threshold t: ``status`` is "optimal" (``meetings`` is a
+    cheapest path, of cost ``best``: the optimum), "exhausted" (no path of cost <= t
+    exists; ``bound`` is the smallest ``V + h`` of the pruned states, a proven lower bound
+    above t), "beam" (a restricted sweep: ``meetings`` is a path of cost ``best`` if it
+    found one), "time" or "memory" (stopped; ``bound`` is what the finished layers prove)."""
 
     status: str
     bound: float
@@ -497,85 +383,42 @@ class SweepResult:
     truncated: bool = False
 
 
-@dataclass(frozen=True)
-class Tables:
-    """Distances between points (``D``), to clusters (``H``), through two clusters (``P``),
-    and the group completion ``W`` with the agents of each group (``group_masks``)."""
-
-    D: NDArray[np.float64]
-    H: NDArray[np.float64]
-    P: NDArray[np.float64]
-    W: NDArray[np.float64]
-    group_masks: NDArray[np.int64]
-
-    @classmethod
-    def of(cls, arrays: MeetingArrays, positions: NDArray[np.float64] | None = None, *,
-           seed: int = 0, groups: int = 0, base: Tables | None = None) -> Tables:
-        """The tables; with ``positions`` and ``groups`` = r >= 2 the informees are split into
-        r k-means groups (at most n - 1) for the group completion term.  ``base`` reuses the
-        group-independent tables of an earlier call."""
-        n = arrays.n
-        if base is None:
-            D = _pair_distances(arrays.points)
-            H = _cluster_reach(D, arrays.can_meet)
-            P = _pair_reach(D, H, arrays.can_meet) if n > 2 else np.zeros((n * n, n, n))
-        else:
-            D, H, P = base.D, base.H, base.P
-        r = min(int(groups), n - 1) if positions is not None else 0
-        if r < 2:
-            return cls(D, H, P, np.zeros((1, n * n)), np.zeros(0, dtype=np.int64))
-        labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r, rng_from_seed(seed))
-        W = _group_completion(D, arrays.can_meet, labels.astype(np.int64), r)
-        masks = np.zeros(r, dtype=np.int64)
-        for k in range(1, n):
-            masks[labels[k] - 1] |= np.int64(1) << (k - 1)
-        return cls(D, H, P, W, masks)
-
-    @classmethod
-    def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
-               time_s: float, max_groups: int, max_bytes: float) -> Tables:
-        """The tables with the most groups whose completion table is predicted to be built
-        in ``time_s``: a table with :data:`PROBE_GROUPS` groups is timed, and each further
-        group doubles the ``2^r`` sets (the prediction adds a quarter for the longer scans)."""
-        n = arrays.n
-        cap = min(int(max_groups), n - 1)
-        base = cls.of(arrays)
-        probe = min(PROBE_GROUPS, cap)
-        if probe < 2:
-            return base
-        start = time.perf_counter()
-        tab = cls.of(arrays, positions, seed=seed, groups=probe, base=base)
-        took = max(time.perf_counter() - start, 1e-4)
-        r = probe
-        while (r < cap and took * 2.5 ** (r + 1 - probe) <= time_s
-               and 2.0 ** (r + 1) * n * n * 8 <= max_bytes):
-            r += 1
-        if r == probe:
-            return tab
-        return cls.of(arrays, positions, seed=seed, groups=r, base=base)
-
-    @property
-    def nbytes(self) -> int:
-        return int(self.D.nbytes + self.H.nbytes + self.P.nbytes + self.W.nbytes)
-
-
-def sparse_dp(arrays: MeetingArrays, upper_bound: float, *, deadline: Deadline,
+def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
               max_bytes: float, tables: Tables | None = None, beam_width: int | None = None,
-              progress: Progress | None = None) -> SweepResult:
-    """One sweep of the bounded sparse DP (module docstring), n >= 3.
+              progress: Progress | None = None, upper_bound: float = math.inf,
+              lower_bound: float = 0.0) -> SweepResult:
+    """One sweep of the bounded sparse DP (module docstring), n >= 3, keeping the states
+    with ``V + h <= threshold``.
+
+    The sweep finds every path of cost <= threshold (up to dominance, which keeps an
+    optimal one), so when the last layer has a state the cheapest is the optimum; when
+    none survives, every path has a first pruned state, whose ``V + h`` (> threshold)
+    its cost is at least: the least of these is a lower bound.  ``threshold`` may be the
+    cost of a known solution or a guess below it (the threshold schedule of the solver).
+    A stopped sweep proves the least of the last finished layer's ``V + h`` and of the
+    pruned states' so far (every path crosses that layer live or was pruned before).
 
     With ``beam_width`` only that many states of smallest ``V + h`` are kept per layer: a
     restricted DP, a heuristic (its path is feasible, its bound means nothing).  Without
-    it the sweep is exact and reports each layer's proven bound to ``progress``.
+    it the sweep is exact and reports each layer's proven bound to ``progress``, capped by
+    ``upper_bound`` (a known solution's cost) and never below ``lower_bound`` (proven
+    before).
     """
     n = arrays.n
     exact = beam_width is None
-    ub = upper_bound * (1 + PRUNE_TOL_REL)
+    ub = threshold * (1 + PRUNE_TOL_REL)
     tab = tables or Tables.of(arrays)
-    D, H, P, W, gm = tab.D, tab.H, tab.P, tab.W, tab.group_masks
-    masks, offs, pts, vals, fmin = _first_layer(arrays.points, arrays.can_meet, H, P, W, gm, ub)
+    D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
+                                  tab.free_masks)
+    masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub)
+    pruned_fmin = float(pruned_fmin)
+
+    def proven(layer_fmin: float) -> float:
+        return max(lower_bound, min(upper_bound, layer_fmin, pruned_fmin))
+
     layers = [Layer(masks, offs, pts, vals)]
-    out = SweepResult("time", bound=min(upper_bound, float(fmin)), states_live=layers[0].states,
+    out = SweepResult("time", bound=proven(float(fmin)), states_live=layers[0].states,
                       layers_done=1, peak_layer_states=layers[0].states)
     if exact and progress is not None:
         progress.bound(out.bound)
@@ -583,6 +426,7 @@ def sparse_dp(arrays: MeetingArrays, upper_bound: float, *, deadline: Deadline,
     for c in range(2, n):
         if layers[-1].states == 0:
             break
+        began = time.perf_counter()
         targets = _candidate_targets(layers[-1].masks, n)
         parts = []
         fs = []
@@ -592,13 +436,15 @@ def sparse_dp(arrays: MeetingArrays, upper_bound: float, *, deadline: Deadline,
                 out.status, out.held_bytes = "time", held
                 return out
             prev = layers[-1]
-            res = _extend(arrays.can_meet, D, H, P, W, gm, ub, prev.masks, prev.offsets,
-                          prev.pts, prev.vals, targets[start:start + TARGETS_PER_CHUNK])
+            res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
+                          prev.offsets, prev.pts, prev.vals,
+                          targets[start:start + TARGETS_PER_CHUNK])
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
             out.states_pruned += int(res[6])
             out.states_dominated += int(res[7])
+            pruned_fmin = min(pruned_fmin, float(res[8]))
             held += sum(int(a.nbytes) for a in res[:5])
             if held > max_bytes:
                 out.status, out.held_bytes = "memory", held
@@ -613,28 +459,74 @@ def sparse_dp(arrays: MeetingArrays, upper_bound: float, *, deadline: Deadline,
         out.states_live += layer.states
         out.peak_layer_states = max(out.peak_layer_states, layer.states)
         out.layers_done = c
+        log.debug("layer %d: %d live states in %.2f s (threshold %.6g)", c, layer.states,
+                  time.perf_counter() - began, threshold)
         if exact:
-            out.bound = max(out.bound, min(upper_bound, layer_fmin))
+            out.bound = max(out.bound, proven(layer_fmin))
             if progress is not None:
                 progress.bound(out.bound)
     out.held_bytes = held
     full = layers[-1]
-    found = len(layers) == n - 1 and full.states > 0 and float(full.vals.min()) < upper_bound
+    found = len(layers) == n - 1 and full.states > 0
     if found:
         out.best = float(full.vals.min())
         out.meetings = _backtrack(layers, D, arrays.can_meet, n)
     if not exact and out.truncated:
         out.status = "beam"
     elif found:
-        out.status, out.bound = "optimal", out.best
+        out.status, out.bound = "optimal", max(lower_bound, min(out.best, upper_bound))
     else:
-        # Nothing cheaper than UB survived: the upper bound is the optimum.
-        out.status, out.bound = "ub-optimal", upper_bound
+        # Every path has a first pruned state: its V + h is at most the path's cost.
+        out.status, out.bound = "exhausted", max(lower_bound, min(upper_bound, pruned_fmin))
     return out
 
 
+#: States a threshold sweep aims at, as a multiple of the last exhausted one's.
+THRESHOLD_GROWTH = 3.0
+#: The first threshold: this share of the way from the root bound to the upper bound.
+FIRST_THRESHOLD_SHARE = 0.25
+#: A threshold within this share of the gap below the upper bound becomes the upper bound.
+THRESHOLD_SNAP_SHARE = 0.1
+
+
+def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
+    """The least ``V + h`` of the first layer: every path starts there."""
+    t = tables
+    fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
+                        t.free_masks, math.inf)[4]
+    return max(0.0, float(fmin))
+
+
+def next_threshold(lower: float, upper: float, tried: list[tuple[float, int]]) -> float:
+    """The next threshold of the schedule: above the proven ``lower`` bound, at most the
+    ``upper`` bound (a known solution's cost, which always ends the schedule).
+
+    Live states grow about exponentially with the threshold, so after two exhausted
+    sweeps ``(t, states)`` the rate is fitted and the threshold chosen whose sweep is
+    predicted to hold :data:`THRESHOLD_GROWTH` times the last one's states (the sweeps
+    then cost at most about half as much again as the last).  Before that (or when the
+    states did not grow): a quarter of the gap, then half, then all of it.  A threshold
+    within :data:`THRESHOLD_SNAP_SHARE` of the gap below ``upper`` becomes ``upper``.
+    Any choice keeps the solver exact; this one only decides how much work is repeated.
+    """
+    gap = upper - lower
+    if gap <= 0:
+        return upper
+    if len(tried) < 2 or tried[-1][1] <= tried[-2][1]:
+        t = lower + min(1.0, FIRST_THRESHOLD_SHARE * 2.0 ** len(tried)) * gap
+    else:
+        (t0, n0), (t1, n1) = tried[-2], tried[-1]
+        rate = math.log(n1 / max(n0, 1)) / max(t1 - t0, 1e-300)
+        t = t1 + math.log(THRESHOLD_GROWTH) / rate
+    t = max(t, lower)
+    if t >= upper - THRESHOLD_SNAP_SHARE * gap:
+        return upper
+    return t
+
+
 class PropagationExactBounded(BaseSolver):
-    """Exact DP over live states only (bounded by a local-search cost and a pair bound).
+    """Exact DP over live states only, bounded by an upper bound and admissible completion
+    bounds; a threshold schedule below the upper bound.
 
     Parameters
     ----------
@@ -643,6 +535,8 @@ class PropagationExactBounded(BaseSolver):
         states and tables would exceed this size (GiB).
     upper_bound_time_share : float
         Share of the time limit given to the local search that provides the upper bound.
+    gtsp_time_share : float
+        Share of the time limit given to ``gtsp`` for a second upper bound (0 skips it).
     beam_width : int
         States per layer of the first restricted (beam) sweep, run before the exact one to
         lower the upper bound; each further one is 4 times wider (0 skips them).
@@ -650,32 +544,49 @@ class PropagationExactBounded(BaseSolver):
         Share of the time limit the restricted sweeps may use (a wider one starts only if
         it is predicted to end within it).
     group_time_share : float
-        Share of the time limit the group completion table may take to build (the number
-        of groups is the largest predicted to fit).
+        Share of the time limit the group completion tables may take to build (the
+        numbers of groups are the largest predicted to fit).
     max_groups : int
-        Most groups of the completion table (its size is ``2^r n^2`` values; 0 or 1: the
-        pair bound alone).
+        Most groups of the group completion table (``2^r n(n-1)/2`` float32 values; 0 or
+        1 leaves the term out).
+    splits : int
+        Group completion tables, each over its own k-means split (h takes the largest);
+        two splits of r groups prune far more than one of r + 1 at about the same cost.
+    max_free_groups : int
+        Most groups of the free group completion table (the same size, built about four
+        times slower; 0 or 1 leaves it out).
+    thresholds : bool
+        Run the exact sweeps with thresholds below the upper bound, raised after each
+        sweep that finds nothing (false: one sweep at the upper bound).
     """
 
     name = "exact-bounded"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=True,
-                      anytime=True, returns_bound=True, max_n=26)
+                      anytime=True, returns_bound=True, max_n=30)
 
     def __init__(self, max_memory_gib: float = 4.0, upper_bound_time_share: float = 0.05,
-                 beam_width: int = 2000, beam_time_share: float = 0.3,
-                 group_time_share: float = 0.2, max_groups: int = 16) -> None:
+                 gtsp_time_share: float = 0.1, beam_width: int = 2000,
+                 beam_time_share: float = 0.3, group_time_share: float = 0.2,
+                 max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
+                 thresholds: bool = True) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
+        self.gtsp_time_share = gtsp_time_share
         self.beam_width = beam_width
         self.beam_time_share = beam_time_share
         self.group_time_share = group_time_share
         self.max_groups = max_groups
+        self.splits = splits
+        self.max_free_groups = max_free_groups
+        self.thresholds = thresholds
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
                                  minimum_exclusive=True)
         ub_share = options.number(self.name, "upper_bound_time_share", self.upper_bound_time_share,
                                   minimum=0.0, maximum=1.0)
+        gtsp_share = options.number(self.name, "gtsp_time_share", self.gtsp_time_share,
+                                    minimum=0.0, maximum=1.0)
         beam = int(options.number(self.name, "beam_width", self.beam_width, minimum=0.0))
         beam_share = options.number(self.name, "beam_time_share", self.beam_time_share,
                                     minimum=0.0, maximum=1.0)
@@ -683,83 +594,135 @@ class PropagationExactBounded(BaseSolver):
                                      minimum=0.0, maximum=1.0)
         max_groups = int(options.number(self.name, "max_groups", self.max_groups, minimum=0.0,
                                         maximum=24.0))
+        splits = options.integer(self.name, "splits", self.splits, minimum=1)
+        max_free = int(options.number(self.name, "max_free_groups", self.max_free_groups,
+                                      minimum=0.0, maximum=24.0))
+        thresholds = options.flag(self.name, "thresholds", self.thresholds)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
         deadline = Deadline(time_limit_s)
+        limit_s = float(time_limit_s)
         arrays = MeetingArrays.from_problem(problem)
+        best = _Incumbent(arrays, progress)
         heuristic = PropagationLocalSearch(stall_rounds=30).solve(
-            problem, time_limit_s=max(1e-3, ub_share * time_limit_s), seed=seed)
+            problem, time_limit_s=max(1e-3, ub_share * limit_s), seed=seed)
         assert heuristic.solution is not None
-        incumbent = heuristic.solution
-        ub_cost = sequence_cost(arrays, np.array(incumbent.informers),
-                                np.array(incumbent.informees))
-        if progress is not None:
-            progress.incumbent(incumbent, ub_cost)
+        best.offer(heuristic.solution)
+        stats: dict[str, object] = {"upper_bound_local_search": best.cost}
         if n <= 2:
             if progress is not None:
-                progress.bound(ub_cost)
-            return SolverResult(Status.OPTIMAL, incumbent, bound=ub_cost, objective=ub_cost)
+                progress.bound(best.cost)
+            return SolverResult(Status.OPTIMAL, best.solution, bound=best.cost,
+                                objective=best.cost)
+        if gtsp_share > 0 and n >= GTSP_MIN_N:
+            from orderbench.solvers.propagation.gtsp import PropagationGTSP
+
+            other = PropagationGTSP().solve(problem, time_limit_s=gtsp_share * limit_s,
+                                            seed=seed)
+            if other.solution is not None:
+                best.offer(other.solution)
+            stats["upper_bound_gtsp"] = best.cost
         began = deadline.elapsed_s()
         tables = Tables.within(arrays, problem.instance.positions, seed=seed,
-                               time_s=group_share * float(time_limit_s), max_groups=max_groups,
+                               time_s=group_share * limit_s, max_groups=max_groups,
+                               max_free_groups=max_free, splits=splits,
                                max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
         max_bytes = max_gib * 2**30
-        stats: dict[str, object] = {"upper_bound_local_search": ub_cost,
-                                    "completion_groups": int(tables.group_masks.shape[0]),
-                                    "tables_s": deadline.elapsed_s() - began}
-        res = None
-        width = beam
-        limit_s = float(time_limit_s)
-        while width > 0:
-            # Restricted sweeps first, each 4 times wider: their paths are often much better
-            # than local search's from n = 24 on, and a lower UB prunes the exact sweep
-            # harder.  A sweep that never had to drop a state was the exact one.
-            began = deadline.elapsed_s()
-            restricted = sparse_dp(arrays, ub_cost, deadline=deadline, max_bytes=max_bytes,
-                                   tables=tables, beam_width=width)
-            stats["beam_width"] = width
-            if restricted.meetings is not None:
-                candidate = Solution(tuple(restricted.meetings))
-                cost = sequence_cost(arrays, np.array(candidate.informers),
-                                     np.array(candidate.informees))
-                if cost < ub_cost:
-                    incumbent, ub_cost = candidate, cost
-                    if progress is not None:
-                        progress.incumbent(incumbent, ub_cost)
-            if restricted.status in ("optimal", "ub-optimal"):
-                res = restricted
-                break
-            took = deadline.elapsed_s() - began
-            if deadline.elapsed_s() + 4.0 * took > beam_share * limit_s:
-                break
-            width *= 4
-        stats["upper_bound_beam"] = ub_cost
-        if res is None:
-            res = sparse_dp(arrays, ub_cost, deadline=deadline, max_bytes=max_bytes,
-                            tables=tables, progress=progress)
-        stats.update(upper_bound=ub_cost, states_live=res.states_live,
-                     states_pruned=res.states_pruned, states_dominated=res.states_dominated,
-                     layers_done=res.layers_done,
+        stats.update(completion_groups=tables.groups, completion_splits=tables.splits,
+                     completion_free_groups=tables.free_groups,
+                     tables_s=deadline.elapsed_s() - began)
+        res = _beams(arrays, tables, best, beam, beam_share * limit_s, deadline, max_bytes, stats)
+        stats["upper_bound_beam"] = best.cost
+        lower = root_bound(arrays, tables)
+        if progress is not None:
+            progress.bound(min(lower, best.cost))
+        tried: list[tuple[float, int]] = []
+        sweeps = 0
+        while res is None or res.status == "exhausted":
+            if res is not None:
+                lower = max(lower, res.bound)
+                if lower >= best.cost * (1 - PRUNE_TOL_REL):
+                    break  # nothing cheaper than the incumbent exists
+            t = next_threshold(lower, best.cost, tried) if thresholds else best.cost
+            res = sparse_dp(arrays, t, deadline=deadline, max_bytes=max_bytes, tables=tables,
+                            progress=progress, upper_bound=best.cost, lower_bound=lower)
+            sweeps += 1
+            log.info("threshold %.6g: %s, %d live states, bound %.6g", t, res.status,
+                     res.states_live, res.bound)
+            if res.status == "exhausted":
+                tried.append((t, res.states_live))
+            stats.setdefault("thresholds", []).append(t)
+        stats.update(states_live=res.states_live, states_pruned=res.states_pruned,
+                     states_dominated=res.states_dominated, layers_done=res.layers_done,
                      peak_layer_states=res.peak_layer_states, held_bytes=res.held_bytes,
-                     sweep=res.status, runtime_s=deadline.elapsed_s(),
+                     sweep=res.status, sweeps=sweeps, runtime_s=deadline.elapsed_s(),
                      peak_rss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
         if res.status in ("time", "memory"):
             why = "time limit" if res.status == "time" else f"max_memory_gib = {max_gib}"
-            return SolverResult(Status.FEASIBLE, incumbent, bound=min(res.bound, ub_cost),
-                                objective=ub_cost, stats=stats,
-                                message=f"{why} after {res.layers_done} of {n - 1} layers; "
-                                        "the solution is the best heuristic one")
-        if res.status == "ub-optimal":
+            bound = min(max(lower, res.bound), best.cost)
             if progress is not None:
-                progress.bound(ub_cost)
-            return SolverResult(Status.OPTIMAL, incumbent, bound=ub_cost, objective=ub_cost,
-                                stats=stats)
-        assert res.meetings is not None
-        solution = Solution(tuple(res.meetings))
-        cost = sequence_cost(arrays, np.array(solution.informers), np.array(solution.informees))
-        bound = min(res.bound, cost)
+                progress.bound(bound)
+            return SolverResult(Status.FEASIBLE, best.solution, bound=bound,
+                                objective=best.cost, stats=stats,
+                                message=f"{why} after {res.layers_done} of {n - 1} layers of "
+                                        f"sweep {sweeps}; the solution is the best heuristic "
+                                        "one")
+        if res.status == "optimal":
+            assert res.meetings is not None
+            best.offer(Solution(tuple(res.meetings)))
+        # Proven: the DP's path is the optimum, or nothing cheaper than the incumbent exists.
         if progress is not None:
-            progress.incumbent(solution, cost)
-            progress.bound(bound)
-        return SolverResult(Status.OPTIMAL, solution, bound=bound, objective=cost, stats=stats)
+            progress.incumbent(best.solution, best.cost)
+            progress.bound(best.cost)
+        return SolverResult(Status.OPTIMAL, best.solution, bound=best.cost, objective=best.cost,
+                            stats=stats)
+
+
+#: Smallest n at which ``gtsp`` is run for a second upper bound (below, local search and
+#: the beams are optimal or close on every benchmark instance).
+GTSP_MIN_N = 20
+
+
+class _Incumbent:
+    """The best verified-cost solution so far, reported to ``progress`` on improvement."""
+
+    def __init__(self, arrays: MeetingArrays, progress: Progress | None) -> None:
+        self.arrays = arrays
+        self.progress = progress
+        self.solution: Solution | None = None
+        self.cost = math.inf
+
+    def offer(self, solution: Solution) -> bool:
+        cost = sequence_cost(self.arrays, np.array(solution.informers),
+                             np.array(solution.informees))
+        if cost >= self.cost:
+            return False
+        self.solution, self.cost = solution, cost
+        if self.progress is not None:
+            self.progress.incumbent(solution, cost)
+        return True
+
+
+def _beams(arrays: MeetingArrays, tables: Tables, best: _Incumbent, width: int,
+           budget_s: float, deadline: Deadline, max_bytes: float,
+           stats: dict[str, object]) -> SweepResult | None:
+    """Restricted sweeps at the incumbent's cost, each 4 times wider while the next is
+    predicted to end within ``budget_s`` (from the solve's start): their paths are often
+    much better than the heuristics' from n = 24 on, and a lower upper bound prunes the
+    exact sweeps harder.  Returns the sweep if one never had to drop a state (it was the
+    exact sweep at the incumbent's cost, so its answer is proven), else None."""
+    while width > 0:
+        began = deadline.elapsed_s()
+        res = sparse_dp(arrays, best.cost, deadline=deadline, max_bytes=max_bytes,
+                        tables=tables, beam_width=width, upper_bound=best.cost)
+        stats["beam_width"] = width
+        if res.meetings is not None:
+            best.offer(Solution(tuple(res.meetings)))
+        if res.status in ("optimal", "exhausted"):
+            return res
+        took = deadline.elapsed_s() - began
+        if res.status != "beam" or deadline.elapsed_s() + 4.0 * took > budget_s:
+            return None
+        width *= 4
+    return None

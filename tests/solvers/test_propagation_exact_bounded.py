@@ -14,8 +14,9 @@ from orderbench.problems import make_problem
 from orderbench.progress import Progress
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
-from orderbench.solvers.propagation.exact_bounded import (PropagationExactBounded, Tables,
-                                                          _completion, sparse_dp)
+from orderbench.solvers.propagation.exact_bounded import (PropagationExactBounded, next_threshold,
+                                                          root_bound, sparse_dp)
+from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import solve_b as _solve_b
 
@@ -65,7 +66,9 @@ def test_matches_exact_dp(family, n, seed):
     opt = solve_b(inst, "exact-dp")
     assert opt.status == "optimal"
     for options in ({}, {"beam_width": 0}, {"beam_width": 3}, {"beam_width": 0, "max_groups": 0},
-                    {"beam_width": 0, "max_groups": 3}):
+                    {"beam_width": 0, "max_groups": 3, "max_free_groups": 4, "splits": 3},
+                    {"beam_width": 0, "thresholds": False, "max_free_groups": 0},
+                    {"beam_width": 0, "max_groups": 0, "max_free_groups": 5}):
         rec = solve_b(inst, "exact-bounded", **options)
         assert rec.status == "optimal", options
         assert rec.cost == pytest.approx(opt.cost, rel=REL), options
@@ -73,15 +76,16 @@ def test_matches_exact_dp(family, n, seed):
 
 
 @pytest.mark.parametrize("family", GENERATED)
-@pytest.mark.parametrize("groups", [0, 4, 8])
-def test_completion_bound_is_admissible_along_the_optimal_path(family, groups):
+@pytest.mark.parametrize("groups,free_groups", [(0, 0), (4, 0), (0, 4), (3, 5), (8, 0), (0, 8)])
+def test_completion_bound_is_admissible_along_the_optimal_path(family, groups, free_groups):
     """For every prefix of an optimal sequence, length so far + h <= the optimum, with the
-    pair bound alone, with a few groups and with singleton groups (then h is exact)."""
+    pair bound alone, with a few groups, free groups or both, and with singleton groups
+    (then the group term is the exact cost to go)."""
     inst = generate(family, 9, 7)
     rec = solve_b(inst, "exact-dp")
     arrays = _arrays(inst)
-    tab = Tables.of(arrays, inst.positions, seed=3, groups=groups)
-    assert tab.group_masks.shape[0] == groups
+    tab = Tables.of(arrays, inst.positions, seed=3, groups=groups, free_groups=free_groups)
+    assert tab.groups == groups and tab.free_groups == free_groups
     n = arrays.n
     pts = arrays.points
     meetings = [tuple(m) for m in rec.meetings]
@@ -93,11 +97,13 @@ def test_completion_bound_is_admissible_along_the_optimal_path(family, groups):
         if step == len(meetings) - 1:
             break
         code = min(i, j) * n + max(i, j)
-        h = _completion(tab.H, tab.P, code, mask, n, math.inf, tab.W, tab.group_masks)
+        h = completion(tab.H, tab.P, code, mask, n, math.inf, tab.col, tab.W, tab.group_masks,
+                       tab.F, tab.free_masks)
         assert length + h <= rec.cost * (1 + 1e-12), (step, length, h, rec.cost)
         if groups == n - 1:
-            # Singleton groups: W is the exact cost to go, so the bound is tight here.
-            assert length + h == pytest.approx(rec.cost, rel=1e-9)
+            # Singleton groups: W is the exact cost to go, so the bound is tight here (up
+            # to the float32 storage, rounded down by a few 1e-7 per group entered).
+            assert length + h == pytest.approx(rec.cost, rel=1e-5)
 
 
 @pytest.mark.parametrize("family", GENERATED)
@@ -116,13 +122,40 @@ def test_stopped_sweep_bound_stays_below_the_optimum(family, checks):
     assert mem.status == "memory" and mem.bound <= opt * (1 + 1e-12)
 
 
-def test_upper_bound_below_the_optimum_proves_nothing_false():
-    """Given a UB below the optimum, nothing survives and the sweep says "ub-optimal" of
-    that UB: the solver only ever passes verified costs, so this pins what it relies on."""
-    inst = generate("uniform", 8, 2)
+@pytest.mark.parametrize("family", GENERATED)
+def test_threshold_sweeps_bound_or_find_the_optimum(family):
+    """A sweep with a threshold below the optimum finds nothing and proves a bound above
+    the threshold and at most the optimum; at or above the optimum it finds the optimum
+    (the two facts the threshold schedule relies on), with and without group terms."""
+    inst = generate(family, 10, 6)
     opt = solve_b(inst, "exact-dp").cost
-    res = sparse_dp(_arrays(inst), 0.5 * opt, deadline=Deadline(60.0), max_bytes=math.inf)
-    assert res.status == "ub-optimal" and res.meetings is None
+    arrays = _arrays(inst)
+    for tab in (Tables.of(arrays), Tables.of(arrays, inst.positions, groups=4, free_groups=3)):
+        assert root_bound(arrays, tab) <= opt * (1 + 1e-12)
+        for share in (0.3, 0.8, 0.95, 0.999):
+            res = sparse_dp(arrays, share * opt, deadline=Deadline(60.0), max_bytes=math.inf,
+                            tables=tab)
+            assert res.status == "exhausted" and res.meetings is None, share
+            assert share * opt < res.bound <= opt * (1 + 1e-12), share
+        for share in (1.0, 1.05, 2.0):
+            res = sparse_dp(arrays, share * opt, deadline=Deadline(60.0), max_bytes=math.inf,
+                            tables=tab)
+            assert res.status == "optimal", share
+            assert res.best == pytest.approx(opt, rel=REL)
+
+
+def test_next_threshold_stays_between_the_bounds():
+    """Thresholds lie in [lower, upper], snap to upper near it, and follow the fitted growth."""
+    assert next_threshold(1.0, 2.0, []) == pytest.approx(1.25)
+    assert next_threshold(2.0, 2.0, []) == 2.0
+    assert next_threshold(1.6, 2.0, [(1.5, 10)]) == pytest.approx(1.8)  # half the gap
+    assert next_threshold(1.95, 2.0, [(1.9, 10), (1.92, 10)]) == 2.0  # a quarter, 2 ^ 2
+    assert next_threshold(1.0, 2.0, [(0.5, 10), (0.6, 10)]) == 2.0
+    t = next_threshold(1.3, 2.0, [(1.2, 100), (1.3, 1000)])
+    # states x10 per 0.1, so x3 is ln 3 / ln 10 of a step further
+    assert t == pytest.approx(1.3 + 0.1 * math.log(3) / math.log(10))
+    for tried in ([], [(1.1, 5)], [(1.1, 5), (1.2, 5)], [(1.1, 50), (1.2, 5)]):
+        assert 1.2 <= next_threshold(1.2, 2.0, tried) <= 2.0
 
 
 def test_time_limit_returns_a_verified_solution_and_a_valid_bound():
@@ -149,7 +182,9 @@ def test_progress_trace_ends_with_the_returned_solution():
 
 @pytest.mark.parametrize("option,value", [("max_memory_gib", 0), ("beam_width", -1),
                                           ("beam_time_share", 2.0), ("max_groups", 30),
-                                          ("group_time_share", -0.1),
+                                          ("max_free_groups", -1), ("gtsp_time_share", 1.5),
+                                          ("splits", 0),
+                                          ("group_time_share", -0.1), ("thresholds", "yes"),
                                           ("upper_bound_time_share", "x")])
 def test_bad_option_is_named(option, value):
     """A bad option fails with a message naming it."""

@@ -1,0 +1,407 @@
+"""Completion tables of ``exact-bounded``: admissible bounds on the rest of a path.
+
+A state of the sparse DP (:mod:`.exact_bounded`) is an informed set S (always holding agent
+0) and the point ``u_p`` of the pair met last; ``h(S, p)`` must never exceed the length of
+the cheapest completion (the meetings that inform everyone not in S, each informer
+informed before).  Every term below keeps only some of a completion's meetings: dropping a
+point of a polyline never makes it longer (triangle inequality), so the length of what
+is left is at most the completion's, and so is its cheapest value over all choices.
+
+Point codes
+    ``i * n + j`` indexes the meeting point ``u_ij`` (``D`` has a row and column for every
+    ordered code; ``u_ij = u_ji``).  States hold the unordered code ``min * n + max``, so
+    the group tables keep one column per unordered pair (``col[code]``), half of ``n^2``.
+
+Pair term ``P``
+    The rest visits a point of every cluster ``C_k = {u_lk : l can meet k}``, ``k`` not in
+    S; keeping two of them: the shortest path from ``u_p`` through ``C_k1`` and ``C_k2`` in
+    either order, maximised over the pairs of uninformed agents.  Informers unrestricted,
+    so valid for every S.
+
+Group term ``W`` (keeps precedence between groups)
+    The informees are split into r groups (k-means of their start positions); R(S) are the
+    groups none of whose agents is in S.  The first meeting of a completion into a group
+    G of R informs an agent of G, and its informer is informed before: its group is not in
+    R, or was entered earlier.  Keeping these first entries leaves a path from ``u_p``
+    entering the groups of R one by one, each from a group already entered or outside R;
+    ``W(R, p)`` is its cheapest length, a backward DP over R (``R - G`` is smaller than R
+    as a number, so increasing R is a valid order).  Only the rows that are ever read are
+    computed: a state's pair ``{l, k}`` is informed, so neither agent's group is in R, and
+    the entry point of G read by ``W(R, .)`` has its informee in G and its informer outside
+    R, so it satisfies the same condition for ``R - G``.  About a quarter of the
+    ``2^r x n(n-1)/2`` entries pass that test (for a random R each of the two groups is
+    outside it with probability about one half); the rest stay ``inf`` and are never read.
+
+Free group term ``F`` (the groups not yet complete)
+    Let R'(S) be the groups with at least one agent not in S.  For each G in R' the
+    completion informs some agent of G, at a meeting point ``u_lk`` with k in G.  Keeping
+    one such meeting per group (the first) leaves a path from ``u_p`` through one point of
+    every "group cluster" ``{u_lk : k in G}``; ``F(R', p)`` is the cheapest, a GTSP DP
+    over R' with no precedence.  Where ``W`` fades (in the middle of the sweep most groups
+    have an informed agent, so R is small), R' still holds most groups, which is the point
+    of this term.
+
+Storage
+    ``W`` and ``F`` are float32 rounded down (each value is scaled by ``1 - 2.5e-7`` before
+    the cast, more than float32's relative rounding error of ``2^-24``), so a stored value
+    never exceeds the exact one and the DP over stored values stays a lower bound.  The
+    tables are ``2^r x n(n-1)/2 x 4`` bytes each (r = 16 at n = 30: 114 MiB).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from orderbench.solvers.kit.seeding import rng_from_seed
+from orderbench.solvers.propagation.bounds.groups import kmeans_groups
+from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.exact_dp import _cluster_reach, _pair_distances
+
+#: Scale applied before the float32 cast so that the stored value is below the exact one.
+ROUND_DOWN = 1.0 - 2.5e-7
+#: Groups of the timed first table (fast at every n this solver meets).
+PROBE_GROUPS = 8
+
+
+@numba.njit(cache=True)
+def _pair_reach(D, H, can_meet):  # pragma: no cover - numba
+    """``P[a, k1, k2]``: shortest path from u_a through C_k1 and C_k2 in either order."""
+    n = can_meet.shape[0]
+    # via[a, k1, k2] = min over b in C_k1 of D[a, b] + H[b, k2]
+    P = np.full((n * n, n, n), np.inf)
+    for a in range(n * n):
+        for k1 in range(1, n):
+            for k2 in range(1, n):
+                if k1 == k2:
+                    continue
+                best = np.inf
+                for l in range(n):
+                    if can_meet[l, k1]:
+                        b = l * n + k1
+                        v = D[a, b] + H[b, k2]
+                        if v < best:
+                            best = v
+                P[a, k1, k2] = best
+        for k1 in range(1, n):
+            for k2 in range(k1 + 1, n):
+                v = min(P[a, k1, k2], P[a, k2, k1])
+                P[a, k1, k2] = v
+                P[a, k2, k1] = v
+    return P
+
+
+@numba.njit(cache=True)
+def unordered_columns(n):  # pragma: no cover - numba
+    """``(col, codes)``: the column of each unordered code ``i * n + j`` (i < j; -1 for the
+    others) and the code of each column."""
+    col = np.full(n * n, -1, dtype=np.int64)
+    codes = np.empty(n * (n - 1) // 2, dtype=np.int64)
+    c = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            col[i * n + j] = c
+            codes[c] = i * n + j
+            c += 1
+    return col, codes
+
+
+@numba.njit(cache=True)
+def _sweep_sets(D, W, codes, col, ent_code, ent_to, ent_from, needed, r):  # pragma: no cover
+    """The backward DP shared by both group tables: for every set R (increasing),
+    ``W[R, a] = min over entries t into a group g of R whose ``ent_from`` group is outside
+    R (0 = no restriction) of D[a, t] + W[R - g, t]``, for the columns a with
+    ``needed[a] & R == 0``."""
+    m = codes.shape[0]
+    cnt = ent_code.shape[0]
+    cost = np.empty(cnt)
+    cand = np.empty(cnt, dtype=np.int64)
+    for R in range(1, 1 << r):
+        s = 0
+        for t in range(cnt):
+            g = ent_to[t]
+            if not (R >> (g - 1)) & 1:
+                continue
+            f = ent_from[t]
+            if f != 0 and (R >> (f - 1)) & 1:
+                continue
+            v = W[R & ~(1 << (g - 1)), col[ent_code[t]]]
+            if v < np.inf:
+                cost[s] = v
+                cand[s] = ent_code[t]
+                s += 1
+        # Entries by increasing cost to go: a point stops at the first whose cost alone
+        # reaches its best (distances are >= 0), which keeps the minimum exact.
+        rank = np.argsort(cost[:s])
+        sc = cost[:s][rank]
+        sn = cand[:s][rank]
+        for a in range(m):
+            if needed[a] & R:
+                continue
+            ca = codes[a]
+            best = np.inf
+            for x in range(s):
+                if sc[x] >= best:
+                    break
+                v = D[ca, sn[x]] + sc[x]
+                if v < best:
+                    best = v
+            if best < np.inf:
+                W[R, a] = np.float32(best * ROUND_DOWN)
+    return W
+
+
+@numba.njit(cache=True)
+def _group_completion(D, can_meet, labels, r):  # pragma: no cover - numba
+    """``W[R, col]`` of the module docstring (precedence between groups)."""
+    n = can_meet.shape[0]
+    col, codes = unordered_columns(n)
+    m = codes.shape[0]
+    W = np.full((1 << r, m), np.inf, dtype=np.float32)
+    W[0, :] = 0.0
+    needed = np.zeros(m, dtype=np.int64)
+    for a in range(m):
+        i, j = codes[a] // n, codes[a] % n
+        if labels[i] > 0:
+            needed[a] |= np.int64(1) << (labels[i] - 1)
+        if labels[j] > 0:
+            needed[a] |= np.int64(1) << (labels[j] - 1)
+    # First entries: informee j in one group, informer i in another (agent 0's group 0
+    # is always informed).
+    cnt = 0
+    for i in range(n):
+        for j in range(1, n):
+            if can_meet[i, j] and labels[i] != labels[j]:
+                cnt += 1
+    ent_code = np.empty(cnt, dtype=np.int64)
+    ent_to = np.empty(cnt, dtype=np.int64)
+    ent_from = np.empty(cnt, dtype=np.int64)
+    c = 0
+    for i in range(n):
+        for j in range(1, n):
+            if can_meet[i, j] and labels[i] != labels[j]:
+                ent_code[c] = min(i, j) * n + max(i, j)
+                ent_to[c] = labels[j]
+                ent_from[c] = labels[i]
+                c += 1
+    return _sweep_sets(D, W, codes, col, ent_code, ent_to, ent_from, needed, r)
+
+
+@numba.njit(cache=True)
+def _free_group_completion(D, can_meet, labels, r):  # pragma: no cover - numba
+    """``F[R', col]`` of the module docstring (one meeting into each group, no precedence)."""
+    n = can_meet.shape[0]
+    col, codes = unordered_columns(n)
+    m = codes.shape[0]
+    W = np.full((1 << r, m), np.inf, dtype=np.float32)
+    W[0, :] = 0.0
+    needed = np.zeros(m, dtype=np.int64)
+    # One entry per (point, group of an agent the point can inform).
+    ent_code = np.empty(2 * m, dtype=np.int64)
+    ent_to = np.empty(2 * m, dtype=np.int64)
+    c = 0
+    for a in range(m):
+        i, j = codes[a] // n, codes[a] % n
+        gj = labels[j]
+        if can_meet[i, j]:
+            ent_code[c] = codes[a]
+            ent_to[c] = gj
+            c += 1
+            if i > 0 and labels[i] != gj:
+                ent_code[c] = codes[a]
+                ent_to[c] = labels[i]
+                c += 1
+    ent_from = np.zeros(c, dtype=np.int64)
+    return _sweep_sets(D, W, codes, col, ent_code[:c].copy(), ent_to[:c].copy(), ent_from,
+                       needed, r)
+
+
+@numba.njit(cache=True)
+def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks):  # pragma: no cover
+    """Admissible ``h`` at point a (unordered code) with informed ``mask`` (bit k-1 = agent
+    k): the max of the three terms; stops as soon as it exceeds ``need`` (the caller only
+    needs to know that the state is pruned), and what it returns is still a lower bound."""
+    ca = col[a]
+    best = 0.0
+    for q in range(W.shape[0]):
+        # Groups nobody of which is informed yet: their first entries are still ahead.
+        R = 0
+        for g in range(group_masks.shape[1]):
+            if not mask & group_masks[q, g]:
+                R |= 1 << g
+        v = np.float64(W[q, R, ca])
+        if v > best:
+            best = v
+            if best > need:
+                return best
+    for q in range(F.shape[0]):
+        # Groups with an agent not informed yet: each is entered again.
+        R = 0
+        for g in range(free_masks.shape[1]):
+            if mask & free_masks[q, g] != free_masks[q, g]:
+                R |= 1 << g
+        v = np.float64(F[q, R, ca])
+        if v > best:
+            best = v
+            if best > need:
+                return best
+    out = np.empty(n, dtype=np.int64)
+    c = 0
+    for k in range(1, n):
+        if not (mask >> (k - 1)) & 1:
+            out[c] = k
+            c += 1
+    if c == 1:
+        return max(best, H[a, out[0]])
+    for x in range(c):
+        k1 = out[x]
+        for y in range(x + 1, c):
+            v = P[a, k1, out[y]]
+            if v > best:
+                best = v
+                if best > need:
+                    return best
+    return best
+
+
+def _masks(labels: NDArray[np.int64], r: int, n: int) -> NDArray[np.int64]:
+    masks = np.zeros(r, dtype=np.int64)
+    for k in range(1, n):
+        masks[labels[k] - 1] |= np.int64(1) << (k - 1)
+    return masks
+
+
+def _no_groups(n: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    return np.zeros((1, 1, n * (n - 1) // 2), dtype=np.float32), np.zeros((1, 0), dtype=np.int64)
+
+
+def _grouped(kernel, D: NDArray[np.float64], arrays: MeetingArrays,
+             positions: NDArray[np.float64], r: int, splits: int,
+             seed: int) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """``splits`` tables of ``kernel``, each over its own k-means split into r groups (the
+    k-means starts of seeds ``seed, seed + 1, ...``), stacked; and their group masks."""
+    n = arrays.n
+    tables, masks = [], []
+    for q in range(max(1, int(splits))):
+        labels = kmeans_groups(np.asarray(positions, dtype=np.float64), r,
+                               rng_from_seed(seed + q)).astype(np.int64)
+        tables.append(kernel(D, arrays.can_meet, labels, r))
+        masks.append(_masks(labels, r, n))
+    return np.stack(tables), np.stack(masks)
+
+
+@dataclass(frozen=True)
+class Tables:
+    """Distances between points (``D``), to clusters (``H``), through two clusters (``P``),
+    the group completion tables ``W[q]`` (one per k-means split q) with the agents of each
+    group (``group_masks[q]``), the free group completion tables ``F[q]`` with theirs
+    (``free_masks[q]``), and ``col``, the column of an unordered point code in ``W`` and
+    ``F``.  ``h`` is the largest of all terms (each is admissible)."""
+
+    D: NDArray[np.float64]
+    H: NDArray[np.float64]
+    P: NDArray[np.float64]
+    col: NDArray[np.int64]
+    W: NDArray[np.float32]
+    group_masks: NDArray[np.int64]
+    F: NDArray[np.float32]
+    free_masks: NDArray[np.int64]
+
+    @classmethod
+    def of(cls, arrays: MeetingArrays, positions: NDArray[np.float64] | None = None, *,
+           seed: int = 0, groups: int = 0, splits: int = 1, free_groups: int = 0,
+           base: Tables | None = None) -> Tables:
+        """The tables; with ``positions`` and ``groups`` = r >= 2 the informees are split
+        ``splits`` times into r k-means groups (at most n - 1) for the group term, and
+        into ``free_groups`` for the free group term.  ``base`` reuses the
+        group-independent tables (and tables of equal group counts) of an earlier call."""
+        n = arrays.n
+        if base is None:
+            D = _pair_distances(arrays.points)
+            H = _cluster_reach(D, arrays.can_meet)
+            P = _pair_reach(D, H, arrays.can_meet) if n > 2 else np.zeros((n * n, n, n))
+        else:
+            D, H, P = base.D, base.H, base.P
+        col = unordered_columns(n)[0]
+        W, gm = _no_groups(n)
+        F, fm = _no_groups(n)
+        if positions is None:
+            return cls(D, H, P, col, W, gm, F, fm)
+        r = min(int(groups), n - 1)
+        if r >= 2:
+            if base is not None and base.groups == r and base.splits == splits:
+                W, gm = base.W, base.group_masks
+            else:
+                W, gm = _grouped(_group_completion, D, arrays, positions, r, splits, seed)
+        rf = min(int(free_groups), n - 1)
+        if rf >= 2:
+            if base is not None and base.free_groups == rf:
+                F, fm = base.F, base.free_masks
+            else:
+                F, fm = _grouped(_free_group_completion, D, arrays, positions, rf, 1, seed)
+        return cls(D, H, P, col, W, gm, F, fm)
+
+    @classmethod
+    def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
+               time_s: float, max_groups: int, max_free_groups: int, splits: int,
+               max_bytes: float) -> Tables:
+        """The tables with the most groups predicted to be built in ``time_s`` in all: each
+        kind is timed with :data:`PROBE_GROUPS` groups, and each further group doubles its
+        ``2^r`` sets (the prediction multiplies by 2.5 per group: the longer scans and
+        the cache misses of a larger table).  The group term goes first and gets the
+        time (it is much the stronger one); the free group term gets what is left, and
+        each kind fits in half of ``max_bytes`` (all of it when the other is left out)."""
+        n = arrays.n
+        tab = cls.of(arrays)
+        m = n * (n - 1) // 2
+        began = time.perf_counter()
+        both = min(int(max_groups), int(max_free_groups)) >= 2
+        kind_bytes = max_bytes / 2 if both else max_bytes
+        for which, cap, copies in (("groups", max_groups, splits),
+                                   ("free_groups", max_free_groups, 1)):
+            cap = min(int(cap), n - 1)
+            probe = min(PROBE_GROUPS, cap)
+            if probe < 2:
+                continue
+            start = time.perf_counter()
+            tab = cls.of(arrays, positions, seed=seed, base=tab,
+                         **_counts(tab, which, probe, splits))
+            took = max(time.perf_counter() - start, 1e-4)
+            left_s = float(time_s) - (time.perf_counter() - began)
+            r = probe
+            while (r < cap and took * 2.5 ** (r + 1 - probe) <= left_s
+                   and copies * 2.0 ** (r + 1) * m * 4 <= kind_bytes):
+                r += 1
+            if r > probe:
+                tab = cls.of(arrays, positions, seed=seed, base=tab,
+                             **_counts(tab, which, r, splits))
+        return tab
+
+    @property
+    def groups(self) -> int:
+        return int(self.group_masks.shape[1])
+
+    @property
+    def splits(self) -> int:
+        return int(self.group_masks.shape[0])
+
+    @property
+    def free_groups(self) -> int:
+        return int(self.free_masks.shape[1])
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.D.nbytes + self.H.nbytes + self.P.nbytes + self.W.nbytes
+                   + self.F.nbytes)
+
+
+def _counts(tab: Tables, which: str, r: int, splits: int) -> dict[str, int]:
+    """Group counts for :meth:`Tables.of` that keep the other kind of table of ``tab``."""
+    if which == "groups":
+        return {"groups": r, "splits": splits, "free_groups": tab.free_groups}
+    return {"groups": tab.groups, "splits": tab.splits, "free_groups": r}
