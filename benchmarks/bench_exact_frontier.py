@@ -64,6 +64,10 @@ class Run:
     peak_rss_mib: float | None
     exact_dp_cost: float | None
     load_average: float
+    #: Group completion tables: groups x k-means splits (e.g. "15x2").
+    completion: str = ""
+    #: Exact sweeps run (the threshold schedule's; the last found the optimum or stopped).
+    sweeps: int | None = None
 
 
 class FrontierLog(RunLog):
@@ -100,7 +104,9 @@ def _one(family: str, n: int, seed: int, limit_s: float) -> Run:
                st.get("states_dominated"),
                None if st.get("held_bytes") is None else st["held_bytes"] / 2**20,
                None if rss is None else rss / 2**20, dp_cost,
-               os.getloadavg()[0])
+               os.getloadavg()[0],
+               f"{st.get('completion_groups', 0)}x{st.get('completion_splits', 1)}",
+               st.get("sweeps"))
 
 
 def _table(runs: list[Run], meta: dict[str, object], command: str) -> str:
@@ -109,8 +115,9 @@ def _table(runs: list[Run], meta: dict[str, object], command: str) -> str:
              f"Machine: {meta['platform']}, {meta['cpus']} cores, load average at start "
              f"{meta['load_average_at_start']}; {meta['date_utc']} UTC.", "",
              "| family | n | seed | limit (s) | status | time (s) | cost | bound | gap | "
-             "local-search UB | live states | pruned | DP MiB | exact-dp | load |",
-             "|" + " --- |" * 15]
+             "local-search UB | groups | sweeps | live states | pruned | DP MiB | exact-dp | "
+             "load |",
+             "|" + " --- |" * 17]
     for r in runs:
         gap = "" if r.cost is None or r.bound is None else f"{(r.cost - r.bound) / r.cost:.2%}"
         ls_gap = ("" if r.upper_bound_local_search is None or r.cost is None
@@ -118,11 +125,14 @@ def _table(runs: list[Run], meta: dict[str, object], command: str) -> str:
         lines.append(
             f"| {r.family} | {r.n} | {r.seed} | {r.time_limit_s:g} | {r.status} | "
             f"{r.runtime_s:.1f} | {r.cost:.6g} | {r.bound:.6g} | {gap} | {ls_gap} | "
+            f"{r.completion} | {'' if r.sweeps is None else r.sweeps} | "
             f"{r.states_live} | {r.states_pruned} | "
             f"{'' if r.dp_mib is None else f'{r.dp_mib:.0f}'} | "
             f"{'' if r.exact_dp_cost is None else f'{r.exact_dp_cost:.6g}'} | "
             f"{r.load_average:.1f} |")
-    lines += ["", "DP MiB: the live states of every layer plus the distance tables (all kept "
+    lines += ["", "Groups: the group completion tables (groups x k-means splits). Sweeps: the "
+              "exact sweeps of the threshold schedule (live states and pruned: the last "
+              "one's). DP MiB: the live states of every layer plus the distance tables (all kept "
               "for the "
               "backtrack); the process's peak RSS is in the JSONL rows (it includes exact-dp's "
               "dense table where exact-dp ran). Gap: (cost - bound) / cost. local-search UB: how "

@@ -482,7 +482,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
 
 
 #: States a threshold sweep aims at, as a multiple of the last exhausted one's.
-THRESHOLD_GROWTH = 3.0
+THRESHOLD_GROWTH = 4.0
 #: The first threshold: this share of the way from the root bound to the upper bound.
 FIRST_THRESHOLD_SHARE = 0.25
 #: A threshold within this share of the gap below the upper bound becomes the upper bound.
@@ -504,7 +504,7 @@ def next_threshold(lower: float, upper: float, tried: list[tuple[float, int]]) -
     Live states grow about exponentially with the threshold, so after two exhausted
     sweeps ``(t, states)`` the rate is fitted and the threshold chosen whose sweep is
     predicted to hold :data:`THRESHOLD_GROWTH` times the last one's states (the sweeps
-    then cost at most about half as much again as the last).  Before that (or when the
+    before the last then cost about a third of it).  Before that (or when the
     states did not grow): a quarter of the gap, then half, then all of it.  A threshold
     within :data:`THRESHOLD_SNAP_SHARE` of the gap below ``upper`` becomes ``upper``.
     Any choice keeps the solver exact; this one only decides how much work is repeated.
@@ -565,7 +565,7 @@ class PropagationExactBounded(BaseSolver):
                       anytime=True, returns_bound=True, max_n=30)
 
     def __init__(self, max_memory_gib: float = 4.0, upper_bound_time_share: float = 0.05,
-                 gtsp_time_share: float = 0.1, beam_width: int = 2000,
+                 gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
                  thresholds: bool = True) -> None:

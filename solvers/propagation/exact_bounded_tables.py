@@ -67,6 +67,9 @@ from orderbench.solvers.propagation.exact_dp import _cluster_reach, _pair_distan
 ROUND_DOWN = 1.0 - 2.5e-7
 #: Groups of the timed first table (fast at every n this solver meets).
 PROBE_GROUPS = 8
+#: Predicted growth of a table's build time per group (twice the sets, longer scans and
+#: more cache misses; measured 1.5 to 2.5 at n = 30, r = 8..16).
+GROWTH_PER_GROUP = 2.5
 
 
 @numba.njit(cache=True)
@@ -351,9 +354,8 @@ class Tables:
                time_s: float, max_groups: int, max_free_groups: int, splits: int,
                max_bytes: float) -> Tables:
         """The tables with the most groups predicted to be built in ``time_s`` in all: each
-        kind is timed with :data:`PROBE_GROUPS` groups, and each further group doubles its
-        ``2^r`` sets (the prediction multiplies by 2.5 per group: the longer scans and
-        the cache misses of a larger table).  The group term goes first and gets the
+        kind is built with :data:`PROBE_GROUPS` groups, then with more while the last
+        build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.  The group term goes first and gets the
         time (it is much the stronger one); the free group term gets what is left, and
         each kind fits in half of ``max_bytes`` (all of it when the other is left out)."""
         n = arrays.n
@@ -365,22 +367,31 @@ class Tables:
         for which, cap, copies in (("groups", max_groups, splits),
                                    ("free_groups", max_free_groups, 1)):
             cap = min(int(cap), n - 1)
-            probe = min(PROBE_GROUPS, cap)
-            if probe < 2:
+            r = min(PROBE_GROUPS, cap)
+            if r < 2:
                 continue
-            start = time.perf_counter()
-            tab = cls.of(arrays, positions, seed=seed, base=tab,
-                         **_counts(tab, which, probe, splits))
-            took = max(time.perf_counter() - start, 1e-4)
-            left_s = float(time_s) - (time.perf_counter() - began)
-            r = probe
-            while (r < cap and took * 2.5 ** (r + 1 - probe) <= left_s
-                   and copies * 2.0 ** (r + 1) * m * 4 <= kind_bytes):
-                r += 1
-            if r > probe:
-                tab = cls.of(arrays, positions, seed=seed, base=tab,
-                             **_counts(tab, which, r, splits))
+            tab, built_s = tab._timed_build(arrays, positions, seed, which, r, splits)
+            # Grow two groups at a time (about 6 times the time) while that fits, then one:
+            # each build is timed, and the ones thrown away cost at most a fifth more.
+            while r < cap:
+                left_s = float(time_s) - (time.perf_counter() - began)
+                step = next((k for k in (2, 1) if r + k <= cap
+                             and built_s * GROWTH_PER_GROUP ** k <= left_s
+                             and copies * 2.0 ** (r + k) * m * 4 <= kind_bytes), 0)
+                if step == 0:
+                    break
+                r += step
+                tab, built_s = tab._timed_build(arrays, positions, seed, which, r, splits)
+                if step == 1:
+                    break
         return tab
+
+    def _timed_build(self, arrays: MeetingArrays, positions: NDArray[np.float64], seed: int,
+                     which: str, r: int, splits: int) -> tuple[Tables, float]:
+        """These tables with ``which`` rebuilt for r groups, and the seconds that took."""
+        start = time.perf_counter()
+        tab = Tables.of(arrays, positions, seed=seed, base=self, **_counts(self, which, r, splits))
+        return tab, max(time.perf_counter() - start, 1e-4)
 
     @property
     def groups(self) -> int:

@@ -14,7 +14,8 @@ from orderbench.problems import make_problem
 from orderbench.progress import Progress
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
-from orderbench.solvers.propagation.exact_bounded import (PropagationExactBounded, next_threshold,
+from orderbench.solvers.propagation.exact_bounded import (THRESHOLD_GROWTH,
+                                                          PropagationExactBounded, next_threshold,
                                                           root_bound, sparse_dp)
 from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
 from tests.conftest import FAMILY_NAMES, small_instance
@@ -152,8 +153,8 @@ def test_next_threshold_stays_between_the_bounds():
     assert next_threshold(1.95, 2.0, [(1.9, 10), (1.92, 10)]) == 2.0  # a quarter, 2 ^ 2
     assert next_threshold(1.0, 2.0, [(0.5, 10), (0.6, 10)]) == 2.0
     t = next_threshold(1.3, 2.0, [(1.2, 100), (1.3, 1000)])
-    # states x10 per 0.1, so x3 is ln 3 / ln 10 of a step further
-    assert t == pytest.approx(1.3 + 0.1 * math.log(3) / math.log(10))
+    # states x10 per 0.1, so x THRESHOLD_GROWTH is ln(growth) / ln 10 of a step further
+    assert t == pytest.approx(1.3 + 0.1 * math.log(THRESHOLD_GROWTH) / math.log(10))
     for tried in ([], [(1.1, 5)], [(1.1, 5), (1.2, 5)], [(1.1, 50), (1.2, 5)]):
         assert 1.2 <= next_threshold(1.2, 2.0, tried) <= 2.0
 
