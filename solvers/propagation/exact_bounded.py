@@ -13,44 +13,31 @@ What it solves
 Why sparse
     ``exact-dp`` keeps a dense table of ``2^(n-1) n^2`` values (refused past n = 20 at
     4 GiB).  Here a layer (all sets of one size) holds only its *live* states: those with
-    ``V + h <= UB``, where UB is the cost of a local-search solution and ``h`` an
-    admissible completion bound.  A state with ``V + h > UB`` lies on no path cheaper than
-    UB, so dropping it keeps every path that could improve on UB; every other state is
-    reached from the live states of the previous layer (the prefix of a path cheaper than
-    UB is itself live, because ``h`` never overestimates).  So the DP is exact: it returns
+    ``V + h <= UB``, where UB is the cost of the best known solution (or a threshold
+    below it, see the threshold schedule) and ``h`` an admissible completion bound.  A
+    state with ``V + h > UB`` lies on no path cheaper than UB, so dropping it keeps every
+    path that could improve on UB; every other state is reached from the live states of
+    the previous layer (the prefix of a path cheaper than UB is itself live, because
+    ``h`` never overestimates).  So the DP is exact: it returns
     an optimum, or proves UB optimal when no complete state survives.
 
-The completion bound (admissible)
-    From a state at point ``p`` with uninformed agents U, the rest of any path visits a
-    point of every cluster ``C_k = {u_lk : l can meet k}``, ``k in U``, in some order.
-    Dropping all its other points (triangle inequality) leaves a path from ``p`` through
-    the clusters of any two ``k1, k2 in U`` in one of the two orders, so
-
-        ``h(S, p) = max over k1 < k2 in U of
-        min( min_{b in C_k1} ||u_p - u_b|| + d(u_b, C_k2),
-             min_{b in C_k2} ||u_p - u_b|| + d(u_b, C_k1) )``
-
-    (``d(x, C) = min_{c in C} ||x - c||``), and with one agent left the plain
-    ``d(u_p, C_k)``.  Informers are not restricted (any agent may be informed later), so
-    the bound ignores precedence and is valid for every S.  It dominates the one-cluster
-    bound of ``exact-dp`` (each pair term is at least either cluster's distance, by the
-    triangle inequality).  The pair table ``n^2 x n x n`` is precomputed in ``O(n^5)``.
-
-    The pair term ignores precedence; a second term keeps it between groups.  Split the
-    informees into r k-means groups of their start positions (as the ``groups``
-    relaxation of :mod:`.bounds.groups` does) and let R be the groups none of whose agents
-    is in S.  In any completion, the first meeting into a group G of R informs someone in
-    G, and its informer is informed before, so the informer's group is not in R or was
-    entered earlier in the completion.  Keeping only these first entries (triangle
-    inequality) leaves a path from ``u_p`` that enters the groups of R one by one, each
-    from a group outside the groups still to enter; its cheapest length ``W(R, p)`` is a
-    backward DP over R (``2^r`` sets x ``n^2`` points, each min over the ``~n^2``
-    meetings between groups), computed once.  So ``h = max(pair term, W(R(S), p))`` is
-    admissible.  With singleton groups ``W`` is the exact cost to go.  r is the largest
-    whose table is predicted to be built in ``group_time_share`` (0.2) of the limit, at
-    most ``max_groups`` (16): the term is what makes the sweep small (uniform n = 24 seed
-    0 with UB = the optimum: 737k live states without it, 393k with 10 groups, 47k with
-    14, 11k with 16).
+The completion bound (admissible; :mod:`.exact_bounded_tables`)
+    ``h(S, p)`` is the largest of: the pair term (the shortest path from ``u_p`` through
+    the clusters ``C_k = {u_lk}`` of two uninformed agents, in either order; it dominates
+    the one-cluster bound of ``exact-dp``), the group terms ``W_q(R_q(S), p)`` (the
+    informees split into r k-means groups, one table per split q; R_q the groups none of
+    whose agents is informed; the cheapest path entering them one by one, each first
+    entry's informer in a group entered before or outside R: precedence kept between
+    groups), and optionally the free group term (one meeting into every group that still
+    has an uninformed agent, no precedence).  Each keeps only some meetings of any
+    completion (triangle inequality), so each, and their maximum, is admissible; the
+    tables module derives them.  r is the largest whose tables are predicted to be built
+    in ``group_time_share`` (0.2) of the limit, at most ``max_groups`` (18), with
+    ``splits`` (2) splits.  Two splits matter more than one more group: uniform n = 26
+    seed 0 below the threshold 1.1 keeps 527k, 116k and 383k live states with one
+    14-group split of k-means seeds 0, 1, 2, 92k with two and 79k with three; 72k with
+    one 16-group split and 9.5k with two; at n = 30 (threshold 1.1) 2.8M with one
+    16-group split and 75k with two.
 
 Pull sweep and early stop
     Layer c + 1 is built from layer c: every candidate set T (a live set plus one agent)
@@ -68,26 +55,49 @@ Dominance
     the dominating one's; repeat at later layers), so the DP and its layer bounds stay
     exact.  In measurements it removes about 3 to 6 % of the live states.
 
-Upper bound: widening beams
-    The exact sweep prunes only as well as UB is tight.  Local search is often several
-    per cent above the optimum from n = 24 on (uniform n = 24 seed 0: 1.433 against
-    1.187), so restricted sweeps run first: the same sweep keeping only the
-    ``beam_width`` states of smallest ``V + h`` per layer (a heuristic: a beam path is a
-    valid sequence, its value proves nothing), 4 times wider each time while the next is
-    predicted to end within ``beam_time_share`` of the limit.  A beam sweep that never had
-    to drop a state *was* the exact sweep, and its answer is proven.
+Upper bounds: local search, gtsp, widening beams
+    The incumbent starts as the better of a short local search and (from n = 20)
+    ``gtsp`` for ``gtsp_time_share`` (0.05) of the limit.  Restricted sweeps follow: the
+    same sweep keeping only the ``beam_width`` states of smallest ``V + h`` per layer (a
+    heuristic: a beam path is a valid sequence, its value proves nothing), 4 times wider
+    each time while the next is predicted to end within ``beam_time_share`` of the limit.
+    A beam sweep that never had to drop a state *was* the exact sweep, and its answer is
+    proven.
+
+Threshold schedule (exact sweeps below the incumbent)
+    A sweep keeps the states with ``V + h <= t`` for a threshold t that need not be a
+    solution's cost.  It finds every path of cost <= t (a path's prefixes all have
+    ``V + h`` at most its cost; dominance replaces a prefix by one at most as long), so if
+    its last layer has a state, the cheapest is the optimum.  If none survives, every path
+    has a first state that was pruned, generated from live states and so with the
+    DP's value at most the prefix's length: the path costs at least that state's
+    ``V + h``, and the least ``V + h`` over the pruned states is a lower bound above t.
+    The solver starts at the root bound (the least ``V + h`` of the first layer) and
+    raises t after each such "exhausted" sweep (:func:`next_threshold`: a quarter of the
+    gap to the incumbent, then the threshold whose sweep is predicted, from the fitted
+    exponential growth of live states with t, to hold 4 times the last one's states),
+    and ends with a sweep at the incumbent's cost at the latest, which always finds a
+    path.  Whatever the schedule, the answer is exact; the schedule only decides how much
+    work is repeated.  It pays twice: when the incumbent is well above the optimum the
+    last sweep is at a t near the optimum instead (live states grow about 3-fold per
+    0.05 of t at uniform n = 30), and when the limit stops the solver the last exhausted
+    sweep's bound is close to the optimum where a single sweep at the incumbent proves
+    only its last finished layer's bound (uniform n = 30: 0.909 against 1.2015 after
+    610 s before this schedule).  When the incumbent already is the optimum the earlier
+    sweeps are the price: about a third of the last.
 
 Bounds on a time-out or memory stop
-    Every path cheaper than UB crosses each layer in a live state, so
-    ``min(UB, min over live states of the last finished layer of V + h)`` is a lower bound
-    on the optimum; it is reported after each layer (docs/spec.md §10) and returned with
-    the best heuristic solution when the time limit or ``max_memory_gib`` stops the sweep.
-    Every layer is kept (the backtrack needs them), so memory is the sum of the live
-    states (12 bytes each) and the ``n^2 x n x n`` pair table.
+    Every path crosses each layer in a live state or was pruned at an earlier one, so the
+    least of the last finished layer's ``V + h`` and of the pruned states' so far is a
+    lower bound; it is reported after each layer (docs/spec.md §10), never below the last
+    exhausted sweep's bound, and returned with the incumbent when the time limit or
+    ``max_memory_gib`` stops the sweep.  Every layer is kept (the backtrack needs them),
+    so memory is the sum of the live states (12 bytes each) and the tables.
 
 Anytime (docs/spec.md §10)
-    Incumbents: the local-search solution, each better beam path, the DP optimum (last).
-    Bounds: each exact layer's bound as it improves, and the optimum when proven.
+    Incumbents: the local-search solution, gtsp's and each better beam path if better,
+    the DP optimum (last).  Bounds: the root bound, each exact layer's bound as it
+    improves, each exhausted sweep's, and the optimum when proven.
 """
 
 from __future__ import annotations
@@ -562,7 +572,7 @@ class PropagationExactBounded(BaseSolver):
 
     name = "exact-bounded"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=True,
-                      anytime=True, returns_bound=True, max_n=30)
+                      anytime=True, returns_bound=True, max_n=26)
 
     def __init__(self, max_memory_gib: float = 4.0, upper_bound_time_share: float = 0.05,
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,

@@ -50,7 +50,6 @@ Storage
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -355,9 +354,10 @@ class Tables:
                max_bytes: float) -> Tables:
         """The tables with the most groups predicted to be built in ``time_s`` in all: each
         kind is built with :data:`PROBE_GROUPS` groups, then with more while the last
-        build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.  The group term goes first and gets the
-        time (it is much the stronger one); the free group term gets what is left, and
-        each kind fits in half of ``max_bytes`` (all of it when the other is left out)."""
+        build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.
+        The group term goes first and gets the time (it is much the stronger one); the
+        free group term gets what is left, and each kind fits in half of ``max_bytes``
+        (all of it when the other is left out)."""
         n = arrays.n
         tab = cls.of(arrays)
         m = n * (n - 1) // 2
