@@ -5,8 +5,9 @@ Derivation
     keeps only the states with ``V + h <= T`` (``h`` an admissible completion bound).
     Every prefix of a path of cost at most T passes that test, so
 
-    - if no complete state survives (status ``ub-optimal``), no path costs at most T
-      and ``opt >= T``: T is a certified lower bound;
+    - if no complete state survives (status ``exhausted``), no path costs at most T
+      and ``opt`` is at least the least ``V + h`` of the pruned states (itself above T):
+      a certified lower bound;
     - if one does (status ``optimal``), the sweep found the optimum itself (below T);
     - if the sweep stops at the time or memory limit, ``min(T, min over the live states
       of the last finished layer of V + h)`` is still a bound (every path cheaper than
@@ -98,7 +99,8 @@ class ThresholdOutcome:
 
 def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: float,
                     upper_bound: float, deadline_s: float, seed: int = 0,
-                    group_time_share: float = 0.2, max_groups: int = 16) -> ThresholdOutcome:
+                    group_time_share: float = 0.2, max_groups: int = 16,
+                    splits: int = 2, max_free_groups: int = 0) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
     Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
@@ -118,7 +120,8 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
     if budget_s < 4.0 * predicted_tables_s(n):
         return ThresholdOutcome(best, 0, False)
     tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
-                           max_groups=max_groups, max_bytes=0.25 * MAX_BYTES)
+                           max_groups=max_groups, max_free_groups=max_free_groups,
+                           splits=splits, max_bytes=0.25 * MAX_BYTES)
     step = FIRST_STEP
     sweeps = 0
     history: list[tuple[float, float]] = []
@@ -136,9 +139,12 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
         took = time.perf_counter() - began
         if res.status == "optimal":
             return ThresholdOutcome(max(best, res.best * (1 - ROUND_DOWN)), sweeps, True)
-        if res.status == "ub-optimal":
-            best = max(best, target * (1 - ROUND_DOWN))
-            if target >= upper_bound:
+        if res.status == "exhausted":
+            # No path costs at most the target; the least V + h of the pruned states is a
+            # proven bound at least the target (capped by the verified upper bound).
+            proven = max(target, min(res.bound, upper_bound))
+            best = max(best, proven * (1 - ROUND_DOWN))
+            if proven >= upper_bound:
                 return ThresholdOutcome(best, sweeps, True)
             if took >= MIN_FIT_S:
                 history.append((target, took))
