@@ -52,7 +52,7 @@ class BrokenSolver(BaseSolver):
             raise IndexError("list index out of range")  # BUG: an off-by-one on tiny inputs
         problem.instance.meta["touched_by"] = self.name  # BUG: mutates the input
         if n > 20:
-            time.sleep(1.5 * time_limit_s + 1.0)  # BUG: ignores the time limit
+            time.sleep(3.0 * time_limit_s + 3.0)  # BUG: ignores the time limit
         dist = np.array(problem.distance_matrix)
         order: list[int] = []
         here = 0

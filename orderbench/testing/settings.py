@@ -132,12 +132,16 @@ class KitSettings:
         return n if tags.max_n is None else max(2, min(n, tags.max_n))
 
     def allowed_s(self, time_limit_s: float) -> float:
-        """Wall-clock time within which a solve with this limit counts as on time.
+        """Wall-clock time within which a solve with this limit counts as on time:
+        ``L * limit_factor + limit_slack_s`` on a quiet machine.
 
-        On a machine busier than its CPUs (load average above the CPU count) the allowance
-        grows with the load, up to :data:`MAX_LOAD_STRETCH` times: a solver that honours its
-        limit then still gets less CPU per wall-clock second than it asked for, and a check
-        that failed for that would be flaky, not a finding.  A solver that ignores its limit
-        is still caught: it overruns any finite stretch.
+        A solver that honours a wall-clock limit L returns at L plus its overheads (setup,
+        the chunk of work in progress, building the result), and only these overheads get
+        slower on a machine busier than its CPUs.  So the part beyond L,
+        ``L * (limit_factor - 1) + limit_slack_s``, is stretched by the load (load average
+        / CPUs, at most :data:`MAX_LOAD_STRETCH`), never L itself: a check that failed an
+        honest solver for the load would be flaky, and a solver that sleeps or works past
+        its limit by more than the largest stretched allowance is caught at any load.
         """
-        return (time_limit_s * self.limit_factor + self.limit_slack_s) * load_stretch()
+        overhead_s = time_limit_s * (self.limit_factor - 1.0) + self.limit_slack_s
+        return time_limit_s + overhead_s * load_stretch()

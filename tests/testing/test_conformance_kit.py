@@ -203,3 +203,22 @@ def test_a_protocol_only_solver_without_base_class_passes():
     """The kit needs only the Solver protocol, not BaseSolver."""
     report = check_solver(PlainProtocolSolver(reverse=True), quick=True)
     assert report.ok, report.format_table()
+
+
+def test_a_limit_ignored_is_caught_on_the_busiest_machine(monkeypatch):
+    """At the largest load stretch only the overhead beyond the limit is stretched, so the
+    broken example (sleeping 3 L + 3 s) still fails the time-limit check: the check cannot
+    pass for a solver that ignores its limit, however busy the machine is."""
+    import orderbench.testing.settings as kit_settings
+
+    monkeypatch.setattr(kit_settings.os, "getloadavg", lambda: (1000.0, 1000.0, 1000.0))
+    assert kit_settings.load_stretch() == kit_settings.MAX_LOAD_STRETCH
+    quick = KitSettings.quick()
+    overhead_s = quick.limit_check_time_limit_s * (quick.limit_factor - 1) + quick.limit_slack_s
+    assert quick.allowed_s(quick.limit_check_time_limit_s) == pytest.approx(
+        quick.limit_check_time_limit_s + overhead_s * kit_settings.MAX_LOAD_STRETCH)
+    report = check_solver(_load_broken()(), quick=True, checks=["honours_time_limit"],
+                          problem="no-propagation")
+    outcome = report.outcome("honours_time_limit[no-propagation]")
+    assert outcome.status is CheckStatus.FAILED and "with time_limit_s=1" in outcome.reason
+    assert "(abandoned)" not in outcome.reason
