@@ -71,14 +71,29 @@ class Run:
     stats: dict[str, Any]
 
     @property
-    def root_gap_pct(self) -> float:
-        """Root bound against the optimum (the reference, else the proven cost)."""
-        root = self.stats.get("root_bound")
-        ref = self.reference if self.reference is not None else (
-            self.cost if self.status == "optimal" else None)
+    def optimum(self) -> float | None:
+        """The reference optimum, else the proven cost, else None."""
+        if self.reference is not None:
+            return self.reference
+        return self.cost if self.status == "optimal" else None
+
+    def _gap_pct(self, key: str) -> float:
+        root = self.stats.get(key)
+        ref = self.optimum
         if root is None or ref is None or ref <= 0:
             return float("nan")
         return 100.0 * (ref - root) / ref
+
+    @property
+    def root_gap_pct(self) -> float:
+        """The root node's bound (HiGHS cut loop, then SCIP's root node) against the
+        optimum (the reference, else the proven cost)."""
+        return self._gap_pct("root_bound")
+
+    @property
+    def root_lp_gap_pct(self) -> float:
+        """The HiGHS cut loop's bound alone (before SCIP's root node) against the optimum."""
+        return self._gap_pct("root_lp_bound" if "root_lp_bound" in self.stats else "root_bound")
 
     @property
     def overrun_pct(self) -> float:
@@ -166,11 +181,14 @@ def summary(meta: dict[str, Any], runs: list[Run], command: str) -> str:
                              else f"{r.instance} not proven (bound {r.bound})" for r in group)
             lines.append(f"| TSPLIB {', '.join(names)} proven <= {target:g} s | {text} | "
                          f"{'yes' if ok else 'NO'} |")
-    gaps = [r.root_gap_pct for r in runs if r.group in ("uniform", "tsplib")
-            and r.root_gap_pct == r.root_gap_pct]
-    if gaps:
-        lines.append(f"| root gap <= 0.1 % | median {statistics.median(gaps):.3f} %, max "
-                     f"{max(gaps):.3f} % | {'yes' if max(gaps) <= 0.1 else 'NO'} |")
+    for label, attr in (("root gap (root node: HiGHS loop + SCIP's root) <= 0.1 %",
+                         "root_gap_pct"),
+                        ("root LP gap (HiGHS cut loop alone) <= 0.1 %", "root_lp_gap_pct")):
+        gaps = [getattr(r, attr) for r in runs if r.group in ("uniform", "tsplib")]
+        gaps = [g for g in gaps if g == g]
+        if gaps:
+            lines.append(f"| {label} | median {statistics.median(gaps):.3f} %, max "
+                         f"{max(gaps):.3f} % | {'yes' if max(gaps) <= 0.1 else 'NO'} |")
     worst = max(runs, key=lambda r: r.overrun_pct)
     lines.append(f"| no overrun > 5 % of the limit | worst {worst.overrun_pct:+.1f} % "
                  f"({worst.instance}, {worst.runtime_s:.2f} s for {worst.time_limit_s:g} s) | "
@@ -180,13 +198,15 @@ def summary(meta: dict[str, Any], runs: list[Run], command: str) -> str:
                  f"{'yes' if not invalid else 'NO'} |")
     lines += ["", "## Runs", "",
               "| group | instance | limit s | status | cost | bound | time s | root gap % | "
-              "nodes | cuts root sub/blossom/comb, tree sub/blossom/comb | tree edges |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "root LP gap % | root frac. edges | nodes | "
+              "cuts root sub/blossom/comb, tree sub/blossom/comb | tree edges |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         cost = "-" if r.cost is None else f"{r.cost:.6f}"
         bound = "-" if r.bound is None else f"{r.bound:.6f}"
         lines.append(f"| {r.group} | {r.instance} | {r.time_limit_s:g} | {r.status} | {cost} | "
                      f"{bound} | {r.runtime_s:.2f} | {r.root_gap_pct:.3f} | "
+                     f"{r.root_lp_gap_pct:.3f} | {r.stats.get('root_fractional_edges', '-')} | "
                      f"{r.stats.get('nodes', '-')} | {r.cuts()} | "
                      f"{r.stats.get('tree_edges', '-')} |")
     lines.append("")

@@ -74,7 +74,7 @@ from numpy.typing import NDArray
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.tsp.cuts import Blossom, CutPool
 from orderbench.solvers.tsp.local_search import iterated_local_search, neighbour_lists
-from orderbench.solvers.tsp.root_lp import solve_root_lp
+from orderbench.solvers.tsp.root_lp import RootLp, solve_root_lp
 from orderbench.solvers.tsp.scip_tree import solve_tree
 from orderbench.solvers.tsp.tours import (
     TspResult,
@@ -359,9 +359,10 @@ def solve_tsp_branch_and_cut(
         if bound is not None:
             bound = min(bound, length)
             report.bound(bound)
-        root_bound = stats.get("root_bound")
-        if isinstance(root_bound, float) and length > 0:
-            stats["root_gap"] = max(0.0, (length - root_bound) / length)
+        for key in ("root", "root_lp"):
+            root_bound = stats.get(f"{key}_bound")
+            if isinstance(root_bound, float) and length > 0:
+                stats[f"{key}_gap"] = max(0.0, (length - root_bound) / length)
         stats["runtime_s"] = round(time.perf_counter() - t_start, 4)
         return TspResult(order, length, bound, optimal, dict(stats))
 
@@ -388,7 +389,8 @@ def solve_tsp_branch_and_cut(
                          extra_blossoms=extra, use_combs=use_combs)
     stats.update(root.stats)
     bound_c = root.bound if root.reduced_costs is not None else None
-    stats["root_bound"] = None if bound_c is None else bound_c * scale
+    stats["root_bound"] = stats["root_lp_bound"] = None if bound_c is None else bound_c * scale
+    stats.update(_fractionality(root, prob))
     stats["root_converged"] = int(root.converged)
     stats.update({"nodes": 0, "tree_subtour_cuts": 0, "tree_blossom_cuts": 0,
                   "tree_comb_cuts": 0})
@@ -462,6 +464,12 @@ def solve_tsp_branch_and_cut(
             if length < best_len:
                 best_tour, best_len = tree.tour, length
         best_c = best_len / scale
+        if stats["tree_passes"] == 1 and np.isfinite(tree.root_bound):
+            # The root node's bound: the HiGHS loop's, raised by SCIP's root node (its cut
+            # rounds and root strong branching), capped like every bound of this pass.
+            # SCIP's infinity means the root closed its restricted problem: no tour on the
+            # kept edges below min(cutoff, best tour), the tree's included.
+            stats["root_bound"] = max(bound_c, min(tree.root_bound, pass_cutoff_c, best_c)) * scale
         if tree.status == "infeasible" and limit_c is not None:
             # No tour on the kept edges is below the cutoff, so none at all: the cutoff is
             # a bound, and the next pass doubles the edge set (at most to the full gap).
@@ -483,6 +491,20 @@ def solve_tsp_branch_and_cut(
             return validated(best_tour, bound, False)
         # The restricted optimum lies above the cutoff: widen the edge set up to it.
         threshold = best_c - bound_c
+
+
+def _fractionality(root: RootLp, prob: _Problem) -> dict[str, int]:
+    """How fractional the root LP's last point is: its fractional edges, the nodes they
+    touch, and (open paths) the fractional edges at the dummy node (the free end)."""
+    x = root.x
+    frac = (x > 1e-6) & (x < 1.0 - 1e-6)
+    out = {"root_fractional_edges": int(frac.sum()),
+           "root_fractional_nodes": int(np.unique(np.r_[root.ei[frac], root.ej[frac]]).size)}
+    if prob.start is not None:
+        dummy = prob.n
+        out["root_fractional_dummy_edges"] = int(
+            (frac & ((root.ei == dummy) | (root.ej == dummy))).sum())
+    return out
 
 
 def _next_threshold(r: NDArray[np.float64], threshold: float, gap: float,

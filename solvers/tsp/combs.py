@@ -356,19 +356,21 @@ def _combs_on(g: _Support) -> list[Comb]:
 
 
 def separate_combs(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
-                   x: NDArray[np.float64]) -> list[Comb]:
+                   x: NDArray[np.float64], *, coarse: bool = True) -> list[Comb]:
     """Violated combs of the LP point x on edges (ei, ej) (blossoms included), most
     violated first, at most :data:`MAX_COMBS`, without repeats.
 
     ``x`` should satisfy the degree equations (the violation is computed in tooth form,
-    and the ``<=`` row's violation is checked again before a comb is returned).
+    and the ``<=`` row's violation is checked again before a comb is returned).  With
+    ``coarse=False`` only the support graph itself is searched, not its two shrunk
+    versions (about a third of the work).
     """
     g = _support(m, np.asarray(ei, np.int64), np.asarray(ej, np.int64),
                  np.asarray(x, np.float64))
     candidates = _combs_on(g)
     # The same on coarser graphs (after Concorde's shrinking levels): handles then run
     # through whole paths of edges at 1 or tight triangles.
-    for grouping in (_groups_of_ones, _groups_of_tight_triangles):
+    for grouping in (_groups_of_ones, _groups_of_tight_triangles) if coarse else ():
         label, k = grouping(g)
         if 5 <= k < 0.95 * m:
             for c in _combs_on(_contracted(g, label, k)):

@@ -9,14 +9,15 @@ constraint handler (:class:`SubtourHandler`) that SCIP calls at every node of it
 - ``conssepalp``: separation of fractional points at every node -- exact subtour
   separation (Stoer-Wagner phase cuts on the support graph shrunk by
   :mod:`~orderbench.solvers.tsp.shrinking`) and, when no subtour is violated,
-  Padberg-Hong blossoms and block combs (:mod:`~orderbench.solvers.tsp.combs`).  Every cut is also put into SCIP's
+  Padberg-Hong blossoms and block combs (:mod:`~orderbench.solvers.tsp.combs`, on the
+  support graph only: :data:`TREE_COMBS_COARSE`).  Every cut is also put into SCIP's
   global cut pool, from which SCIP re-separates it at later nodes.
 
 SCIP brings the rest of Concorde's recipe that is not TSP-specific: reliability (strong)
-branching, node selection, its general-purpose cuts (at the root: zero-half cuts include
-blossoms and combs) and the LP warm starts.  The
-incumbent tour is handed in as a solution, so SCIP's cutoff starts at the heuristic's
-length.
+branching, with its strong-branching effort capped (:data:`STRONG_BRANCHING_ITER_OFFSET`),
+node selection, its general-purpose cuts (at the root: zero-half cuts include blossoms and
+combs) and the LP warm starts.  The incumbent tour is handed in as a solution, so SCIP's
+cutoff starts at the heuristic's length.
 
 Presolve is off: it would aggregate the edge variables of low-degree nodes, and the cuts
 built here refer to the original edge columns.
@@ -61,6 +62,21 @@ log = logging.getLogger(__name__)
 #: machine): 45 nodes instead of 13 in the same time, the same dual bound; pcb442 and
 #: kroA200 proven in about the same time either way.
 POOL_ROWS_REMOVABLE = True
+#: Strong branching capped at half the node LPs' simplex iterations plus this many (SCIP's
+#: default adds 100,000, so relpscost strong-branches up to 100 candidates at nearly every
+#: node while its pseudocosts stay unreliable: with thousands of edge variables they
+#: always are).  Measured on uniform n = 500 (problem A, tree only from the same root,
+#: 100 s, shared machine at load 5-7): seed 0 gap left 0.0029 % against 0.0052 % with the
+#: default (450 against 46 nodes; strong branching 16 s against 58 s), seed 3 0.0018 %
+#: against 0.0026 %; seeds 4 and 7 proven in about the same time (56 / 33 s against
+#: 57 / 37 s).  Fewer candidates (10, lookahead 3) measured between the two, pure
+#: pseudocosts and best-first node selection worse.
+STRONG_BRANCHING_ITER_OFFSET = 1000
+#: Comb separation at the tree's nodes on the support graph only, not on its two shrunk
+#: versions (the root uses all three): a third of the work per call, and the node count
+#: grows less than the node rate.  Measured with the strong-branching cap above, seed 0
+#: (as there): proven in 98 s of tree (860 nodes) where all three levels left 0.0029 %.
+TREE_COMBS_COARSE = False
 
 @dataclass
 class TreeOutcome:
@@ -84,6 +100,10 @@ class TreeOutcome:
         Every subtour and blossom added inside the tree (to validate them afterwards).
     build_s : float
         Time spent building the SCIP model before its search started.
+    root_bound : float
+        SCIP's dual bound at the end of its root node (after its cut rounds and root
+        strong branching), ``-inf`` if the root was not finished; like ``dual_bound`` it
+        holds for the restricted edge set only.
     """
 
     tour: NDArray[np.int64] | None
@@ -94,6 +114,7 @@ class TreeOutcome:
     cuts: dict[str, int] = field(default_factory=dict)
     pool: CutPool | None = None
     build_s: float = 0.0
+    root_bound: float = -np.inf
 
 
 class SubtourHandler(Conshdlr):  # type: ignore[misc]
@@ -189,7 +210,7 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         if not found:
             combs: list[Blossom | Comb] = [*separate_blossoms(self.m, self.ei, self.ej, x)]
             if self.use_combs:
-                combs += separate_combs(self.m, self.ei, self.ej, x)
+                combs += separate_combs(self.m, self.ei, self.ej, x, coarse=TREE_COMBS_COARSE)
             for b in combs:
                 self._add_blossom(b)
             found = combs  # type: ignore[assignment]
@@ -317,6 +338,7 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     model.setParam("misc/allowstrongdualreds", False)
     model.setParam("misc/allowweakdualreds", False)
     model.setParam("parallel/maxnthreads", 1)
+    model.setParam("branching/relpscost/sbiterofs", STRONG_BRANCHING_ITER_OFFSET)
     _general_cuts_at_root_only(model)
     xs = [model.addVar(vtype="B", lb=1.0 if forced[a, b] else 0.0, obj=float(cost[a, b]),
                        name=f"x{a}_{b}") for a, b in zip(ei.tolist(), ej.tolist())]
@@ -364,5 +386,9 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     model.optimize()
     status = str(model.getStatus())
     tour = _tour_of(model, model.getBestSol(), xs, m, ei, ej) if model.getNSols() > 0 else None
+    nodes = int(model.getNNodes())
+    # The root's bound once its node is done (SCIP returns its infinity when the root was
+    # cut off by the incumbent or the objective limit; the caller caps it).
+    root_bound = float(model.getDualboundRoot()) if nodes > 0 else -np.inf
     return TreeOutcome(tour, float(model.getDualbound()), status == "optimal", status,
-                       int(model.getNNodes()), dict(handler.cuts), handler.pool, build_s)
+                       nodes, dict(handler.cuts), handler.pool, build_s, root_bound)

@@ -42,6 +42,9 @@ def _check_proven(res, d, start, optimum):
     assert res.lower_bound <= optimum * (1 + 1e-9)
     assert res.lower_bound >= optimum * (1 - 1e-6)
     assert "validation_error" not in res.stats
+    for key in ("root_lp_bound", "root_bound"):  # the root node's bounds hold too
+        if res.stats.get(key) is not None:
+            assert res.stats[key] <= optimum * (1 + 1e-9) + 1e-9
 
 
 #: (family, n): the paper's family has exactly 4 agents (its seeds vary the jitter).
@@ -84,8 +87,9 @@ def test_proves_the_small_tsplib_optima(name):
     d = read_tsplib(TSPLIB_DIR / f"{name}.tsp").distance_matrix()
     res = _solve(d, None, limit=60, heuristic_time_s=0.5)
     _check_proven(res, d, None, optimum)
-    assert res.stats["root_bound"] <= optimum
+    assert res.stats["root_lp_bound"] <= res.stats["root_bound"] <= optimum
     assert res.stats["root_subtour_cuts"] > 0 and res.stats["nodes"] >= 0
+    assert 0 <= res.stats["root_fractional_nodes"] <= res.stats["root_fractional_edges"]
 
 
 def test_weak_incumbent_is_improved_by_the_tree():
