@@ -8,7 +8,9 @@ Measured:
 
 - problem A (open path from agent 0) on the ``uniform`` family through
   :func:`orderbench.solve.solve` (so every cost is the verifier's), n = 200, 300, 500: proof
-  time, root gap (root bound against the final bound or cost), tree nodes, cuts by family;
+  time, root gap (the root node's bound -- HiGHS cut loop, then SCIP's root node -- against
+  the proven cost), root LP gap (the HiGHS loop's bound alone), the root LP point's
+  fractional edges, tree nodes, cuts by family;
 - TSPLIB closed tours (``instances/tsplib``) through the solver's TSP core, the length
   recomputed from the tour and compared with the published optimum;
 - overrun: runs with limits far too short for a proof (n = 1000 in 5 s, n = 500 in 2 s).

@@ -26,9 +26,9 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    and the next pass doubles the number of edges (at most up to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
-   separating subtours, blossoms and combs at every node, reliability (strong)
-   branching, warm started from the incumbent; the tree's cuts are kept for the next
-   pass.
+   separating subtours, blossoms and combs at every node, reliability branching with
+   its strong branching capped, warm started from the incumbent; the tree's cuts are
+   kept for the next pass.
 5. **Anytime reporting** (optional callbacks): each shorter tour (warm starts, SCIP's
    new best solutions) and each higher valid bound (the root's once its pool has been
    checked on the warm-start tour, then SCIP's global dual bound capped at the pass's
@@ -49,6 +49,20 @@ reliability (strong) branching and its root cuts are what the tree needs, and wr
 them again in Python is not competitive.  HiGHS stays the root's LP solver because the
 root needs the full duals over all edges for pricing, and one incremental HiGHS model
 gives them cheaply.
+
+The root bound reported (``stats["root_bound"]``) is the root node's: the HiGHS loop's
+bound (``stats["root_lp_bound"]``) raised by SCIP's root node of the first pass (its
+general-purpose cuts, this module's separation and root strong branching), capped at that
+pass's cutoff like every tree bound.  ``stats`` also counts the fractional edges of the
+HiGHS root point (``root_fractional_edges``, ``root_fractional_nodes`` and, for an open
+path, ``root_fractional_dummy_edges``).  Measured on uniform n = 500 (problem A, seeds
+0-9): 97-382 fractional edges touching 83-295 nodes, yet the dummy's edges integral at
+the root on 9 of the 10 seeds (the tenth splits the end 1/2-1/2 between two far points),
+and only the LP's end survives reduced-cost fixing among the dummy's 500 edges: the free
+end is not what makes these LPs fractional.  What does: problem A's meeting points are
+heavy-tailed (a few lie tens to hundreds of times farther out than the median), and
+1/2-integral structures around those far points carry most of the root gap (against the
+warm-start tour: 0.09 % and 0.16 % on seeds 1 and 2, 0.002-0.03 % on the others).
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.
@@ -340,8 +354,9 @@ def solve_tsp_branch_and_cut(
     TspResult
         ``optimal=True`` with ``lower_bound`` equal to the length (up to SCIP's tolerance)
         when proven; otherwise the best tour with the best valid lower bound.  ``stats``
-        has ``root_bound``, ``root_gap`` (against the returned length), ``nodes`` and cuts
-        by family.
+        has ``root_bound`` (the root node's) and ``root_lp_bound`` (the HiGHS loop's),
+        ``root_gap`` and ``root_lp_gap`` (against the returned length), ``nodes``, cuts by
+        family and the root point's fractional edge counts.
     """
     t_start = time.perf_counter()
     deadline = _deadline(time_limit_s)
