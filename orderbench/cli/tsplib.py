@@ -116,12 +116,15 @@ def _search_summary(stats: dict, optimum: float | None = None) -> str:
     (optimum - root bound) / optimum with the published optimum, else the solver's own
     (against the length it returned)."""
     parts = []
-    if stats.get("root_bound") is not None:
-        gap = stats.get("root_gap")
+    # The root node's bound, then (branch-and-cut) the bound of its HiGHS cut loop alone.
+    for key, label in (("root", "root"), ("root_lp", "root LP")):
+        if stats.get(f"{key}_bound") is None:
+            continue
+        gap = stats.get(f"{key}_gap")
         if optimum:
-            gap = (optimum - stats["root_bound"]) / optimum
-        gap_text = "" if gap is None else f" (root gap {100 * gap:.3f} %)"
-        parts.append(f"root bound {stats['root_bound']:.10g}{gap_text}")
+            gap = (optimum - stats[f"{key}_bound"]) / optimum
+        gap_text = "" if gap is None else f" ({label} gap {100 * gap:.3f} %)"
+        parts.append(f"{label} bound {stats[f'{key}_bound']:.10g}{gap_text}")
     if "nodes" in stats:
         parts.append(f"nodes {stats['nodes']}")
     cuts = {key[: -len("_cuts")]: value for key, value in stats.items()

@@ -59,10 +59,10 @@ path, ``root_fractional_dummy_edges``).  Measured on uniform n = 500 (problem A,
 0-9): 97-382 fractional edges touching 83-295 nodes, yet the dummy's edges integral at
 the root on 9 of the 10 seeds (the tenth splits the end 1/2-1/2 between two far points),
 and only the LP's end survives reduced-cost fixing among the dummy's 500 edges: the free
-end is not what makes these LPs fractional.  What does: problem A's meeting points are
-heavy-tailed (a few lie tens to hundreds of times farther out than the median), and
-1/2-integral structures around those far points carry most of the root gap (against the
-warm-start tour: 0.09 % and 0.16 % on seeds 1 and 2, 0.002-0.03 % on the others).
+end is not what makes these LPs fractional.  Problem A's meeting points are heavy-tailed
+(a few lie tens to hundreds of times farther out than the median), and on the two seeds
+with the weakest roots (0.09 % and 0.16 % below the warm-start tour, against 0.002-0.03 %
+on the others) the costliest fractional edges are 1/2-edges at those far points.
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.

@@ -111,8 +111,9 @@ def test_tsplib_warms_the_solver_up_on_a_tiny_matrix_first(square, monkeypatch, 
 
 
 def test_tsplib_branch_and_cut_reports_root_bound_nodes_and_cuts(capsys):
-    """branch-and-cut on eil51: optimal, and a second line with root bound, its gap to the
-    published optimum, nodes, and cuts of every family."""
+    """branch-and-cut on eil51: optimal, and a second line with the root node's bound, its
+    gap to the published optimum, the HiGHS loop's bound below it, nodes, and cuts of
+    every family."""
     assert main(["tsplib", str(TSPLIB_DIR / "eil51.tsp"), "--solver", "branch-and-cut"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert "optimal" in lines[0] and "length 426" in lines[0]
@@ -121,6 +122,8 @@ def test_tsplib_branch_and_cut_reports_root_bound_nodes_and_cuts(capsys):
     root = float(lines[1].split("root bound ")[1].split()[0])
     gap = float(lines[1].split("root gap ")[1].split()[0])
     assert gap == pytest.approx(100 * (426 - root) / 426, abs=1e-3)
+    root_lp = float(lines[1].split("root LP bound ")[1].split()[0])  # the HiGHS loop's
+    assert root_lp <= root <= 426
 
 
 def test_tsplib_json_carries_the_solver_stats(capsys):
