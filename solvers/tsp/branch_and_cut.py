@@ -26,9 +26,9 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    and the next pass doubles the number of edges (at most up to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
-   separating subtours, blossoms and combs at every node, reliability (strong)
-   branching, warm started from the incumbent; the tree's cuts are kept for the next
-   pass.
+   separating subtours, blossoms and combs at every node, reliability branching with
+   its strong branching capped, warm started from the incumbent; the tree's cuts are
+   kept for the next pass.
 5. **Anytime reporting** (optional callbacks): each shorter tour (warm starts, SCIP's
    new best solutions) and each higher valid bound (the root's once its pool has been
    checked on the warm-start tour, then SCIP's global dual bound capped at the pass's
@@ -49,6 +49,20 @@ reliability (strong) branching and its root cuts are what the tree needs, and wr
 them again in Python is not competitive.  HiGHS stays the root's LP solver because the
 root needs the full duals over all edges for pricing, and one incremental HiGHS model
 gives them cheaply.
+
+The root bound reported (``stats["root_bound"]``) is the root node's: the HiGHS loop's
+bound (``stats["root_lp_bound"]``) raised by SCIP's root node of the first pass (its
+general-purpose cuts, this module's separation and root strong branching), capped at that
+pass's cutoff like every tree bound.  ``stats`` also counts the fractional edges of the
+HiGHS root point (``root_fractional_edges``, ``root_fractional_nodes`` and, for an open
+path, ``root_fractional_dummy_edges``).  Measured on uniform n = 500 (problem A, seeds
+0-9): 97-382 fractional edges touching 83-295 nodes, yet the dummy's edges integral at
+the root on 9 of the 10 seeds (the tenth splits the end 1/2-1/2 between two far points),
+and only the LP's end survives reduced-cost fixing among the dummy's 500 edges: the free
+end is not what makes these LPs fractional.  Problem A's meeting points are heavy-tailed
+(a few lie tens to hundreds of times farther out than the median), and on the two seeds
+with the weakest roots (0.09 % and 0.16 % below the warm-start tour, against 0.002-0.03 %
+on the others) the costliest fractional edges are 1/2-edges at those far points.
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.
@@ -74,7 +88,7 @@ from numpy.typing import NDArray
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.tsp.cuts import Blossom, CutPool
 from orderbench.solvers.tsp.local_search import iterated_local_search, neighbour_lists
-from orderbench.solvers.tsp.root_lp import solve_root_lp
+from orderbench.solvers.tsp.root_lp import RootLp, solve_root_lp
 from orderbench.solvers.tsp.scip_tree import solve_tree
 from orderbench.solvers.tsp.tours import (
     TspResult,
@@ -340,8 +354,9 @@ def solve_tsp_branch_and_cut(
     TspResult
         ``optimal=True`` with ``lower_bound`` equal to the length (up to SCIP's tolerance)
         when proven; otherwise the best tour with the best valid lower bound.  ``stats``
-        has ``root_bound``, ``root_gap`` (against the returned length), ``nodes`` and cuts
-        by family.
+        has ``root_bound`` (the root node's) and ``root_lp_bound`` (the HiGHS loop's),
+        ``root_gap`` and ``root_lp_gap`` (against the returned length), ``nodes``, cuts by
+        family and the root point's fractional edge counts.
     """
     t_start = time.perf_counter()
     deadline = _deadline(time_limit_s)
@@ -359,9 +374,10 @@ def solve_tsp_branch_and_cut(
         if bound is not None:
             bound = min(bound, length)
             report.bound(bound)
-        root_bound = stats.get("root_bound")
-        if isinstance(root_bound, float) and length > 0:
-            stats["root_gap"] = max(0.0, (length - root_bound) / length)
+        for key in ("root", "root_lp"):
+            root_bound = stats.get(f"{key}_bound")
+            if isinstance(root_bound, float) and length > 0:
+                stats[f"{key}_gap"] = max(0.0, (length - root_bound) / length)
         stats["runtime_s"] = round(time.perf_counter() - t_start, 4)
         return TspResult(order, length, bound, optimal, dict(stats))
 
@@ -388,7 +404,8 @@ def solve_tsp_branch_and_cut(
                          extra_blossoms=extra, use_combs=use_combs)
     stats.update(root.stats)
     bound_c = root.bound if root.reduced_costs is not None else None
-    stats["root_bound"] = None if bound_c is None else bound_c * scale
+    stats["root_bound"] = stats["root_lp_bound"] = None if bound_c is None else bound_c * scale
+    stats.update(_fractionality(root, prob))
     stats["root_converged"] = int(root.converged)
     stats.update({"nodes": 0, "tree_subtour_cuts": 0, "tree_blossom_cuts": 0,
                   "tree_comb_cuts": 0})
@@ -462,6 +479,12 @@ def solve_tsp_branch_and_cut(
             if length < best_len:
                 best_tour, best_len = tree.tour, length
         best_c = best_len / scale
+        if stats["tree_passes"] == 1 and np.isfinite(tree.root_bound):
+            # The root node's bound: the HiGHS loop's, raised by SCIP's root node (its cut
+            # rounds and root strong branching), capped like every bound of this pass.
+            # SCIP's infinity means the root closed its restricted problem: no tour on the
+            # kept edges below min(cutoff, best tour), the tree's included.
+            stats["root_bound"] = max(bound_c, min(tree.root_bound, pass_cutoff_c, best_c)) * scale
         if tree.status == "infeasible" and limit_c is not None:
             # No tour on the kept edges is below the cutoff, so none at all: the cutoff is
             # a bound, and the next pass doubles the edge set (at most to the full gap).
@@ -483,6 +506,20 @@ def solve_tsp_branch_and_cut(
             return validated(best_tour, bound, False)
         # The restricted optimum lies above the cutoff: widen the edge set up to it.
         threshold = best_c - bound_c
+
+
+def _fractionality(root: RootLp, prob: _Problem) -> dict[str, int]:
+    """How fractional the root LP's last point is: its fractional edges, the nodes they
+    touch, and (open paths) the fractional edges at the dummy node (the free end)."""
+    x = root.x
+    frac = (x > 1e-6) & (x < 1.0 - 1e-6)
+    out = {"root_fractional_edges": int(frac.sum()),
+           "root_fractional_nodes": int(np.unique(np.r_[root.ei[frac], root.ej[frac]]).size)}
+    if prob.start is not None:
+        dummy = prob.n
+        out["root_fractional_dummy_edges"] = int(
+            (frac & ((root.ei == dummy) | (root.ej == dummy))).sum())
+    return out
 
 
 def _next_threshold(r: NDArray[np.float64], threshold: float, gap: float,
