@@ -17,11 +17,11 @@ import atexit
 import logging
 import threading
 import uuid
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Self
 
 from orderbench.harness.jobs import HarnessError, HarnessParameterError, Job
-from orderbench.harness.local import LocalExecutor, WorkerSettings
+from orderbench.harness.local import STARTUP_TIMEOUT_S, LocalExecutor, WorkerSettings
 from orderbench.harness.outcome import JobOutcome
 from orderbench.solution import Status
 
@@ -118,6 +118,15 @@ class DaskExecutor:
         info = self.client.scheduler_info()
         return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
 
+    def longest_wait_s(self, jobs: Sequence[Job]) -> float:
+        """How long ``jobs`` can take run one after another on a single worker: each its
+        limit, the watchdog's grace and a worker (re)start, plus the warm-up once.  The
+        run waits no longer for answers."""
+        per_job_s = sum(job.time_limit_s + self.settings.grace_for(job.time_limit_s)
+                        + STARTUP_TIMEOUT_S for job in jobs)
+        warmup_s = self.settings.warmup_compile_allowance_s if self.settings.warmup else 0.0
+        return per_job_s + warmup_s + STARTUP_TIMEOUT_S
+
     def run(self, jobs: Iterable[Job]) -> Iterator[JobOutcome]:
         """Submit every job and yield the outcomes as they arrive."""
         from distributed import as_completed
@@ -135,14 +144,28 @@ class DaskExecutor:
             futures.append(self.client.submit(run_job_in_dask_worker, job, self.settings,
                                               pure=False, key=key, priority=len(jobs) - k,
                                               retries=0))
+        wait_s = self.longest_wait_s(jobs)
+        pending = {fut.key: fut for fut in futures}
         try:
-            for fut in as_completed(futures):
-                try:
-                    yield fut.result()
-                except Exception as exc:  # noqa: BLE001 - the Dask task failed (worker lost...)
-                    job = job_of[fut.key]
-                    msg = f"the Dask task failed: {type(exc).__name__}: {exc}"
-                    yield JobOutcome.failure(job, Status.ERROR, msg, runtime_s=0.0, worker="dask")
+            try:
+                for fut in as_completed(futures, timeout=wait_s):
+                    pending.pop(fut.key, None)
+                    try:
+                        yield fut.result()
+                    except Exception as exc:  # noqa: BLE001 - the Dask task failed (worker lost...)
+                        job = job_of[fut.key]
+                        msg = f"the Dask task failed: {type(exc).__name__}: {exc}"
+                        yield JobOutcome.failure(job, Status.ERROR, msg, runtime_s=0.0,
+                                                 worker="dask")
+            except TimeoutError:
+                # Every job is bounded (its limit, the watchdog's grace, a worker start),
+                # so no answer by now means the cluster lost them: say so, never hang.
+                for key in list(pending):
+                    msg = (f"no answer from the Dask cluster within {wait_s:.0f} s (the "
+                           "longest these jobs can take one after another); the task was "
+                           "cancelled")
+                    yield JobOutcome.failure(job_of[key], Status.ERROR, msg, runtime_s=0.0,
+                                             worker="dask")
         finally:
             for fut in futures:
                 if not fut.done():

@@ -64,3 +64,23 @@ def test_malformed_scheduler_address_is_a_harness_error(address):
 
     with pytest.raises(HarnessError, match="not a scheduler address"):
         DaskExecutor(address, connect_timeout_s=1.0)
+
+
+def test_no_answer_within_the_longest_wait_is_an_error_not_a_hang(cluster, small_set, tmp_path,
+                                                                   monkeypatch):
+    """A cluster that never answers (here: the wait shortened below a job's limit) gives each
+    unanswered job an error naming the wait, and the run ends instead of waiting forever."""
+    from orderbench.harness.dask_executor import DaskExecutor
+
+    monkeypatch.setattr(DaskExecutor, "longest_wait_s", lambda self, jobs: 1.0)
+    results = tmp_path / "results"
+    config = RunConfig(
+        instances=[str(small_set)], problems=["propagation"], solvers=[spec("Hangs")],
+        results_dir=str(results), executor="dask", scheduler=cluster.scheduler_address,
+        time_limit_s=3.0, progress=False, settings=WorkerSettings(grace_s=0.5, warmup=False))
+    summary = run_benchmark(config)
+    with sqlite3.connect(store_path(results)) as conn:
+        rows = conn.execute("SELECT status, message FROM jobs").fetchall()
+    assert summary.jobs_run == len(rows) == 4
+    assert all(status == "error" and "no answer from the Dask cluster within 1 s" in message
+               for status, message in rows)
