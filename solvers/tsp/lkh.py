@@ -23,6 +23,16 @@ What LKH needs, and how it gets it:
   a largest cost of 6e7 already failed an assertion in LinKernighan.c and aborted the
   process); ``PRECISION = 1`` keeps every cost below 1e8 + 1, far from 2^31, while tour
   lengths are 64-bit.  The length reported is always recomputed in float64 from ``dist``.
+- **Candidates.**  LKH keeps as candidates of a node its ``MAX_CANDIDATES = 5``
+  alpha-nearest edges, but only those whose alpha-value is at most ``EXCESS`` times the
+  1-tree bound; LKH's default ``EXCESS = 1 / DIMENSION`` allows about one average edge
+  length.  Meeting points are not uniform: ``uniform-n1000-s2`` has a chain of outlying
+  points (tens to hundreds of average edges apart), and every non-tree edge at them has
+  an alpha-value far above that cap, so they kept only their 1-tree edges and LKH could
+  not make the 2-opt move that reorders the chain: every seed, 10 s or 300 trials, with
+  or without the dummy node, at any integer scale and with up to 12 candidates ended
+  1.09 % above the best known path.  With ``EXCESS = 1`` (no cap: the five
+  alpha-nearest) it finds the best known path.
 - **Time.**  LKH stops a run at ``TIME_LIMIT`` seconds of search, checked before every
   trial and measured by LKH's own clock (CPU time, which runs slower than the wall clock
   on a loaded machine).  The preprocessing before the first trial (reading the matrix,
@@ -70,6 +80,10 @@ LKH_CLOCK_SHARE = 0.9
 #: seconds, about ``PREPROCESS_CPU_S * (m / 1000) ** 3`` for m nodes: measured 0.04 s at
 #: m = 201, 0.8 s at m = 784 and 1.8 s at m = 1003 on the project's 2-core machine.
 PREPROCESS_CPU_S = 1.8
+#: LKH's ``EXCESS``: candidate edges may have alpha-values up to this times the 1-tree
+#: bound (LKH's default 1 / DIMENSION starves outlying nodes of candidates; see the
+#: module docstring, "Candidates").
+EXCESS = 1.0
 #: The least search time (LKH CPU seconds) LKH is given: it checks its limit before every
 #: trial, so a limit shorter than building the initial tour gives no tour at all.  At 0.05 s
 #: a 1000-node run under load returned none; 0.5 s is about 100 trials at n = 1000.
@@ -119,7 +133,10 @@ def lkh_parameters(*, seed: int, runs: int, max_trials: int | None,
              # TIME_LIMIT starts after the preprocessing; LKH checks it before every
              # trial, so a limit of 0 (or a TOTAL_TIME_LIMIT that the preprocessing
              # uses up) gives no tour at all.
-             f"TIME_LIMIT = {max(time_limit_s, MIN_SEARCH_S):.3f}"]
+             f"TIME_LIMIT = {max(time_limit_s, MIN_SEARCH_S):.3f}",
+             # No cap on the alpha-value of a candidate edge (module docstring,
+             # "Candidates"): MAX_CANDIDATES alone chooses them.
+             f"EXCESS = {EXCESS:g}"]
     if max_trials is not None:
         lines.append(f"MAX_TRIALS = {int(max_trials)}")
     return "\n".join(lines) + "\n"

@@ -110,6 +110,34 @@ def test_lkh_reaches_the_tsplib_optimum_of_eil51_and_returns_near_its_limit():
     assert res.order[0] == 0 and res.length == 426
 
 
+#: 67 agents of ``uniform-n1000-s2``: agent 0, the chain of outlying meeting points
+#: (62, 907, 832, 270) with two of their neighbours, and 60 others.
+_OUTLIER_SUBSET = (0, 62, 907, 832, 270, 294, 71, 605, 89, 993, 483, 33, 707, 618, 416, 740,
+                   22, 991, 897, 799, 459, 579, 821, 292, 39, 6, 784, 661, 168, 3, 600, 988,
+                   977, 73, 800, 529, 296, 481, 382, 80, 521, 639, 827, 868, 771, 28, 650,
+                   927, 520, 9, 255, 684, 840, 380, 267, 697, 538, 537, 124, 472, 172, 16,
+                   609, 646, 949, 397, 756)
+
+
+@needs_elkai
+def test_outlying_meeting_points_keep_their_candidates():
+    """On outlying points LKH reaches the proven optimum (with LKH's default EXCESS the
+    outliers keep only their 1-tree edges: 1.2 % above it, every seed)."""
+    from orderbench.instance_io import read_instance
+    from orderbench.problems import make_problem
+    from orderbench.solvers.kit.seeding import rng_from_seed
+    from orderbench.solvers.tsp.branch_and_cut import solve_tsp_branch_and_cut
+
+    root = Path(__file__).resolve().parents[2]
+    inst = read_instance(root / "instances" / "standard" / "uniform-n1000-s2.json")
+    full = np.asarray(make_problem(inst, "no-propagation").distance_matrix)
+    d = full[np.ix_(_OUTLIER_SUBSET, _OUTLIER_SUBSET)]
+    exact = solve_tsp_branch_and_cut(d, 0, time_limit_s=60, rng=rng_from_seed(0))
+    assert exact.optimal
+    res = solve_tsp_lkh(d, 0, time_limit_s=10, seed=0, max_trials=20)
+    assert res.length == pytest.approx(exact.length, rel=1e-9)
+
+
 @needs_elkai
 def test_same_seed_and_trial_budget_same_tour():
     """With max_trials (and a limit not reached) the tour depends on the seed only."""
