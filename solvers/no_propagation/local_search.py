@@ -44,7 +44,7 @@ class LocalSearchSolver(TspCoreSolver):
     name = "local-search"
     tags = SolverTags(problems=NO_PROPAGATION, exact=False, deterministic=False, anytime=True)
 
-    version = "3"
+    version = "4"
 
     def __init__(self, neighbours: int = 6, max_kicks: int | None = None, max_depth: int = 10,
                  candidates: str = "alpha") -> None:

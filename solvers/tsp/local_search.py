@@ -10,8 +10,31 @@ candidate list: its ``neighbours`` alpha-nearest nodes (Helsgaun's measure, afte
 Held-Karp subgradient ascent, :mod:`~orderbench.solvers.tsp.lk_alpha`) or its nearest ones.
 The outer loop is an iterated local search (chained LK): a double-bridge segment-swap
 kick (:mod:`~orderbench.solvers.tsp.lk_kicks`), local search from the kicked nodes, and
-acceptance unless the tour got longer.  Open paths run on the dummy-node matrix of
+acceptance unless the tour got longer; it runs in trials that restart from the best
+tour and are merged into it (below).  Open paths run on the dummy-node matrix of
 :mod:`orderbench.solvers.tsp.tours`.
+
+**Trials.**  Chained LK from one tour settles, on some instances, in a deep local optimum
+that no single kick leaves: on pr1002 one seed reached 0.298 % above the optimum after
+1.7 s and was still there after 10 s (95,000 kicks later).  So the search runs in
+trials.  A trial ends after :data:`RESTART_AFTER` kicks without a shorter tour.  Its
+tour is then merged with the best one by partition crossover
+(:mod:`~orderbench.solvers.tsp.lk_merge`: in every region where the two differ and both
+cross the region's boundary in the same way, the shorter of the two versions); the
+child is polished by the local search from the nodes whose edges changed and kept if it
+is shorter than the best.  The next trial starts from the best tour with
+:data:`RESTART_KICKS` kicks that are kept whatever their length (each followed by the
+local search: a walk among local optima that re-optimises the regions it touches), and
+then goes on as chained LK.  The best tour over all trials is returned.  Restarts and
+merges happen inside the compiled chunk at fixed kick counts, so with ``max_kicks``
+the result still depends on the seed only.  Measured on pr1002 (10 CPU s per run,
+6 seeds, load 4-7, mean gap to the optimum): without trials 0.225 %; with
+(after, kicks) = (2000, 100) 0.162 %, (1000, 100) 0.107 %, (2000, 30) 0.232 %,
+(2000, 300) 0.089 % (the default), (4000, 100) 0.166 %, (1000, 300) 0.178 %,
+(2000, 1000) 0.149 %, (1000, 1000) 0.128 %.  Between the trial settings the
+differences are within the seed-to-seed noise (single runs end at 0, 0.16, 0.25 or
+0.3 %); all of them beat a single chain.  Merges improve the best tour rarely (0 or 1
+per 10 s run on pr1002): most of the gain is the restarts.
 
 After a failed LK chain the search tries the pure 3-opt *or3* move
 (:func:`~orderbench.solvers.tsp.lk_moves.or3_move`: t4 on the side of t3 that a flip
@@ -77,6 +100,7 @@ from orderbench.solvers.tsp.construct import _nearest_neighbour
 from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.tsp.lk_alpha import alpha_lists
 from orderbench.solvers.tsp.lk_kicks import KICK_RANDOMS, kick_positions, swap_after_cuts
+from orderbench.solvers.tsp.lk_merge import partition_crossover
 from orderbench.solvers.tsp.lk_moves import LK_BREADTH, LK_MAX_DEPTH, local_search
 from orderbench.solvers.tsp.lk_tour import push
 from orderbench.stopping import StopReason
@@ -104,6 +128,10 @@ ASCENT_SHARE = 0.1
 ACCEPT_SLACK = 0.0
 #: Default fraction of random-walk kicks (the others are segment kicks).
 WALK_SHARE = 0.5
+#: Kicks without a shorter tour after which a trial ends (see the module docstring).
+RESTART_AFTER = 2000
+#: Kicks kept whatever their length at the start of a trial (from the best tour).
+RESTART_KICKS = 300
 #: Most of the run that reporting incumbents may take.  A report builds a Solution of n
 #: meetings (about 1-2 ms at n = 1000, far more than a 10 ms chunk's bookkeeping), so
 #: after a report taking r seconds the next waits until r / REPORT_SHARE seconds have
@@ -111,8 +139,70 @@ WALK_SHARE = 0.5
 REPORT_SHARE = 0.01
 
 @nb.njit(cache=True)
+def _cycle_length(dist, t):
+    m = t.shape[0]
+    total = dist[t[m - 1], t[0]]
+    for i in range(m - 1):
+        total += dist[t[i], t[i + 1]]
+    return total
+
+
+@nb.njit(cache=True)
+def _polish(dist, neigh, t, pos, tour, queue, inq, state, eps, max_depth, breadths, use_or3):
+    """Load ``tour`` into (t, pos), search from the nodes whose tour edges changed, and
+    return its length."""
+    m = t.shape[0]
+    old_next = np.empty(m, dtype=np.int64)
+    old_prev = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        old_next[t[i]] = t[(i + 1) % m]
+        old_prev[t[i]] = t[i - 1]
+    t[:] = tour
+    for i in range(m):
+        pos[t[i]] = i
+    for i in range(m):
+        v = t[i]
+        a = t[(i + 1) % m]
+        b = t[i - 1]
+        if not ((a == old_next[v] and b == old_prev[v]) or (a == old_prev[v] and b == old_next[v])):
+            push(queue, inq, state, v)
+    local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth, breadths, -1, use_or3)
+    return _cycle_length(dist, t)
+
+
+@nb.njit(cache=True)
+def _end_trial(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq, state,
+               eps, max_depth, breadths, use_or3, trial):
+    """Merge the trial's tour (``t``) into the best by partition crossover, keep the
+    child if it is shorter than the best, and restart from the best (module docstring)."""
+    if trial[2] > 0:
+        mine = t.copy()
+        for first in range(2):
+            if first == 0:
+                child, gain, switched = partition_crossover(dist, best_t, mine, eps)
+            else:
+                child, gain, switched = partition_crossover(dist, mine, best_t, eps)
+            if switched == 0:
+                continue
+            length = _polish(dist, neigh, t, pos, child, queue, inq, state, eps, max_depth,
+                             breadths, use_or3)
+            if length < best[0] - eps:
+                best[0] = length
+                best_t[:] = t
+                trial[3] += 1
+    trial[2] += 1
+    t[:] = best_t
+    for i in range(t.shape[0]):
+        pos[t[i]] = i
+    saved_t[:] = t
+    saved_pos[:] = pos
+    return best[0]
+
+
+@nb.njit(cache=True)
 def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq, state,
-               kicks, cur_len, eps, seg_max, max_depth, breadths, walk_share, slack, use_or3):
+               kicks, cur_len, eps, seg_max, max_depth, breadths, walk_share, slack, use_or3,
+               trial, restart_after, restart_kicks):
     """Apply ``len(kicks)`` kick + local search steps; returns (length, accepted kicks).
 
     A kicked and re-optimised tour is kept when it is not longer than the current one, or
@@ -120,6 +210,12 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq
 
     Row r of ``kicks`` holds the random numbers of kick r; its first entry also decides
     between a random-walk kick (below ``walk_share``) and a segment kick.
+
+    Trials (module docstring): ``trial`` = [kicks since the current tour last got shorter,
+    perturbation kicks left, trials ended, improving merges] carries over chunks.  After
+    ``restart_after`` kicks without improvement (0: never) the trial ends
+    (:func:`_end_trial`) and the next one starts from the best tour with
+    ``restart_kicks`` kicks that are kept whatever their length.
     """
     m = t.shape[0]
     accepted = 0
@@ -128,6 +224,17 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq
         walk = kicks[r, KICK_RANDOMS] < walk_share
         i1, i2, i3 = kick_positions(t, pos, neigh, kicks[r], walk, seg_max)
         if i1 < 0:
+            # No kick (its cuts coincided): counts as a kick that changed nothing.
+            if trial[1] > 0:
+                trial[1] -= 1
+                continue
+            trial[0] += 1
+            if restart_after > 0 and trial[0] >= restart_after:
+                cur_len = _end_trial(dist, neigh, t, pos, saved_t, saved_pos, best_t, best,
+                                     queue, inq, state, eps, max_depth, breadths, use_or3,
+                                     trial)
+                trial[0] = 0
+                trial[1] = restart_kicks
             continue
         a, b, c, d, e, f = swap_after_cuts(t, pos, buf, i1, i2, i3)
         kick = (dist[a, d] + dist[e, b] + dist[c, f]
@@ -137,7 +244,8 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq
         delta = kick + local_search(dist, neigh, t, pos, queue, inq, state, eps, max_depth,
                                     breadths, -1, use_or3)
         new_len = cur_len + delta
-        if delta <= 0.0 or new_len <= best[0] + slack:
+        perturbing = trial[1] > 0
+        if perturbing or delta <= 0.0 or new_len <= best[0] + slack:
             cur_len = new_len
             accepted += 1
             saved_t[:] = t
@@ -148,6 +256,18 @@ def _ils_chunk(dist, neigh, t, pos, saved_t, saved_pos, best_t, best, queue, inq
         else:
             t[:] = saved_t
             pos[:] = saved_pos
+        if perturbing:
+            trial[1] -= 1
+            continue
+        if delta < -eps:
+            trial[0] = 0
+        else:
+            trial[0] += 1
+        if restart_after > 0 and trial[0] >= restart_after:
+            cur_len = _end_trial(dist, neigh, t, pos, saved_t, saved_pos, best_t, best,
+                                 queue, inq, state, eps, max_depth, breadths, use_or3, trial)
+            trial[0] = 0
+            trial[1] = restart_kicks
     return cur_len, accepted
 
 
@@ -293,6 +413,8 @@ def iterated_local_search(
     candidates: str = "alpha",
     accept_slack: float = ACCEPT_SLACK,
     or3: bool = True,
+    restart_after: int | None = RESTART_AFTER,
+    restart_kicks: int = RESTART_KICKS,
     reporter: AnytimeReporter | None = None,
     clock: Callable[[], float] = MONOTONIC_CLOCK,
 ) -> TspResult:
@@ -333,6 +455,11 @@ def iterated_local_search(
     or3 : bool
         Also try the pure 3-opt segment-insertion move
         (:func:`~orderbench.solvers.tsp.lk_moves.or3_move`) when no LK chain improves.
+    restart_after : int or None
+        Kicks without a shorter tour after which a trial ends (merge, restart from the
+        best tour; see the module docstring); None: one trial, plain chained LK.
+    restart_kicks : int
+        Kicks kept whatever their length at the start of each later trial.
     reporter : AnytimeReporter, optional
         Anytime reporting (docs/spec.md §10): each improved best tour, as an order like
         :attr:`TspResult.order` with its float64 length on ``dist``, after the first
@@ -357,6 +484,10 @@ def iterated_local_search(
         raise ValueError(f"accept_slack must be >= 0, got {accept_slack}")
     if not 0.0 <= walk_share <= 1.0:
         raise ValueError(f"walk_share must be in [0, 1], got {walk_share}")
+    if restart_after is not None and restart_after < 1:
+        raise ValueError(f"restart_after must be >= 1 or None, got {restart_after}")
+    if restart_kicks < 0:
+        raise ValueError(f"restart_kicks must be >= 0, got {restart_kicks}")
     if neighbours < 1:
         raise ValueError(f"neighbours must be >= 1, got {neighbours}")
     if any(int(b) < 1 for b in breadth):
@@ -410,6 +541,7 @@ def iterated_local_search(
     feed.offer(best_t, best[0], force=True)
     stopped = reporter is not None and reporter.should_stop(0)
     kicks_done = accepted = 0
+    trial = np.zeros(4, dtype=np.int64)
     chunk = 16
     while not stopped and (max_kicks is None or kicks_done < max_kicks):
         if deadline.expired():
@@ -419,7 +551,9 @@ def iterated_local_search(
         t0 = time.perf_counter()
         cur, acc = _ils_chunk(work, neigh, st.t, st.pos, st.saved_t, st.saved_pos, best_t,
                               best, st.queue, st.inq, st.state, kicks, cur, eps,
-                              KICK_SEGMENT_MAX, max_depth, widths, walk_share, slack, or3)
+                              KICK_SEGMENT_MAX, max_depth, widths, walk_share, slack, or3,
+                              trial, 0 if restart_after is None else int(restart_after),
+                              int(restart_kicks))
         elapsed = time.perf_counter() - t0
         kicks_done += size
         accepted += acc
@@ -434,7 +568,9 @@ def iterated_local_search(
     feed.offer(best_t, best[0], force=True)
     order = feed.order(best_t)
     length = order_length(d, order, start)
-    return TspResult(order, length, None, False, {"kicks": kicks_done, "accepted": accepted})
+    return TspResult(order, length, None, False,
+                     {"kicks": kicks_done, "accepted": accepted, "trials": int(trial[2]) + 1,
+                      "merges": int(trial[3])})
 
 
 def _warm_up() -> None:
