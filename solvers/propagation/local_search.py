@@ -192,6 +192,59 @@ def _pt_dist(points, a, j, x, y):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def _take_out(points, order, informers, k, r_ord, r_inf, pos_of):  # pragma: no cover - numba
+    """Take step ``k`` out of the sequence: the shared first half of both re-insertion kernels.
+
+    Writes the other ``m - 1`` steps to ``r_ord``/``r_inf`` and each one's position there to
+    ``pos_of`` (indexed by informee).  Returns ``(first_dep, removed)``: the first later
+    step that step k's informee informs (``m`` if none; the informee must be put back
+    before it) and the length the path saves without step k (its two legs minus the leg
+    that joins its neighbours).
+    """
+    m = order.shape[0]
+    j = order[k]
+    first_dep = m
+    for s in range(k + 1, m):
+        if informers[s] == j:
+            first_dep = s
+            break
+    px = 0.0
+    py = 0.0
+    if k > 0:
+        px = points[informers[k - 1], order[k - 1], 0]
+        py = points[informers[k - 1], order[k - 1], 1]
+    cx = points[informers[k], j, 0]
+    cy = points[informers[k], j, 1]
+    removed = math.hypot(cx - px, cy - py)
+    if k + 1 < m:
+        nx = points[informers[k + 1], order[k + 1], 0]
+        ny = points[informers[k + 1], order[k + 1], 1]
+        removed += math.hypot(nx - cx, ny - cy) - math.hypot(nx - px, ny - py)
+    q = 0
+    for s in range(m):
+        if s != k:
+            r_ord[q] = order[s]
+            r_inf[q] = informers[s]
+            pos_of[order[s]] = q
+            q += 1
+    return first_dep, removed
+
+
+@numba.njit(cache=True)
+def _put_back(order, informers, r_ord, r_inf, t, j, a):  # pragma: no cover - numba
+    """Rebuild the sequence from the reduced one with informee ``j`` (informer ``a``) at ``t``."""
+    q = 0
+    for s in range(order.shape[0]):
+        if s == t:
+            order[s] = j
+            informers[s] = a
+        else:
+            order[s] = r_ord[q]
+            informers[s] = r_inf[q]
+            q += 1
+
+
+@numba.njit(cache=True)
 def reinsert_descent(points, can_meet, order, informers, max_steps, offset):  # pragma: no cover
     """Best-improvement re-insertion of single meetings with the informers of the others fixed.
 
@@ -203,8 +256,9 @@ def reinsert_descent(points, can_meet, order, informers, max_steps, offset):  # 
     Returns (steps examined, moves applied, converged).
     """
     m = order.shape[0]
-    r_ord = np.empty(m - 1 if m > 1 else 1, dtype=np.int64)
+    r_ord = np.empty(max(m - 1, 1), dtype=np.int64)
     r_inf = np.empty_like(r_ord)
+    pos_of = np.full(points.shape[0], -1, dtype=np.int64)  # filled by _take_out, unused here
     examined = 0
     moves = 0
     since_move = 0
@@ -215,29 +269,7 @@ def reinsert_descent(points, can_meet, order, informers, max_steps, offset):  # 
         examined += 1
         since_move += 1
         j = order[k]
-        first_dep = m
-        for s in range(k + 1, m):
-            if informers[s] == j:
-                first_dep = s
-                break
-        px = 0.0
-        py = 0.0
-        if k > 0:
-            px = points[informers[k - 1], order[k - 1], 0]
-            py = points[informers[k - 1], order[k - 1], 1]
-        cx = points[informers[k], j, 0]
-        cy = points[informers[k], j, 1]
-        removed = math.hypot(cx - px, cy - py)
-        if k + 1 < m:
-            nx = points[informers[k + 1], order[k + 1], 0]
-            ny = points[informers[k + 1], order[k + 1], 1]
-            removed += math.hypot(nx - cx, ny - cy) - math.hypot(nx - px, ny - py)
-        q = 0
-        for s in range(m):
-            if s != k:
-                r_ord[q] = order[s]
-                r_inf[q] = informers[s]
-                q += 1
+        first_dep, removed = _take_out(points, order, informers, k, r_ord, r_inf, pos_of)
         best = -1e-12 * max(removed, 1e-300) - 1e-15
         best_t = -1
         best_a = -1
@@ -269,15 +301,7 @@ def reinsert_descent(points, can_meet, order, informers, max_steps, offset):  # 
                     best_t = t
                     best_a = a
         if best_t >= 0 and not (best_t == k and best_a == informers[k]):
-            q = 0
-            for s in range(m):
-                if s == best_t:
-                    order[s] = j
-                    informers[s] = best_a
-                else:
-                    order[s] = r_ord[q]
-                    informers[s] = r_inf[q]
-                    q += 1
+            _put_back(order, informers, r_ord, r_inf, best_t, j, best_a)
             moves += 1
             since_move = 0
         k = (k + 1) % m
@@ -315,30 +339,7 @@ def reinsert_descent_candidates(points, order, informers, cand, ncand, max_steps
         examined += 1
         since_move += 1
         j = order[k]
-        first_dep = m
-        for s in range(k + 1, m):
-            if informers[s] == j:
-                first_dep = s
-                break
-        px = 0.0
-        py = 0.0
-        if k > 0:
-            px = points[informers[k - 1], order[k - 1], 0]
-            py = points[informers[k - 1], order[k - 1], 1]
-        cx = points[informers[k], j, 0]
-        cy = points[informers[k], j, 1]
-        removed = math.hypot(cx - px, cy - py)
-        if k + 1 < m:
-            nx = points[informers[k + 1], order[k + 1], 0]
-            ny = points[informers[k + 1], order[k + 1], 1]
-            removed += math.hypot(nx - cx, ny - cy) - math.hypot(nx - px, ny - py)
-        q = 0
-        for s in range(m):
-            if s != k:
-                r_ord[q] = order[s]
-                r_inf[q] = informers[s]
-                pos_of[order[s]] = q
-                q += 1
+        first_dep, removed = _take_out(points, order, informers, k, r_ord, r_inf, pos_of)
         for t in range(m):
             if t > 0:
                 lx[t] = points[r_inf[t - 1], r_ord[t - 1], 0]
@@ -371,15 +372,7 @@ def reinsert_descent_candidates(points, order, informers, cand, ncand, max_steps
                     best_t = m - 1
                     best_a = a
         if best_t >= 0 and not (best_t == k and best_a == informers[k]):
-            q = 0
-            for s in range(m):
-                if s == best_t:
-                    order[s] = j
-                    informers[s] = best_a
-                else:
-                    order[s] = r_ord[q]
-                    informers[s] = r_inf[q]
-                    q += 1
+            _put_back(order, informers, r_ord, r_inf, best_t, j, best_a)
             moves += 1
             since_move = 0
         k = (k + 1) % m
