@@ -8,10 +8,10 @@ Measures, on the instances of ``instances/standard/`` and against the references
    chosen with ``--engines``) and ``local-search`` to the proven optimum (``exact-dp``'s, as
    stored in the manifest), each with the same limit (5 s).  Target for ``gtsp``: mean gap
    <= 0.5 %, worst gap <= 3 %.
-2. n = 100 and 500: ``gtsp`` and ``local-search`` with 60 s, and ``local-search`` with 10 s
-   (the setting that made most best-known values), gaps to the manifest's best-known value
-   (negative: better).  Target for ``gtsp``: within 1 % of the best known value, or better
-   than ``local-search``.
+2. n = 100 (every family, seeds 0-2) and 500 (every family, seeds 0-1): ``gtsp`` and
+   ``local-search`` with 60 s, gaps to the manifest's best-known value (negative: better),
+   and the mean gap per family and n.  Target for ``gtsp``: within 1 % of the best known
+   value, or better than ``local-search``.
 3. n = 1000 with 10 s: both solvers' time (the limit must hold within 5 %) and gap.
 
 Every contender first solves one small instance unrecorded, so that loading numba's
@@ -22,7 +22,7 @@ Usage::
     .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--parts 123] [--engines glns,pyvrp]
                                               [--replace | --out PATH]
 
-The full run takes about 20 minutes with the default engine (each further engine adds
+The full run takes about 50 minutes with the default engine (each further engine adds
 about 3 minutes to part 1 and 2 minutes per large instance).  Every record is appended to
 a JSON-lines file next to the table as soon as it is measured (a crash loses nothing).
 """
@@ -55,14 +55,17 @@ class Plan:
     small_limit_s: float
     large: tuple[str, ...]  # instance names
     large_limit_s: float
-    short_limit_s: float  # local-search's extra column in part 2
+    short_limit_s: float | None  # local-search's extra column in part 2 (None: none)
     huge: tuple[str, ...]
     huge_limit_s: float
 
 
-FULL = Plan((10, 15, 20), (0, 1, 2), 5.0,
-            ("uniform-n100-s0", "clustered-n100-s1", "ring-n100-s2", "near-parallel-n100-s0",
-             "uniform-n500-s0", "clustered-n500-s1"), 60.0, 10.0,
+#: Part 2: every family at n = 100 with three seeds and at n = 500 with two (a third
+#: would add 16 minutes), each instance 60 s per contender.
+LARGE = tuple(f"{family}-n{n}-s{seed}" for n, seeds in ((100, (0, 1, 2)), (500, (0, 1)))
+              for family in FAMILIES for seed in seeds)
+
+FULL = Plan((10, 15, 20), (0, 1, 2), 5.0, LARGE, 60.0, None,
             ("uniform-n1000-s0", "clustered-n1000-s0", "ring-n1000-s0", "near-parallel-n1000-s0"),
             10.0)
 QUICK = Plan((10, 15), (0,), 2.0, ("uniform-n100-s0",), 10.0, 5.0, ("uniform-n1000-s0",), 10.0)
@@ -153,19 +156,30 @@ def part_small(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
 
 def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list[str]) -> None:
     cols = [(label, solver, options, plan.large_limit_s) for label, solver, options
-            in contenders(engines)] + [("local-search", "local-search", {}, plan.short_limit_s)]
+            in contenders(engines)]
+    if plan.short_limit_s is not None:
+        cols.append(("local-search", "local-search", {}, plan.short_limit_s))
     heads = [f"{label} {limit:g} s" for label, _, _, limit in cols]
+    short = ("" if plan.short_limit_s is None
+             else f", and `local-search` also {plan.short_limit_s:g} s")
     lines += ["## 2. n = 100 and 500: gap to the best known value", "",
-              "Gaps to the manifest's best-known value (negative: better than it; most were "
-              f"found by `local-search` with 10 s); `gtsp` and `local-search` get "
-              f"{plan.large_limit_s:g} s, and `local-search` also {plan.short_limit_s:g} s.", "",
+              "Gaps to the manifest's best-known value (negative: better than it); every "
+              f"contender gets {plan.large_limit_s:g} s{short}.  Below the table: the mean "
+              "gap per family and n.", "",
               "| instance | best known | " + " | ".join(heads) + " |",
               "| --- | ---: | " + " | ".join("---:" for _ in cols) + " |"]
+    per: dict[tuple[str, int], list[list[float]]] = {}
     for nm in plan.large:
         runs = [measure(log, 2, nm, label, solver, options, limit, refs)
                 for label, solver, options, limit in cols]
         lines.append(f"| {nm} | {refs[nm]:.6g} | "
                      + " | ".join(f"{pct(r.gap)} ({r.runtime_s:.0f} s)" for r in runs) + " |")
+        per.setdefault((nm.rsplit("-n", 1)[0], runs[0].n), []).append([r.gap for r in runs])
+    lines += ["", "| family | n | instances | " + " | ".join(f"mean gap, {h}" for h in heads)
+              + " |", "| --- | ---: | ---: | " + " | ".join("---:" for _ in cols) + " |"]
+    for (family, n), gaps in sorted(per.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        means = [statistics.fmean(g[c] for g in gaps) for c in range(len(cols))]
+        lines.append(f"| {family} | {n} | {len(gaps)} | " + " | ".join(map(pct, means)) + " |")
     lines.append("")
 
 

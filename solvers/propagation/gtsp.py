@@ -25,10 +25,10 @@ Restoration and polish (:mod:`.gtsp_polish`)
     (informees that nobody informed can meet yet are postponed first), which makes any
     order feasible and is optimal for that order; the integer rounding of the engines'
     arc costs no longer matters.  The better of this and the greedy start is then polished
-    by the propagation local search's iterated local search until ``stall_rounds`` rounds
-    bring nothing, a stopping rule fires or the time is up.  A polish that stalls with time
-    left is followed by one more iterated local search from the greedy start (the engine's
-    basin is sometimes a poor one: ring instances at n = 100), and the better one is kept.
+    by the propagation local search's iterated local search until a stopping rule fires or
+    the time is up; each time ``stall_rounds`` rounds bring nothing, it starts a new trial
+    from the greedy start (the engine's basin is sometimes a poor one: ring instances at
+    n = 100), and the best of all trials is kept.
 Anytime (docs/spec.md §10)
     The start, every improvement of the ``glns`` engine (checked after each kernel call,
     which also asks the stopping rules, counting LNS iterations), the restored sequence and
@@ -63,7 +63,11 @@ from orderbench.solvers.propagation.common import (
 from orderbench.solvers.propagation.gtsp_glns import candidate_table
 from orderbench.solvers.propagation.gtsp_polish import polish, restore
 from orderbench.solvers.propagation.gtsp_reduction import GtspReduction, build_reduction
-from orderbench.solvers.propagation.local_search import LayeredClock, start_sequence
+from orderbench.solvers.propagation.local_search import (
+    LayeredClock,
+    SearchSettings,
+    start_sequence,
+)
 
 
 class GtspEngine(str, Enum):
@@ -78,6 +82,10 @@ class GtspEngine(str, Enum):
 #: Largest share of the time left that the exact informer choice for a valid engine path
 #: may be predicted to take (the polish re-chooses informers too when it has the time).
 RESTORE_SHARE = 0.5
+
+#: Up to this n the polish scores every move exactly; its trials stall quickly there, and
+#: one restart from the greedy start is enough (above, it restarts until the time is up).
+EXACT_SCORING_MAX_N = SearchSettings().exact_scoring_max_n
 
 #: Engines whose paths keep the informer precedence (valid meeting sequences as they are).
 PRECEDENCE_ENGINES = frozenset({GtspEngine.GLNS, GtspEngine.ORTOOLS})
@@ -231,23 +239,16 @@ class PropagationGTSP(BaseSolver):
             polish_stats: dict = {}
             # The reduced clusters are the polish's candidate informers (the same rule).
             table = candidate_table(reduction, arrays.n) if arrays.n > full_max_n else None
-            engine_best = best
+            # The engine's basin can be a poor one (ring instances at n = 100: 20 % above
+            # what the search finds from the start), and one instance's searches end 20 %
+            # apart: after a stall the polish starts further trials from the greedy start
+            # until the time is up, and the best of all is kept.
             best, rounds = polish(arrays, best, deadline, rng, int(self.stall_rounds), reporter,
-                                  polish_stats, table, clock)
+                                  polish_stats, table, clock, restart_from=start,
+                                  restarts=None if arrays.n > EXACT_SCORING_MAX_N else 1)
             stats["polish_rounds"] = rounds
+            stats["polish_restarts"] = polish_stats["restarts"]
             stats["stopped_by"] = polish_stats["stopped_by"]
-            if polish_stats["stopped_by"] == "stall" and engine_best is not start:
-                # The engine's basin can be a poor one (ring instances at n = 100: 20 %
-                # above what the search finds from the start); with the time the stalled
-                # polish left, search once more from the greedy start, keep the better.
-                restart_stats: dict = {}
-                again, more = polish(arrays, start, deadline, rng, int(self.stall_rounds),
-                                     reporter, restart_stats, table, clock)
-                stats["polish_rounds"] += more
-                stats["restart_cost"] = again.cost
-                stats["stopped_by"] = restart_stats["stopped_by"]
-                if again.cost < best.cost:
-                    best = again
         reporter.improved(best, best.cost)
         assert is_valid_sequence(arrays, best.informers, best.order)
         stats["runtime_s"] = deadline.elapsed_s()

@@ -44,6 +44,10 @@ MAX_REMOVE_SHARE = 0.2
 #: Largest removal in nodes: an insertion costs O(n^2) at full candidates, so this caps an
 #: iteration's cost on large instances.
 MAX_REMOVE = 30
+#: Odds of the three removals: one consecutive segment, the meetings nearest to a random
+#: one in input space (Shaw's related removal), and the rest at random positions.
+SEGMENT_SHARE = 1.0 / 3.0
+SPATIAL_SHARE = 1.0 / 3.0
 #: Iterations of the first kernel call (later calls are sized from measured speed).
 FIRST_CALL_ITERATIONS = 1
 #: Longest stretch (seconds) one kernel call may run before the clock is checked.
@@ -125,14 +129,28 @@ def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf
     pos_of = np.full(n, -1, dtype=np.int64)
     removed = np.zeros(m, dtype=np.bool_)
     waiting = np.empty(m, dtype=np.int64)
+    near = np.empty(m)
     accepted = 0
     for _ in range(iterations):
         q = 1 + np.random.randint(max_remove)
         removed[:] = False
-        if np.random.random() < 0.5:
+        kind = np.random.random()
+        if kind < SEGMENT_SHARE:
             start = np.random.randint(m - q + 1)
             for s in range(start, start + q):
                 removed[s] = True
+        elif kind < SEGMENT_SHARE + SPATIAL_SHARE:
+            # The q meetings nearest (in input space) to a random one, wherever they lie
+            # on the path: a path that passes one region twice gets it rebuilt at once.
+            c = np.random.randint(m)
+            cx = points[cur_inf[c], cur_order[c], 0]
+            cy = points[cur_inf[c], cur_order[c], 1]
+            for s in range(m):
+                near[s] = math.hypot(points[cur_inf[s], cur_order[s], 0] - cx,
+                                     points[cur_inf[s], cur_order[s], 1] - cy)
+            ranked = np.argsort(near)
+            for s in range(q):
+                removed[ranked[s]] = True
         else:
             perm = np.random.permutation(m)
             for s in range(q):

@@ -10,8 +10,9 @@ Restoration
 Polish
     The iterated local search of the propagation ``local-search`` solver
     (:func:`~.local_search.iterated_local_search`, the same moves, kicks and stopping rules)
-    from the restored sequence, until ``stall_rounds`` rounds bring nothing, a stopping rule
-    fires or the deadline comes.
+    from the restored sequence; after ``stall_rounds`` rounds without improvement it starts
+    further trials (from the caller's restart point) until a stopping rule fires or the
+    deadline comes.
 """
 
 from __future__ import annotations
@@ -45,15 +46,17 @@ def polish(arrays: MeetingArrays, start: Sequence, deadline: Deadline, rng: np.r
            stall_rounds: int, reporter: AnytimeReporter | None = None,
            stats: dict | None = None,
            candidate_informers: tuple[np.ndarray, np.ndarray] | None = None,
-           clock: LayeredClock | None = None) -> tuple[Sequence, int]:
+           clock: LayeredClock | None = None, restart_from: Sequence | None = None,
+           restarts: int | None = 0) -> tuple[Sequence, int]:
     """Iterated local search from ``start``; returns the best sequence and the rounds run.
 
-    ``candidate_informers`` and ``clock`` are passed on to
-    :func:`~.local_search.iterated_local_search`.
+    ``candidate_informers``, ``clock`` and ``restart_from`` are passed on to
+    :func:`~.local_search.iterated_local_search`; ``restarts`` is its number of further
+    trials after a stall (None: until the deadline or a stopping rule).
     """
     stats = {} if stats is None else stats
     reporter = reporter if reporter is not None else AnytimeReporter(None, Sequence.to_solution)
-    best = iterated_local_search(arrays, start, deadline, rng,
-                                 SearchSettings(stall_rounds=int(stall_rounds)), reporter, stats,
-                                 candidate_informers, clock)
+    settings = SearchSettings(stall_rounds=int(stall_rounds), restarts=restarts)
+    best = iterated_local_search(arrays, start, deadline, rng, settings, reporter, stats,
+                                 candidate_informers, clock, restart_from)
     return best, int(stats["rounds"])

@@ -33,11 +33,16 @@ returns to Python often enough to honour the time limit; every O(n^3) pass is pr
 :class:`LayeredClock` and skipped when it would not fit.  Between descents the best is
 kicked: by a random double bridge (``A B C D -> A C B D``, repaired if some informee would
 precede all its possible informers, re-scored exactly) and, on the re-insertion engine, on
-every other round by one removal-insertion step of ``gtsp``'s glns engine
-(:func:`ruin_and_recreate`).  The search stops after ``stall_rounds`` rounds without
-improvement, when a stopping rule of docs/spec.md §10.3 fires (asked once per round), or at
-the time limit, whichever comes first (anytime: every new best is reported, and the best
-sequence so far is returned).
+every other round by a burst of ``lns_per_kick`` removal-insertion steps of ``gtsp``'s glns
+engine (:func:`lns_burst`; the former single step left the n = 100 ring instance 5 %
+longer in the same time).
+A trial ends after ``stall_rounds`` rounds without improving its best.  On the re-insertion
+engine another trial then starts from the start sequence, until the time limit by default
+(``restarts``): one instance's trials end up to 20 % apart at n = 100, so the best of
+several beats one that stops early.  The exact-scoring engine stops at its first stall.
+The search also stops when a stopping rule of docs/spec.md §10.3 fires (asked once per
+round) or at the time limit (anytime: every new best is reported, and the best sequence so
+far is returned).
 """
 
 from __future__ import annotations
@@ -86,6 +91,8 @@ START_SHARE = 0.25
 KICK_SHARE = 0.5
 #: Relative distance above the best within which a descent's end gets exact informers.
 EXACT_INFORMERS_MARGIN = 0.01
+#: Acceptance threshold of a kick's removal-insertion burst, relative to the burst's best.
+BURST_THRESHOLD = 0.005
 #: Removal-insertion steps a kick tries before it gives up (each may find no insertion).
 KICK_ATTEMPTS = 5
 #: Largest share of the time left a renewal of the candidate informers may take.
@@ -403,6 +410,28 @@ def ruin_and_recreate(arrays: MeetingArrays, seq: Sequence, cand: tuple[np.ndarr
     return seq
 
 
+def lns_burst(arrays: MeetingArrays, seq: Sequence, cand: tuple[np.ndarray, np.ndarray],
+              rng: np.random.Generator, iterations: int, threshold: float) -> Sequence:
+    """The kick of the re-insertion engine: ``iterations`` removal-insertion steps of
+    ``gtsp``'s glns engine (:func:`~.gtsp_glns.lns_iterations`, record-to-record acceptance
+    within ``threshold`` of the best) from ``seq``.
+
+    Returns the burst's best if it is shorter than ``seq``, else the state the burst ended
+    in (an accepted sequence near ``seq``: the kick).  Always a valid sequence: every
+    accepted state of the glns kernel keeps the precedence.
+    """
+    m = len(seq.order)
+    max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
+    cur_o, cur_i = seq.order.copy(), seq.informers.copy()
+    best_o, best_i = cur_o.copy(), cur_i.copy()
+    lns_iterations(arrays.points, cand[0], cand[1], cur_o, cur_i, best_o, best_i,
+                   int(iterations), max_remove, float(threshold), int(rng.integers(2**31 - 1)))
+    found = Sequence(best_o, best_i, sequence_cost(arrays, best_i, best_o))
+    if found.cost < seq.cost * (1 - IMPROVEMENT_TOL_REL):
+        return found
+    return Sequence(cur_o, cur_i, sequence_cost(arrays, cur_i, cur_o))
+
+
 def double_bridge(order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """``A B C D -> A C B D`` with random cut points (a random swap for very short orders)."""
     m = len(order)
@@ -427,6 +456,8 @@ class SearchSettings:
     exact_scoring_max_n: int = 30
     max_kicks: int | None = None
     reinsertion_candidates: int = 40
+    lns_per_kick: int = 30
+    restarts: int | None = 0
 
 
 class Candidates:
@@ -505,7 +536,8 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
                           rng: np.random.Generator, settings: SearchSettings,
                           reporter: AnytimeReporter, stats: dict,
                           candidate_informers: tuple[np.ndarray, np.ndarray] | None = None,
-                          clock: LayeredClock | None = None) -> Sequence:
+                          clock: LayeredClock | None = None,
+                          restart_from: Sequence | None = None) -> Sequence:
     """Descents and kicks from ``start``; the best sequence found.
 
     Kicks are double bridges (exact-scoring engine, or all informers as candidates) or
@@ -514,10 +546,16 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
     saves building the first candidate table; a step's informer need not be among them.
     ``clock`` (optional) carries the layered pass's measured time over from the caller.
 
+    A trial kicks its own best (the anchor) and ends after ``settings.stall_rounds`` rounds
+    without improving it; then another trial starts from ``restart_from`` (default:
+    ``start``) until ``settings.restarts`` restarts are done.  None means: until the time
+    limit or a stopping rule on the re-insertion engine, and no restart on the
+    exact-scoring engine.
+
     The start and every improvement of the best are offered to ``reporter`` (so the trace
     ends at the returned sequence's cost), and ``reporter.should_stop`` is asked once per
-    round.  ``stats`` receives ``rounds``, ``evaluations``, ``improvements`` and
-    ``stopped_by`` (``stall``, ``time``, ``kicks``, ``rule`` or ``exhausted``).
+    round.  ``stats`` receives ``rounds``, ``evaluations``, ``improvements``, ``restarts``
+    and ``stopped_by`` (``stall``, ``time``, ``kicks``, ``rule`` or ``exhausted``).
     """
     exact = arrays.n <= settings.exact_scoring_max_n
     clock = clock if clock is not None else LayeredClock(arrays.n)
@@ -525,14 +563,21 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
         stats.setdefault(key, 0)
     stats["engine"] = "exact-scoring" if exact else "reinsertion"
     stats["stopped_by"] = "stall"
-    timing = {"sec_per_eval": 2e-9 * arrays.n ** 3, "sec_per_step": 3e-9 * arrays.n ** 2}
-    best = current = start
+    timing = {"sec_per_eval": 2e-9 * arrays.n ** 3, "sec_per_step": 3e-9 * arrays.n ** 2,
+              "sec_per_lns": 1e-8 * arrays.n * MAX_REMOVE * max(settings.reinsertion_candidates, 1)}
+    best = current = anchor = start
     reporter.improved(best, best.cost)
     candidates = Candidates(arrays, 0 if exact else settings.reinsertion_candidates)
     if candidate_informers is not None and candidates.per_informee > 0:
         candidates.table = candidate_informers
     else:
         candidates.renew(best, deadline)
+    stats.setdefault("restarts", 0)
+    restart_from = start if restart_from is None else restart_from
+    # None: until the time is up, on the re-insertion engine; the exact-scoring engine,
+    # optimal on nearly every benchmark instance at its first stall, stops there.
+    max_restarts = (settings.restarts if settings.restarts is not None
+                    else (0 if exact else math.inf))
     stall = 0
     if reporter.should_stop(0):  # e.g. the start already meets a target or a bound
         stats["stopped_by"] = "rule"
@@ -542,14 +587,16 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
             current = _descend_exact(arrays, current.order, deadline, rng, settings, stats, timing)
         else:
             current = _descend_reinsertion(arrays, current, deadline, rng, settings, stats,
-                                           timing, clock, candidates.table, best.cost)
+                                           timing, clock, candidates.table, anchor.cost)
         stats["rounds"] += 1
-        if current.cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
-            best = current
-            reporter.improved(best, best.cost)
-            stats["improvements"] += 1
+        if current.cost < anchor.cost * (1 - IMPROVEMENT_TOL_REL):
+            anchor = current
             stall = 0
-            candidates.renew(best, deadline)
+            if anchor.cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
+                best = anchor
+                reporter.improved(best, best.cost)
+                stats["improvements"] += 1
+                candidates.renew(best, deadline)
         else:
             stall += 1
         if exact and len(best.order) <= 2:
@@ -564,18 +611,27 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
             stats["stopped_by"] = "rule"
             break
         if stall >= settings.stall_rounds:
-            break
+            if stats["restarts"] >= max_restarts:
+                break
+            # The landscape is rugged (seeds of one instance end 20 % apart at n = 100):
+            # with time left, another trial from the restart point is worth more than
+            # stopping; the best of all trials is kept.
+            stats["restarts"] += 1
+            anchor = current = restart_from
+            stall = 0
+            continue
         if settings.max_kicks is not None and stats["rounds"] > settings.max_kicks:
             stats["stopped_by"] = "kicks"
             break
         if candidates.table is not None and stats["rounds"] % 2 == 1:
-            # Every other kick is a glns removal-insertion step: neither kick alone is best
-            # on every family (double bridges on ring instances, removal-insertion on the
-            # others at n = 100-500).
-            current = ruin_and_recreate(arrays, best, candidates.table, rng)
+            # Every other kick is a burst of glns removal-insertion steps: neither kick
+            # alone is best on every family (double bridges on ring instances,
+            # removal-insertion on the others at n = 100-500).
+            current = _burst(arrays, anchor, candidates.table, rng, deadline, settings, timing)
             continue
-        kicked_order = repair_order(arrays, double_bridge(best.order, rng))
+        kicked_order = repair_order(arrays, double_bridge(anchor.order, rng))
         if not exact and not clock.fits(deadline, KICK_SHARE):
+            stats["stopped_by"] = "time"
             break  # an exactly scored kick no longer fits: the best stays the answer
         kicked = clock.best_informers(arrays, kicked_order)
         assert kicked is not None  # a repaired order always has informers
@@ -586,6 +642,19 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
             best = rescored
             reporter.improved(best, best.cost)
     return best
+
+
+def _burst(arrays, best: Sequence, cand, rng, deadline: Deadline, settings: SearchSettings,
+           timing: dict) -> Sequence:
+    """An :func:`lns_burst` of ``settings.lns_per_kick`` steps from the best (fewer near the
+    deadline), acceptance within :data:`BURST_THRESHOLD` of the burst's best.  Neither
+    depends on the clock while the burst fits easily, so a search that stops by stalling
+    stays reproducible from its seed."""
+    iterations = _call_budget(settings.lns_per_kick, timing["sec_per_lns"], deadline)
+    t0 = time.perf_counter()
+    out = lns_burst(arrays, best, cand, rng, iterations, BURST_THRESHOLD)
+    timing["sec_per_lns"] = _learn(timing["sec_per_lns"], (time.perf_counter() - t0) / iterations)
+    return out
 
 
 def _learn(previous_s: float, measured_s: float) -> float:
@@ -690,6 +759,18 @@ class PropagationLocalSearch(BaseSolver):
     reinsertion_candidates : int
         The re-insertion engine gives each informee one of this many candidate informers
         (those meeting it nearest to the current path); 0 tries every informer.
+    lns_per_kick : int
+        Removal-insertion steps of every other kick of the re-insertion engine (30: on
+        the ring instance ring-n100-s2, 200 rounds with 30 ended 7 % shorter on average
+        over five seeds than with 100, in half the time; the former single step, given
+        the same time (400 rounds), ended 5 % longer).
+    restarts : int, optional
+        After ``stall_rounds`` rounds without improvement a new trial starts from the start
+        sequence, at most this many times; 0 stops at the first stall.  None (the
+        default): until the time limit or a stopping rule on the re-insertion engine
+        (n > ``exact_scoring_max_n``), none on the exact-scoring engine.  Same seed, same
+        answer when the search ends by stalling (a finite number of restarts, or n <=
+        ``exact_scoring_max_n``).
     """
 
     name = "local-search"
@@ -698,17 +779,20 @@ class PropagationLocalSearch(BaseSolver):
 
     def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000,
                  exact_scoring_max_n: int = 30, max_kicks: int | None = None,
-                 reinsertion_candidates: int = 40) -> None:
+                 reinsertion_candidates: int = 40, lns_per_kick: int = 30,
+                 restarts: int | None = None) -> None:
         self.stall_rounds = stall_rounds
         self.window = window
         self.evals_per_call = evals_per_call
         self.exact_scoring_max_n = exact_scoring_max_n
         self.max_kicks = max_kicks
         self.reinsertion_candidates = reinsertion_candidates
+        self.lns_per_kick = lns_per_kick
+        self.restarts = restarts
 
     def settings(self) -> SearchSettings:
         """The validated options."""
-        for opt in ("stall_rounds", "window", "evals_per_call"):
+        for opt in ("stall_rounds", "window", "evals_per_call", "lns_per_kick"):
             options.integer(self.name, opt, getattr(self, opt), minimum=1)
         return SearchSettings(
             stall_rounds=int(self.stall_rounds), window=int(self.window),
@@ -717,7 +801,9 @@ class PropagationLocalSearch(BaseSolver):
                                                 self.exact_scoring_max_n, minimum=0),
             max_kicks=options.optional_integer(self.name, "max_kicks", self.max_kicks, minimum=0),
             reinsertion_candidates=options.integer(self.name, "reinsertion_candidates",
-                                                   self.reinsertion_candidates, minimum=0))
+                                                   self.reinsertion_candidates, minimum=0),
+            lns_per_kick=int(self.lns_per_kick),
+            restarts=options.optional_integer(self.name, "restarts", self.restarts, minimum=0))
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
         settings = self.settings()

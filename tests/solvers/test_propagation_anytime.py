@@ -216,7 +216,7 @@ def test_local_search_on_two_informees_is_exhausted():
 def test_large_instance_search_improves_the_start():
     """n = 300 (re-insertion engine, candidate informers): verified, better than its start."""
     inst = generate("uniform", 300, 0)
-    rec = solve_b(inst, "local-search", time_limit_s=60.0, stall_rounds=2)
+    rec = solve_b(inst, "local-search", time_limit_s=60.0, stall_rounds=2, restarts=0)
     assert rec.stats["engine"] == "reinsertion" and rec.stats["stopped_by"] == "stall"
     assert rec.cost < rec.stats["start_cost"]
     _check_trace(rec)
@@ -229,12 +229,33 @@ def test_sequence_to_solution_round_trips():
 
 
 def test_reinsertion_engine_is_reproducible_when_it_stalls():
-    """Same seed, same meetings on the re-insertion engine (n = 45) when it stops by stalling."""
+    """Same seed, same meetings on the re-insertion engine (n = 45) when it stops by stalling
+    (after its last allowed restart: the restarts and the kicks' glns bursts are seeded too)."""
     inst = generate("clustered", 45, 3)
     # Compiling the kernels in the first run would slow it by seconds: load them first.
     solve(generate("uniform", 35, 0), "propagation", "local-search", time_limit_s=5.0, seed=0)
     runs = [solve(inst, "propagation", "local-search", time_limit_s=60.0, seed=5,
-                  options={"stall_rounds": 15}) for _ in range(2)]
+                  options={"stall_rounds": 15, "restarts": 2}) for _ in range(2)]
     assert all(r.stats["engine"] == "reinsertion" and r.stats["stopped_by"] == "stall"
-               for r in runs)
+               and r.stats["restarts"] == 2 for r in runs)
     assert runs[0].meetings == runs[1].meetings
+
+
+def test_reinsertion_engine_restarts_until_the_time_limit_by_default():
+    """restarts=None (default, n > 30): a stalled trial is followed by others from the start
+    until the limit; the answer is the best of all trials and the trace ends at it."""
+    inst = generate("ring", 40, 2)
+    rec = solve(inst, "propagation", "local-search", time_limit_s=3.0, seed=1,
+                options={"stall_rounds": 3})
+    assert rec.stats["engine"] == "reinsertion" and rec.stats["restarts"] >= 1
+    assert rec.stats["stopped_by"] == "time"
+    assert rec.cost <= rec.stats["start_cost"]
+    _check_trace(rec)
+
+
+def test_exact_scoring_engine_does_not_restart_by_default():
+    """restarts=None on n <= 30 keeps the old rule: the first stall ends the search."""
+    rec = solve(generate("uniform", 12, 0), "propagation", "local-search", time_limit_s=30.0,
+                seed=0, options={"stall_rounds": 5})
+    assert rec.stats["engine"] == "exact-scoring" and rec.stats["restarts"] == 0
+    assert rec.stats["stopped_by"] == "stall"
