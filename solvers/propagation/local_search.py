@@ -93,8 +93,6 @@ KICK_SHARE = 0.5
 EXACT_INFORMERS_MARGIN = 0.01
 #: Acceptance threshold of a kick's removal-insertion burst, relative to the burst's best.
 BURST_THRESHOLD = 0.005
-#: Removal-insertion steps a kick tries before it gives up (each may find no insertion).
-KICK_ATTEMPTS = 5
 #: Largest share of the time left a renewal of the candidate informers may take.
 RENEW_SHARE = 0.05
 #: Conservative seconds per n^3 of a layered pass before one has been timed (about 1e-9
@@ -386,30 +384,6 @@ def reinsert_descent_candidates(points, order, informers, cand, ncand, max_steps
     return examined, moves, True
 
 
-def ruin_and_recreate(arrays: MeetingArrays, seq: Sequence, cand: tuple[np.ndarray, np.ndarray],
-                      rng: np.random.Generator) -> Sequence:
-    """The kick of the re-insertion engine: one removal-insertion step of ``gtsp``'s glns.
-
-    Up to a fifth of the meetings (at most :data:`~.gtsp_glns.MAX_REMOVE`), at random or as
-    one segment, are taken out and their informees put back one by one at the cheapest
-    precedence-keeping position with a candidate informer (:func:`~.gtsp_glns.lns_iterations`
-    with an acceptance threshold of infinity, so the step is taken whatever it costs).  A
-    step that finds no feasible re-insertion is retried; after
-    :data:`KICK_ATTEMPTS` failures the sequence is returned unchanged.
-    """
-    m = len(seq.order)
-    max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
-    for _ in range(KICK_ATTEMPTS):
-        cur_o, cur_i = seq.order.copy(), seq.informers.copy()
-        best_o, best_i = cur_o.copy(), cur_i.copy()
-        _, _, accepted = lns_iterations(arrays.points, cand[0], cand[1], cur_o, cur_i, best_o,
-                                        best_i, 1, max_remove, math.inf,
-                                        int(rng.integers(2**31 - 1)))
-        if accepted:
-            return Sequence(cur_o, cur_i, sequence_cost(arrays, cur_i, cur_o))
-    return seq
-
-
 def lns_burst(arrays: MeetingArrays, seq: Sequence, cand: tuple[np.ndarray, np.ndarray],
               rng: np.random.Generator, iterations: int, threshold: float) -> Sequence:
     """The kick of the re-insertion engine: ``iterations`` removal-insertion steps of
@@ -541,7 +515,7 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
     """Descents and kicks from ``start``; the best sequence found.
 
     Kicks are double bridges (exact-scoring engine, or all informers as candidates) or
-    glns removal-insertion steps (:func:`ruin_and_recreate`, re-insertion engine with
+    bursts of glns removal-insertion steps (:func:`lns_burst`, re-insertion engine with
     candidate informers).  ``candidate_informers`` (a :func:`~.gtsp_glns.candidate_table`)
     saves building the first candidate table; a step's informer need not be among them.
     ``clock`` (optional) carries the layered pass's measured time over from the caller.

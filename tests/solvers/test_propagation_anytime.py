@@ -25,7 +25,7 @@ from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, repair_order
 from orderbench.solvers.propagation.local_search import (
     reinsert_descent_candidates,
-    ruin_and_recreate,
+    lns_burst,
 )
 from orderbench.stopping import StoppingRules
 from tests.conftest import FAMILY_NAMES, small_instance
@@ -130,18 +130,21 @@ def test_candidate_reinsertion_keeps_sequences_valid_and_never_worse():
             assert sequence_cost(arrays, informers, order) <= start.cost * (1 + 1e-12)
 
 
-def test_ruin_and_recreate_gives_valid_sequences():
-    """The glns kick keeps the precedence on every family (and on relay instances)."""
+def test_lns_burst_gives_valid_sequences():
+    """The glns kick keeps the precedence on every family (and on relay instances); a burst
+    that improves returns its best, which is never above where it started."""
     rng = np.random.default_rng(0)
     for inst in _instances():
         arrays = _arrays(inst)
         start = greedy_sequence(arrays, 1)
         table = candidate_table(build_reduction(arrays, start, 3), arrays.n)
         seq = start
-        for _ in range(5):
-            seq = ruin_and_recreate(arrays, seq, table, rng)
-            assert is_valid_sequence(arrays, seq.informers, seq.order), inst.name
-            assert seq.cost == pytest.approx(sequence_cost(arrays, seq.informers, seq.order))
+        for steps in (1, 5, 30):
+            out = lns_burst(arrays, seq, table, rng, steps, 0.005)
+            assert is_valid_sequence(arrays, out.informers, out.order), inst.name
+            assert out.cost == pytest.approx(sequence_cost(arrays, out.informers, out.order))
+            assert out.cost <= seq.cost * (1 + 0.005) + 1e-12
+            seq = out
 
 
 def _check_trace(record) -> None:
