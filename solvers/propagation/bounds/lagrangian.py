@@ -41,12 +41,14 @@ import numba
 import numpy as np
 
 from orderbench.solvers.propagation.bounds.candidates import NO_ARC, CandidateNodes, InNeighbours
+from orderbench.solvers.propagation.bounds.subgradient import StepRule, ascend
 
 #: Subgradient step scale at the start, its halving after this many rounds without a new
 #: best, and the scale below which the ascent stops.
 THETA_START = 2.0
 THETA_PATIENCE = 8
 THETA_MIN = 1e-4
+STEP_RULE = StepRule(THETA_START, THETA_PATIENCE, THETA_MIN, min_gap_share=1e-9)
 
 
 @numba.njit(cache=True)
@@ -209,39 +211,14 @@ def lagrangian_bound(cand: CandidateNodes, neighbours: InNeighbours, *, upper_bo
     float rounding in the DP never lifts it above a true cost.
     """
     start = time.perf_counter()
-    n = cand.n
-    steps = n - 1
-    lam = np.zeros(n)
-    best = 0.0
-    theta = THETA_START
-    stall = 0
+    steps = cand.n - 1
     block = block_size(steps)
-    it = 0
-    for it in range(1, max_iterations + 1):
-        began = time.perf_counter()
-        node_cost = np.ascontiguousarray(-lam[cand.informee])
+
+    def walk(node_cost: np.ndarray) -> tuple[float, np.ndarray] | None:
         value, visits = walk_bound(cand.informer, cand.informee, cand.xy, neighbours.nodes,
                                    neighbours.dist, neighbours.floor, node_cost, steps, block)
-        if value >= NO_ARC:
-            break
-        total = float(value) + math.fsum(lam[1:].tolist())
-        slack = 1e-9 * (abs(float(value)) + float(np.abs(lam).sum()) + upper_bound) + 1e-12
-        bound = total - slack
-        if bound > best:
-            best = bound
-            stall = 0
-        else:
-            stall += 1
-            if stall >= THETA_PATIENCE:
-                theta *= 0.5
-                stall = 0
-        counts = np.bincount(cand.informee, weights=visits, minlength=n)
-        g = 1.0 - counts
-        g[0] = 0.0
-        norm2 = float(g @ g)
-        # Another iteration takes about as long as this one: stop if it would end late.
-        now = time.perf_counter()
-        if norm2 == 0.0 or theta < THETA_MIN or now + (now - began) > deadline_s:
-            break
-        lam += theta * max(upper_bound - total, 1e-9 * upper_bound) / norm2 * g
-    return LagrangianOutcome(best, it, time.perf_counter() - start)
+        return None if value >= NO_ARC else (float(value), visits)
+
+    out = ascend(walk, cand.informee, cand.n, upper_bound=upper_bound,
+                 max_iterations=max_iterations, deadline_s=deadline_s, rule=STEP_RULE)
+    return LagrangianOutcome(out.bound, out.iterations, time.perf_counter() - start)

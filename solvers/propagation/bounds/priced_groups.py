@@ -42,7 +42,6 @@ The DP
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numba
@@ -51,6 +50,7 @@ from numpy.typing import NDArray
 
 from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.propagation.bounds.groups import kmeans_groups
+from orderbench.solvers.propagation.bounds.subgradient import StepRule, ascend
 from orderbench.solvers.propagation.common import MeetingArrays
 
 #: Subgradient step scale at the start, its halving after this many rounds without a new
@@ -58,6 +58,7 @@ from orderbench.solvers.propagation.common import MeetingArrays
 THETA_START = 1.0
 THETA_PATIENCE = 5
 THETA_MIN = 1e-3
+STEP_RULE = StepRule(THETA_START, THETA_PATIENCE, THETA_MIN, min_gap_share=1e-3)
 #: Largest back-pointer table (steps x 2^r x m x 4 bytes) the relaxation may allocate.
 MAX_POINTER_BYTES = 512 * 2**20
 
@@ -198,7 +199,6 @@ def priced_walk(xy, informee, from_group, to_group, pair, sizes, node_cost, step
             if cap[mask] < k:
                 continue
             vm = V[mask]
-            any_src = False
             for v in range(ntree - 1, 0, -1):
                 if v >= first_leaf:
                     b = inf
@@ -316,38 +316,16 @@ def priced_groups_ascent(gm: GroupedMeetings, *, upper_bound: float, max_iterati
     lam = np.zeros(n) if prices is None else np.array(prices, dtype=np.float64)
     lam[0] = 0.0
     tree = PointTree.of(gm.xy)
-    best = 0.0
-    theta = THETA_START
-    stall = 0
-    it = 0
-    for it in range(1, max_iterations + 1):
-        began = time.perf_counter()
-        node_cost = np.ascontiguousarray(-lam[gm.informee])
+
+    def walk(node_cost: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]] | None:
         value, uses = priced_walk(gm.xy, gm.informee, gm.from_group, gm.to_group, gm.pair,
                                   gm.sizes, node_cost, steps, tree.order, tree.lo, tree.hi,
                                   tree.box, tree.first_leaf)
-        if not math.isfinite(value):
-            break
-        total = float(value) + math.fsum(lam[1:].tolist())
-        slack = 1e-9 * (abs(float(value)) + float(np.abs(lam).sum()) + upper_bound) + 1e-12
-        bound = total - slack
-        if bound > best:
-            best = bound
-            stall = 0
-        else:
-            stall += 1
-            if stall >= THETA_PATIENCE:
-                theta *= 0.5
-                stall = 0
-        counts = np.bincount(gm.informee, weights=uses, minlength=n)
-        g = 1.0 - counts
-        g[0] = 0.0
-        norm2 = float(g @ g)
-        now = time.perf_counter()
-        if norm2 == 0.0 or theta < THETA_MIN or now + (now - began) > deadline_s:
-            break
-        lam += theta * max(upper_bound - total, 1e-3 * upper_bound) / norm2 * g
-    return PricedGroupsOutcome(max(best, 0.0), it, gm.r, lam)
+        return (float(value), uses) if math.isfinite(value) else None
+
+    out = ascend(walk, gm.informee, n, upper_bound=upper_bound, max_iterations=max_iterations,
+                 deadline_s=deadline_s, rule=STEP_RULE, prices=lam)
+    return PricedGroupsOutcome(out.bound, out.iterations, gm.r, out.prices)
 
 
 def priced_groups_bound(arrays: MeetingArrays, positions: NDArray[np.float64], *, groups: int,
