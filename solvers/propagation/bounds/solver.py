@@ -263,3 +263,19 @@ class PropagationLowerBound(BaseSolver):
         log.debug("lower-bound: %s", stats)
         return SolverResult(Status.FEASIBLE, heuristic.solution, bound=bound, objective=cost,
                             stats=stats)
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) the step Lagrangian's kernels now, not inside a
+    timed solve: the harness warms a worker up on n <= 40, where the threshold sweep runs
+    instead, and a first compilation inside a 10 s solve at n = 100 overran it by 3 s."""
+    from orderbench.generate import generate
+    from orderbench.problems import make_problem
+
+    arrays = MeetingArrays.from_problem(make_problem(generate("uniform", 6, 0), "propagation"))
+    cand = CandidateNodes.from_arrays(arrays)
+    lagrangian_bound(cand, in_neighbours(cand, 2), upper_bound=1e3, max_iterations=2,
+                     deadline_s=time.perf_counter() + 60.0)
+
+
+_warm_up()
