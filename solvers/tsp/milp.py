@@ -86,6 +86,13 @@ FIXING_SLACK = 1e-7
 HEURISTIC_SEPARATION_ABOVE = 400
 #: Nearest neighbours per node in the initial LP edge set.
 LP_NEIGHBOURS = 8
+#: Edges added to the MILP model between two looks at the deadline (PuLP adds about 10^4
+#: variables per second, so a look every 2048 is a fraction of a second late at most).
+BUILD_CHECK_EVERY = 2048
+#: Seconds per model variable a backend call takes beyond its time limit (writing the
+#: model, the backend reading and presolving it, reading the answer back): measured with
+#: CBC, 49,120 variables at n = 500 took 5.4 s on a 1.5 s limit.
+BACKEND_OVERHEAD_S_PER_VARIABLE = 8e-5
 
 
 @dataclass
@@ -178,8 +185,11 @@ class _MilpOutcome:
 def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.int64],
                 fixed_mask: NDArray[np.bool_], pool: CutPool,
                 incumbent: NDArray[np.int64], backend: MipBackend,
-                time_limit_s: float, threads: int) -> _MilpOutcome:
-    """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``.
+                deadline: Deadline, threads: int) -> _MilpOutcome:
+    """One MILP solve on edges (ei, ej) with the pool's cuts, warm-started from ``incumbent``,
+    within ``deadline``: building the model counts (PuLP builds 10^5 edges at n = 500 in
+    tens of seconds), so the build stops when the deadline passes and the backend gets only
+    what is left after it.
 
     Subtours are cut off by re-solving rather than forbidden by a compact flow formulation:
     measured at n = 200, single-commodity flow constraints made the one MILP solve slower
@@ -192,6 +202,9 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     in_tour[ta, tb] = in_tour[tb, ta] = True
     xs = []
     for k, (a, b) in enumerate(zip(ei.tolist(), ej.tolist())):
+        if k % BUILD_CHECK_EVERY == 0 and deadline.expired():
+            log.info("milp: time limit while building the model (%d of %d edges)", k, ei.size)
+            return _MilpOutcome(None, None, False)
         # cat=LpBinary would reset the bounds to [0, 1] and drop the forced edges.
         v = add_variable(prob, f"x{k}", 1 if fixed_mask[a, b] else 0, 1, cat=pulp.LpInteger)
         v.setInitialValue(1 if in_tour[a, b] else 0)
@@ -204,6 +217,8 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
     for v in range(m):
         prob += pulp.LpAffineExpression([(x, 1.0) for x in incident[v]]) == 2, f"deg{v}"
     for k, cut in enumerate(pool.subtours):
+        if deadline.expired():
+            return _MilpOutcome(None, None, False)
         cross = np.nonzero(cut[ei] != cut[ej])[0]
         prob += pulp.LpAffineExpression([(xs[e], 1.0) for e in cross]) >= 2, f"sub{k}"
     for k, blossom in enumerate(pool.blossoms):
@@ -211,6 +226,11 @@ def _solve_milp(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np
         nz = np.nonzero(coef)[0]
         prob += (pulp.LpAffineExpression([(xs[e], float(coef[e])) for e in nz])
                  <= blossom.rhs), f"blossom{k}"
+    # Writing the model for the backend, its reading and presolve and reading its answer
+    # are outside the backend's own limit: the backend gets what is left after them.
+    time_limit_s = deadline.remaining_s() - BACKEND_OVERHEAD_S_PER_VARIABLE * len(xs)
+    if time_limit_s <= MIN_BACKEND_TIME_S:
+        return _MilpOutcome(None, None, False)
     try:
         run_model(prob, backend, MipSettings(time_limit_s, threads=threads, warm_start=True))
     except pulp.PulpSolverError as exc:
@@ -389,7 +409,7 @@ def solve_tsp_milp(
         remaining = deadline.remaining_s()
         if remaining <= MIN_BACKEND_TIME_S:
             break
-        out = _solve_milp(c, ki, kj, fixed, pool, incumbent, mip_backend, remaining, threads)
+        out = _solve_milp(c, ki, kj, fixed, pool, incumbent, mip_backend, deadline, threads)
         stats["milp_solves"] += 1
         if out.tour is not None:
             length = tour_length(cost, out.tour)

@@ -174,3 +174,24 @@ def test_a_backend_that_dies_leaves_the_incumbent_and_the_lp_bound(monkeypatch):
     assert is_permutation(res.order, 60)
     assert res.length == pytest.approx(tour_length(d, res.order))
     assert res.lower_bound is not None and res.lower_bound <= res.length + 1e-9
+
+
+@pytest.mark.parametrize("left_s", [0.0, 0.05])
+def test_the_inner_milp_counts_its_build_and_never_starts_a_backend_past_the_deadline(
+        monkeypatch, left_s):
+    """With the deadline gone (0 s), or with less left than the backend's overhead for the
+    model's size, the MILP returns no tour and no bound without calling the backend: the
+    build and the backend's I/O count against the limit (a 10 s solve at n = 500 took 46 s)."""
+    import orderbench.solvers.tsp.milp as milp_module
+    from orderbench.solvers.kit.deadline import Deadline
+    from orderbench.solvers.tsp.cuts import CutPool
+
+    def no_backend(*args, **kwargs):
+        raise AssertionError("the backend must not be started")
+
+    monkeypatch.setattr(milp_module, "run_model", no_backend)
+    d = euclidean(40, seed=3)
+    ei, ej = np.triu_indices(40, k=1)
+    out = milp_module._solve_milp(d, ei, ej, np.zeros((40, 40), dtype=bool), CutPool(40),
+                                  np.arange(40), MipBackend.CBC, Deadline(left_s), threads=1)
+    assert out.tour is None and out.bound is None and not out.solved
