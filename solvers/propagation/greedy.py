@@ -27,7 +27,7 @@ from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
-from orderbench.solvers.propagation.greedy_grid import greedy_grid
+from orderbench.solvers.propagation.greedy_grid import greedy_grid, offer_candidate
 from orderbench.solvers.propagation.layered import best_informers
 
 
@@ -79,21 +79,7 @@ def greedy_kernel(points, can_meet, breadth):  # pragma: no cover - numba
                 if not (informed[l] and can_meet[k, l]):
                     continue
                 d = math.hypot(points[k, l, 0] - cx, points[k, l, 1] - cy)
-                if count < breadth:
-                    pos = count
-                    count += 1
-                elif d < cand_d[breadth - 1]:
-                    pos = breadth - 1
-                else:
-                    continue
-                while pos > 0 and cand_d[pos - 1] > d:
-                    cand_d[pos] = cand_d[pos - 1]
-                    cand_l[pos] = cand_l[pos - 1]
-                    cand_k[pos] = cand_k[pos - 1]
-                    pos -= 1
-                cand_d[pos] = d
-                cand_l[pos] = l
-                cand_k[pos] = k
+                count = offer_candidate(cand_d, cand_l, cand_k, count, breadth, d, l, k)
         if count == 0:
             return informers, order
         pick = 0

@@ -68,6 +68,28 @@ def _insert_agent(points, can_meet, informed, l, head, nxt, x0, y0, h, g):  # pr
 
 
 @numba.njit(cache=True)
+def offer_candidate(cand_d, cand_l, cand_k, count, breadth, d, l, k):  # pragma: no cover - numba
+    """Insert meeting (l, k) at distance ``d`` into the buffer of the ``breadth`` nearest
+    candidates, sorted by distance (a full buffer drops its farthest); the new count."""
+    if count < breadth:
+        pos = count
+        count += 1
+    elif d < cand_d[breadth - 1]:
+        pos = breadth - 1
+    else:
+        return count
+    while pos > 0 and cand_d[pos - 1] > d:
+        cand_d[pos] = cand_d[pos - 1]
+        cand_l[pos] = cand_l[pos - 1]
+        cand_k[pos] = cand_k[pos - 1]
+        pos -= 1
+    cand_d[pos] = d
+    cand_l[pos] = l
+    cand_k[pos] = k
+    return count
+
+
+@numba.njit(cache=True)
 def _scan_bucket(points, informed, head, nxt, c, qx, qy, skip, cand_d, cand_l, cand_k,
                  count, breadth):  # pragma: no cover - numba
     """Offer every live meeting of bucket ``c`` to the sorted buffer; unlink dead ones."""
@@ -90,21 +112,7 @@ def _scan_bucket(points, informed, head, nxt, c, qx, qy, skip, cand_d, cand_l, c
         if k == skip:
             continue
         d = math.hypot(points[l, k, 0] - qx, points[l, k, 1] - qy)
-        if count < breadth:
-            pos = count
-            count += 1
-        elif d < cand_d[breadth - 1]:
-            pos = breadth - 1
-        else:
-            continue
-        while pos > 0 and cand_d[pos - 1] > d:
-            cand_d[pos] = cand_d[pos - 1]
-            cand_l[pos] = cand_l[pos - 1]
-            cand_k[pos] = cand_k[pos - 1]
-            pos -= 1
-        cand_d[pos] = d
-        cand_l[pos] = l
-        cand_k[pos] = k
+        count = offer_candidate(cand_d, cand_l, cand_k, count, breadth, d, l, k)
     return count
 
 
