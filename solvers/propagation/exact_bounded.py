@@ -571,8 +571,11 @@ class PropagationExactBounded(BaseSolver):
     """
 
     name = "exact-bounded"
+    # max_n = 30: proofs at n = 28..30 take minutes (uniform n = 30 seed 0: 282 s), which
+    # the references' 10-minute budget affords; beyond it the live states outgrow 4 GiB
+    # before the sweep gets near the optimum, and a time-out still leaves a valid bound.
     tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=True,
-                      anytime=True, returns_bound=True, max_n=26)
+                      anytime=True, returns_bound=True, max_n=30)
 
     def __init__(self, max_memory_gib: float = 4.0, upper_bound_time_share: float = 0.05,
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,

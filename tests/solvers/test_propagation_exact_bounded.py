@@ -160,8 +160,9 @@ def test_next_threshold_stays_between_the_bounds():
 
 
 def test_time_limit_returns_a_verified_solution_and_a_valid_bound():
-    """At n = 26 with 3 s the solver stops, returns the heuristic solution and a bound below it."""
-    inst = generate("uniform", 26, 0)
+    """At n = 30 (its max_n) with 3 s the solver stops, returns the heuristic solution and a
+    bound below it."""
+    inst = generate("uniform", 30, 0)
     rec = solve_b(inst, "exact-bounded", time_limit_s=3.0)
     assert rec.status in ("feasible", "optimal")
     assert 0.0 < rec.bound <= rec.cost * (1 + 1e-12)
