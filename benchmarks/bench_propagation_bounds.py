@@ -4,9 +4,12 @@ For each family (uniform, clustered, near-parallel) and n (20, 50, 100, 200, 500
 seeded instances it records every relaxation's bound and time, the solver's reported
 bound (their maximum) and the best known cost:
 
-- n <= 20: the ``exact-dp`` optimum (proven);
-- larger n: the best verified cost of ``local-search`` over a few seeds, and of the
-  ``lower-bound`` solver's own local-search solution.
+- the standard instances' ``propagation_value`` (``instances/standard/manifest.csv``: the
+  proven optimum at n = 20, the best of long ``gtsp`` / ``local-search`` runs beyond)
+  where the instance is listed (the generated instance of that name is the same);
+- otherwise n <= 20: the ``exact-dp`` optimum; larger n: the best verified cost of
+  ``local-search`` over a few seeds;
+- and the ``lower-bound`` solver's own local-search solution if it is better.
 
 The gap of a bound is ``(best known - bound) / best known``; targets (issue "Propagation
 at scale"): at most 5 % at n = 50 and 10 % at n = 100, bound time at most 60 s at n = 100
@@ -36,6 +39,7 @@ used instead.
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime as dt
 import json
 import os
@@ -103,7 +107,25 @@ def bound_time_limit_s(n: int, quick: bool) -> float:
     return (fast if quick else full).get(n, 60.0)
 
 
+MANIFEST = Path(__file__).resolve().parents[1] / "instances" / "standard" / "manifest.csv"
+
+
+def manifest_value(name: str) -> tuple[float, str] | None:
+    """The standard instances' propagation value (``instances/standard/manifest.csv``:
+    the generated instance of the same name is the same instance), if listed."""
+    if not MANIFEST.exists():
+        return None
+    with MANIFEST.open(encoding="utf-8") as fh:
+        for rec in csv.DictReader(fh):
+            if rec["name"] == name and rec.get("propagation_value"):
+                return float(rec["propagation_value"]), f"manifest: {rec['propagation_source']}"
+    return None
+
+
 def best_known(instance, n: int, ls_seeds: int, ls_time_s: float) -> tuple[float, str]:
+    listed = manifest_value(instance.name)
+    if listed is not None:
+        return listed
     if n <= EXACT_MAX_N:
         rec = run(instance, "exact-dp", 120.0)
         if rec.status == "optimal":

@@ -9,6 +9,7 @@ bound on its own (see its module), so their maximum is too.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,8 +25,8 @@ from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
-from orderbench.solvers.propagation.bounds.threshold import MAX_N as THRESHOLD_MAX_N
-from orderbench.solvers.propagation.bounds.threshold import threshold_bound
+from orderbench.solvers.propagation.bounds.threshold import sweep_fits, threshold_bound
+from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
@@ -49,6 +50,8 @@ LAGRANGIAN_WORK_PER_ITERATION = 5e7
 #: the tree's and the groups' shares of the budget there.
 TREE_TIME_SHARE_WITH_SWEEP = 0.05
 GROUP_TIME_SHARE_WITH_SWEEP = 0.1
+#: About what the sweep gets of the budget (the rest after the tree and the groups).
+SWEEP_SHARE = 1.0 - TREE_TIME_SHARE_WITH_SWEEP - GROUP_TIME_SHARE_WITH_SWEEP
 
 
 class Relaxation(str, Enum):
@@ -142,7 +145,8 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
     settings = settings or BoundSettings()
     start = time.perf_counter()
     deadline_s = start + float(time_limit_s)
-    sweep = bool(settings.threshold_sweep) and 3 <= arrays.n <= THRESHOLD_MAX_N
+    # The plan with the sweep only where it will run (its tables fit what it would get).
+    sweep = bool(settings.threshold_sweep) and sweep_fits(arrays.n, SWEEP_SHARE * time_limit_s)
     tree_share = TREE_TIME_SHARE_WITH_SWEEP if sweep else TREE_TIME_SHARE
     out = [_timed(Relaxation.FARTHEST_CLUSTER, lambda: (farthest_cluster_bound(arrays), 0),
                   on_bound)]
@@ -272,10 +276,14 @@ def _warm_up() -> None:
     from orderbench.generate import generate
     from orderbench.problems import make_problem
 
-    arrays = MeetingArrays.from_problem(make_problem(generate("uniform", 6, 0), "propagation"))
+    inst = generate("uniform", 6, 0)
+    arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
     cand = CandidateNodes.from_arrays(arrays)
     lagrangian_bound(cand, in_neighbours(cand, 2), upper_bound=1e3, max_iterations=2,
                      deadline_s=time.perf_counter() + 60.0)
+    # The wide sweep's kernels too (it runs for n > 60 only, never in the warm-up).
+    wide_sweep(arrays, 1e3, deadline=Deadline(60.0), max_bytes=math.inf,
+               tables=WideTables(arrays, inst.positions, groups=2, lo_bits=3))
 
 
 _warm_up()

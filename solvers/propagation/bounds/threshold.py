@@ -33,12 +33,28 @@ from numpy.typing import NDArray
 
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.bounds.wide_sweep import MAX_N as WIDE_MAX_N
+from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
 
-#: Largest n the sweep is tried at (the pair table is 8 n^4 bytes).
-MAX_N = 60
+#: Largest n of the sweep of ``exact-bounded`` (63-bit masks; its pair table is 8 n^4
+#: bytes); above it the wide sweep runs (:mod:`.wide_sweep`).
+NARROW_MAX_N = 60
+#: Largest n the sweep is tried at (two 63-bit words per set).
+MAX_N = WIDE_MAX_N
 #: First threshold: this share of the way from the known bound to the upper bound.
 FIRST_STEP = 0.25
+#: The same for the wide sweep (n > 60), whose states grow faster with the threshold:
+#: at uniform n = 100 a first step of 0.25 (threshold 0.42 of the upper bound) held 236k
+#: states at layer 4 when half of a 60 s budget ran out.
+WIDE_FIRST_STEP = 0.05
+#: Groups of the wide sweep's first group table, and its splits: at n = 100 a 6-group
+#: table takes about 6 s (load 7), and one split of 6 groups measured better than two
+#: (the second costs as much sweep time as it saves) or none (clustered n = 100 seed 0,
+#: 45 s: 0.275 of the best known with 6 x 1, 0.270 with 6 x 2, 0.258 with 4 x 2, 0.222
+#: without groups; uniform seed 0: 0.266, 0.241 (60 s), -, 0.262).
+WIDE_FIRST_GROUPS = 6
+WIDE_SPLITS = 1
 #: Memory the sweep may hold.
 MAX_BYTES = 1.5 * 2**30
 #: Relative rounding applied to every threshold reported as a bound.
@@ -49,6 +65,9 @@ ROUND_DOWN = 1e-9
 #: that a short time limit is kept.
 BASE_TABLES_S_AT_50 = 2.5
 PROBE_TABLE_S_AT_50 = 3.5
+#: The wide sweep's one-cluster table at n = 100 (3 s measured at load 7; its group
+#: table is sized to what is left of its time share, or left out).
+WIDE_TABLES_S_AT_100 = 3.0
 
 
 #: Sweeps shorter than this are too noisy to fit the growth of the sweep time.
@@ -82,9 +101,21 @@ def _next_target(best: float, upper_bound: float, step: float,
     return target
 
 
-def predicted_tables_s(n: int) -> float:
-    """Predicted time of the sweep's tables (pair table plus the timed group probe)."""
+def sweep_fits(n: int, budget_s: float) -> bool:
+    """Whether :func:`threshold_bound` would run a sweep at this n with this budget (it
+    skips the sweep when the budget is under four times the predicted table time)."""
+    if n < 3 or n > MAX_N:
+        return False
+    return budget_s >= 4.0 * min(predicted_tables_s(n, n > NARROW_MAX_N),
+                                 predicted_tables_s(n, True))
+
+
+def predicted_tables_s(n: int, wide: bool = False) -> float:
+    """Predicted time of the sweep's tables (pair table plus the timed group probe; the
+    wide sweep has no pair table and a smaller first group table)."""
     x = n / 50.0
+    if wide:
+        return WIDE_TABLES_S_AT_100 * (n / 100.0) ** 4 + 0.05
     return BASE_TABLES_S_AT_50 * x ** 5 + PROBE_TABLE_S_AT_50 * x ** 4 + 0.05
 
 
@@ -100,7 +131,8 @@ class ThresholdOutcome:
 def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: float,
                     upper_bound: float, deadline_s: float, seed: int = 0,
                     group_time_share: float = 0.2, max_groups: int = 16,
-                    splits: int = 2, max_free_groups: int = 0) -> ThresholdOutcome:
+                    splits: int = 2, max_free_groups: int = 0,
+                    wide: bool | None = None) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
     Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
@@ -117,12 +149,30 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
     if n < 3 or n > MAX_N or not math.isfinite(upper_bound):
         return ThresholdOutcome(best, 0, False)
     budget_s = deadline_s - time.perf_counter()
-    if budget_s < 4.0 * predicted_tables_s(n):
+    if wide is None:
+        # The narrow sweep is the stronger where its tables fit the budget (uniform n = 50
+        # seed 0, 38 s: 0.51 of the best known against 0.43 for the wide one).
+        wide = n > NARROW_MAX_N or budget_s < 4.0 * predicted_tables_s(n, False)
+    if budget_s < 4.0 * predicted_tables_s(n, wide):
         return ThresholdOutcome(best, 0, False)
-    tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
-                           max_groups=max_groups, max_free_groups=max_free_groups,
-                           splits=splits, max_bytes=0.25 * MAX_BYTES)
-    step = FIRST_STEP
+    if wide:
+        tables = WideTables.within(arrays, positions, seed=seed,
+                                   time_s=group_time_share * budget_s, max_groups=max_groups,
+                                   splits=WIDE_SPLITS, max_bytes=0.25 * MAX_BYTES,
+                                   first_groups=WIDE_FIRST_GROUPS)
+
+        def sweep(target: float, deadline: Deadline):
+            return wide_sweep(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
+                              tables=tables)
+    else:
+        tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
+                               max_groups=max_groups, max_free_groups=max_free_groups,
+                               splits=splits, max_bytes=0.25 * MAX_BYTES)
+
+        def sweep(target: float, deadline: Deadline):
+            return sparse_dp(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
+                             tables=tables)
+    step = WIDE_FIRST_STEP if wide else FIRST_STEP
     sweeps = 0
     history: list[tuple[float, float]] = []
     failed_at = math.inf
@@ -134,8 +184,7 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
         sweeps += 1
         began = time.perf_counter()
         # Half of the time left per sweep: one that runs out leaves room for a lower target.
-        res = sparse_dp(arrays, target, deadline=Deadline(0.5 * left_s), max_bytes=MAX_BYTES,
-                        tables=tables)
+        res = sweep(target, Deadline(0.5 * left_s))
         took = time.perf_counter() - began
         if res.status == "optimal":
             return ThresholdOutcome(max(best, res.best * (1 - ROUND_DOWN)), sweeps, True)
