@@ -61,7 +61,8 @@ from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.priced_groups import priced_groups_bound
 from orderbench.solvers.propagation.bounds.solver import Relaxation
-from orderbench.solvers.propagation.bounds.threshold import MAX_N as THRESHOLD_MAX_N
+from orderbench.solvers.propagation.bounds.threshold import NARROW_MAX_N as THRESHOLD_NARROW_MAX_N
+from orderbench.solvers.propagation.bounds.wide_sweep import FAR_CLUSTERS
 from orderbench.solvers.propagation.bounds.threshold import threshold_bound
 from orderbench.solvers.propagation.common import MeetingArrays
 
@@ -211,14 +212,20 @@ def priced_group_count(n: int, budget_s: float) -> int:
     return r
 
 
+ROUND3_CANDIDATES = ["threshold-sweep", "wide-sweep", "wide-sweep-no-far-pairs"]
+
+
 def candidates_report(families: list[str], sizes: list[int], seeds: int,
-                      header: list[str]) -> str:
-    """Each candidate alone on the same instances with the same budget."""
-    names = ["threshold-sweep", "priced-groups", "groups", "neighbour-tree"]
+                      header: list[str], names: list[str] | None = None) -> str:
+    """Each candidate alone on the same instances with the same budget (round 2's four,
+    or ``names``: round 3's :data:`ROUND3_CANDIDATES`: the sweep of ``exact-bounded``
+    (n <= 60), the wide sweep, the wide sweep without its far-pair term)."""
+    names = names or ["threshold-sweep", "priced-groups", "groups", "neighbour-tree"]
     lines = header + ["## Candidate relaxations side by side (each alone, same budget)", "",
                       "Cells: bound / best known (time s, detail: sweeps, groups r or "
                       "iterations). `-`: not run at this n (threshold sweep n <= "
-                      f"{THRESHOLD_MAX_N}: 63-bit set masks and an 8 n^4-byte pair table; "
+                      f"{THRESHOLD_NARROW_MAX_N}: 63-bit set masks and an 8 n^4-byte pair "
+                      "table; "
                       f"priced groups n <= {PRICED_MAX_N}: one iteration alone exceeds the "
                       "budget beyond).", "",
                       "| instance | budget (s) | best known | by | " + " | ".join(names) + " |",
@@ -235,11 +242,18 @@ def candidates_report(families: list[str], sizes: list[int], seeds: int,
                     start = time.perf_counter()
                     deadline = start + budget
                     if name == "threshold-sweep":
-                        if n > THRESHOLD_MAX_N:
+                        if n > THRESHOLD_NARROW_MAX_N:
                             cells.append("-")
                             continue
                         res = threshold_bound(arrays, inst.positions, lower_bound=0.0,
-                                              upper_bound=known, deadline_s=deadline, seed=seed)
+                                              upper_bound=known, deadline_s=deadline, seed=seed,
+                                              wide=False)
+                        value, detail = res.bound, f"{res.sweeps} sweeps"
+                    elif name.startswith("wide-sweep"):
+                        far = 0 if name.endswith("no-far-pairs") else FAR_CLUSTERS
+                        res = threshold_bound(arrays, inst.positions, lower_bound=0.0,
+                                              upper_bound=known, deadline_s=deadline, seed=seed,
+                                              wide=True, far_clusters=far)
                         value, detail = res.bound, f"{res.sweeps} sweeps"
                     elif name == "priced-groups":
                         if n > PRICED_MAX_N:
@@ -339,6 +353,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="only the n = 10 comparison with the GTSP without precedence")
     ap.add_argument("--candidates", action="store_true",
                     help="the round-2 candidate relaxations side by side (n = 20, 50, 100)")
+    ap.add_argument("--round3", action="store_true",
+                    help="with --candidates: round 3's (narrow sweep, wide sweep with and "
+                         "without the far-pair term) instead")
     args = ap.parse_args(argv)
     default_sizes = ("20,50,100" if args.quick or args.candidates
                      else ",".join(map(str, SIZES)))
@@ -374,7 +391,8 @@ def main(argv: list[str] | None = None) -> int:
                "with other CPU-heavy work, so times are noisy."), "",
               "Gap = (best known - bound) / best known; every cost is the verifier's.", ""]
     if args.candidates:
-        text = candidates_report(args.families, args.sizes, args.seeds, header)
+        text = candidates_report(args.families, args.sizes, args.seeds, header,
+                                 ROUND3_CANDIDATES if args.round3 else None)
         out.write_text(text, encoding="utf-8")
         print(text)
         return 0

@@ -85,3 +85,23 @@ def test_wide_tables_refuse_what_two_words_cannot_hold():
     inst = generate("uniform", 10, 0)
     with pytest.raises(ValueError):
         WideTables(_arrays(inst), None, lo_bits=0)
+
+
+@pytest.mark.parametrize("family", GENERATED)
+def test_far_pairs_with_every_cluster_are_the_pair_term(family):
+    """With K = n - 1 the restricted pair term holds every pair, with the values of
+    ``exact-bounded``'s pair table, sorted by decreasing value."""
+    from orderbench.solvers.propagation.exact_bounded_tables import Tables
+
+    inst = generate(family, 8, 4)
+    arrays = _arrays(inst)
+    n = arrays.n
+    full = Tables.of(arrays).P
+    tab = WideTables(arrays, None, far_clusters=n - 1)
+    assert tab.PV.shape[1] == (n - 1) * (n - 2) // 2
+    for i in range(n):
+        for j in range(i + 1, n):
+            a = i * n + j
+            assert (tab.PV[a][:-1] >= tab.PV[a][1:]).all()
+            for v, (k1, k2) in zip(tab.PV[a], tab.PK[a]):
+                assert v == pytest.approx(full[a, k1, k2], rel=1e-12)

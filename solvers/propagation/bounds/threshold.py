@@ -18,9 +18,11 @@ Derivation
     bound of an iterative-deepening (IDA*-like) search over the same DP.
 
 Size
-    The tables of the sweep include an ``n^2 x n x n`` pair table (8 n^4 bytes: 50 MB at
-    n = 50), so the bound is tried only up to :data:`MAX_N`.  The state counts explode
-    quickly with ``T - h``: in measurements it helps up to about n = 30.
+    The tables of ``exact-bounded``'s sweep include an ``n^2 x n x n`` pair table (8 n^4
+    bytes: 50 MB at n = 50, built in ``O(n^5)``) and its sets are 63-bit masks, so it runs
+    up to :data:`NARROW_MAX_N` and only where its tables are predicted to fit a quarter of
+    the budget; elsewhere, up to :data:`MAX_N`, the wide sweep of :mod:`.wide_sweep` runs
+    (two-word sets, no pair table: the same validity, a weaker but much cheaper ``h``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from numpy.typing import NDArray
 
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.bounds.wide_sweep import FAR_CLUSTERS
 from orderbench.solvers.propagation.bounds.wide_sweep import MAX_N as WIDE_MAX_N
 from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
@@ -132,7 +135,8 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
                     upper_bound: float, deadline_s: float, seed: int = 0,
                     group_time_share: float = 0.2, max_groups: int = 16,
                     splits: int = 2, max_free_groups: int = 0,
-                    wide: bool | None = None) -> ThresholdOutcome:
+                    wide: bool | None = None,
+                    far_clusters: int = FAR_CLUSTERS) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
     Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
@@ -159,7 +163,7 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
         tables = WideTables.within(arrays, positions, seed=seed,
                                    time_s=group_time_share * budget_s, max_groups=max_groups,
                                    splits=WIDE_SPLITS, max_bytes=0.25 * MAX_BYTES,
-                                   first_groups=WIDE_FIRST_GROUPS)
+                                   first_groups=WIDE_FIRST_GROUPS, far_clusters=far_clusters)
 
         def sweep(target: float, deadline: Deadline):
             return wide_sweep(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,

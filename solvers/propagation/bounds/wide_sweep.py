@@ -13,12 +13,18 @@ Why a second sweep
       by ``(hi, lo)`` and searched by a lexicographic binary search;
     - distances ``||u_p - u_q||`` are computed from the ``n^2`` points when needed (the
       points fit in cache; the table did not);
-    - the completion bound is the largest of the one-cluster term
+    - the completion bound is the largest of three terms, each admissible for the
+      reasons given in :mod:`..exact_bounded_tables` (each keeps only some meetings of any
+      completion; dropping points of a polyline never lengthens it): the one-cluster term
       ``max over uninformed k of min over l ||u_p - u_lk||`` (``exact-dp``'s; an
-      ``n^2 x n`` table) and the group terms ``W_q(R_q(S), p)`` of
-      :mod:`..exact_bounded_tables` (one per k-means split; built here with distances on
-      the fly), both admissible for the reasons given there (each keeps only some
-      meetings of any completion; dropping points of a polyline never lengthens it);
+      ``n^2 x n`` table, each point's clusters sorted by decreasing distance so that the
+      first uninformed one gives it); the **far-pair term**, the pair term (the shortest
+      path from ``u_p`` through two uninformed clusters, in either order) over the pairs
+      of the :data:`FAR_CLUSTERS` clusters farthest from ``u_p`` only (a maximum over
+      fewer pairs is still a lower bound; built in ``O(n^3 K^2)`` instead of
+      ``O(n^5)``, the pairs sorted by value so that the first one with both agents
+      uninformed gives it); and the group terms ``W_q(R_q(S), p)`` (one per k-means
+      split; built here with distances on the fly);
     - only the previous layer is kept (no backtrack: a bound needs no path), so memory is
       two layers plus the tables.
 
@@ -65,6 +71,8 @@ TARGETS_PER_CHUNK = 2048
 #: Seconds one 6-group table takes at n = 100 (measured 6 to 20 s at load 7 on the
 #: 2-core development machine; the build grows about as n^4 and 2.5-fold per group).
 GROUP_TABLE_S_AT_100 = 10.0
+#: Clusters per point of the restricted pair term (the K farthest; K(K-1)/2 pairs).
+FAR_CLUSTERS = 8
 
 
 @numba.njit(cache=True, inline="always")
@@ -130,6 +138,56 @@ def cluster_reach(xy, can_meet):  # pragma: no cover - numba
             # u_ij = u_ji: the mirrored row is the same.
             H[j * n + i, :] = H[a, :]
     return H
+
+
+@numba.njit(cache=True)
+def far_pairs(xy, H, Hord, can_meet, K):  # pragma: no cover - numba
+    """The pair term of :mod:`..exact_bounded_tables` restricted to the ``K`` clusters
+    farthest from each point: for every point a and every pair {k1, k2} of them, the
+    shortest path from u_a through C_k1 and C_k2 in either order (``min over b in C_k1 of
+    ||u_a - u_b|| + H[b, k2]``, and the same with k1, k2 swapped).  Returned as
+    ``(value, k1, k2)`` rows per point, sorted by decreasing value, so that the term at a
+    state is the first row whose two agents are both uninformed."""
+    n = can_meet.shape[0]
+    K = min(K, n - 1)
+    npairs = K * (K - 1) // 2
+    vals = np.zeros((n * n, max(npairs, 1)))
+    ks = np.zeros((n * n, max(npairs, 1), 2), dtype=np.int32)
+    via = np.empty((K, K))
+    tv = np.empty(max(npairs, 1))
+    tk = np.empty((max(npairs, 1), 2), dtype=np.int32)
+    for i in range(n):
+        for j in range(i, n):
+            a = i * n + j
+            for x in range(K):
+                k1 = Hord[a, x]
+                for y in range(K):
+                    if x == y:
+                        continue
+                    k2 = Hord[a, y]
+                    best = np.inf
+                    for l in range(n):
+                        if can_meet[l, k1]:
+                            bb = l * n + k1
+                            v = _dist(xy, a, bb) + H[bb, k2]
+                            if v < best:
+                                best = v
+                    via[x, y] = best
+            c = 0
+            for x in range(K):
+                for y in range(x + 1, K):
+                    tv[c] = min(via[x, y], via[y, x])
+                    tk[c, 0] = Hord[a, x]
+                    tk[c, 1] = Hord[a, y]
+                    c += 1
+            order = np.argsort(-tv[:c])
+            for z in range(c):
+                vals[a, z] = tv[order[z]]
+                ks[a, z, 0] = tk[order[z], 0]
+                ks[a, z, 1] = tk[order[z], 1]
+            vals[j * n + i] = vals[a]
+            ks[j * n + i] = ks[a]
+    return vals, ks
 
 
 @numba.njit(cache=True)
@@ -205,7 +263,8 @@ def group_completion(xy, can_meet, labels, r):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def _h(H, Hord, a, lo, hi, n, need, col, W, gm_lo, gm_hi, w):  # pragma: no cover - numba
+def _h(H, Hord, PV, PK, a, lo, hi, n, need, col, W, gm_lo, gm_hi,
+       w):  # pragma: no cover - numba
     """Admissible completion bound at point a (unordered code) with informed set (lo, hi):
     the largest group term and the one-cluster term (``Hord[a]`` lists the clusters by
     decreasing ``H[a, k]``, so the first uninformed one is the maximum); returns early
@@ -222,6 +281,15 @@ def _h(H, Hord, a, lo, hi, n, need, col, W, gm_lo, gm_hi, w):  # pragma: no cove
             best = v
             if best > need:
                 return best
+    for x in range(PV.shape[1]):
+        if PK[a, x, 0] == 0:
+            break  # no pairs (n < 3)
+        if not _has(lo, hi, PK[a, x, 0], w) and not _has(lo, hi, PK[a, x, 1], w):
+            if PV[a, x] > best:
+                best = PV[a, x]
+                if best > need:
+                    return best
+            break
     for x in range(Hord.shape[1]):
         k = Hord[a, x]
         if not _has(lo, hi, k, w):
@@ -230,7 +298,8 @@ def _h(H, Hord, a, lo, hi, n, need, col, W, gm_lo, gm_hi, w):  # pragma: no cove
 
 
 @numba.njit(cache=True)
-def _first_layer(xy, can_meet, H, Hord, col, W, gm_lo, gm_hi, ub, w):  # pragma: no cover - numba
+def _first_layer(xy, can_meet, H, Hord, PV, PK, col, W, gm_lo, gm_hi, ub,
+                 w):  # pragma: no cover - numba
     n = can_meet.shape[0]
     lo = np.empty(n, dtype=np.int64)
     hi = np.empty(n, dtype=np.int64)
@@ -244,7 +313,7 @@ def _first_layer(xy, can_meet, H, Hord, col, W, gm_lo, gm_hi, ub, w):  # pragma:
             continue
         v = math.hypot(xy[k, 0], xy[k, 1])
         slo, shi = _with(np.int64(0), np.int64(0), k, w)
-        h = _h(H, Hord, k, slo, shi, n, ub - v, col, W, gm_lo, gm_hi, w)
+        h = _h(H, Hord, PV, PK, k, slo, shi, n, ub - v, col, W, gm_lo, gm_hi, w)
         if v + h <= ub:
             lo[c] = slo
             hi[c] = shi
@@ -290,8 +359,8 @@ def _targets(m_lo, m_hi, n, w):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def _extend(xy, can_meet, H, Hord, col, W, gm_lo, gm_hi, ub, m_lo, m_hi, offsets, pts, vals,
-            t_lo, t_hi, w):  # pragma: no cover - numba
+def _extend(xy, can_meet, H, Hord, PV, PK, col, W, gm_lo, gm_hi, ub, m_lo, m_hi, offsets,
+            pts, vals, t_lo, t_hi, w):  # pragma: no cover - numba
     """Live states of the target sets (one layer up), pulled from the live states of
     ``T - k`` for each last informee k (the pull sweep of ``exact-bounded``: the states of
     a set by increasing value, the scan stopping at the first whose value alone reaches
@@ -357,7 +426,8 @@ def _extend(xy, can_meet, H, Hord, col, W, gm_lo, gm_hi, ub, m_lo, m_hi, offsets
             best[b] = np.inf
             if v == np.inf:
                 continue
-            h = _h(H, Hord, b, Tlo, Thi, n, ub - v, col, W, gm_lo, gm_hi, w) if c < n - 1 else 0.0
+            h = (_h(H, Hord, PV, PK, b, Tlo, Thi, n, ub - v, col, W, gm_lo, gm_hi, w)
+                 if c < n - 1 else 0.0)
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -408,7 +478,7 @@ class WideTables:
 
     def __init__(self, arrays: MeetingArrays, positions: NDArray[np.float64] | None, *,
                  groups: int = 0, splits: int = 1, seed: int = 0, lo_bits: int = 63,
-                 base: WideTables | None = None) -> None:
+                 base: WideTables | None = None, far_clusters: int = FAR_CLUSTERS) -> None:
         n = arrays.n
         if not 1 <= lo_bits <= 63 or n - 1 - lo_bits > 63:
             raise ValueError(f"wide sweep: n = {n} does not fit two words of {lo_bits} and "
@@ -419,6 +489,7 @@ class WideTables:
         self.lo_bits = int(lo_bits)
         if base is not None and base.n == n:
             self.xy, self.H, self.Hord = base.xy, base.H, base.Hord
+            self.PV, self.PK = base.PV, base.PK
         else:
             self.xy = np.ascontiguousarray(arrays.points.reshape(n * n, 2))
             self.H = cluster_reach(self.xy, arrays.can_meet)
@@ -426,6 +497,8 @@ class WideTables:
             # is the first uninformed one (O(1) for the small sets of the early layers).
             self.Hord = np.ascontiguousarray(
                 (np.argsort(-self.H[:, 1:], axis=1, kind="stable") + 1).astype(np.int32))
+            self.PV, self.PK = far_pairs(self.xy, self.H, self.Hord, arrays.can_meet,
+                                         int(far_clusters))
         self.col = unordered_columns(n)[0]
         r = min(int(groups), n - 1)
         m = n * (n - 1) // 2
@@ -462,12 +535,14 @@ class WideTables:
 
     @property
     def nbytes(self) -> int:
-        return int(self.xy.nbytes + self.H.nbytes + self.Hord.nbytes + self.W.nbytes)
+        return int(self.xy.nbytes + self.H.nbytes + self.Hord.nbytes + self.PV.nbytes
+                   + self.PK.nbytes + self.W.nbytes)
 
     @classmethod
     def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
                time_s: float, max_groups: int, splits: int, max_bytes: float,
-               first_groups: int = 6, growth_per_group: float = 2.5) -> WideTables:
+               first_groups: int = 6, growth_per_group: float = 2.5,
+               far_clusters: int = FAR_CLUSTERS) -> WideTables:
         """The tables with the most groups predicted to be built in ``time_s``: the first
         group table has the most groups up to ``first_groups`` whose predicted time
         (:data:`GROUP_TABLE_S_AT_100` scaled by ``(n/100)^4`` and ``growth_per_group`` per
@@ -476,7 +551,7 @@ class WideTables:
         began = time.perf_counter()
         n = arrays.n
         m = n * (n - 1) // 2
-        tab = cls(arrays, None)
+        tab = cls(arrays, None, far_clusters=far_clusters)
 
         def left_s() -> float:
             return time_s - (time.perf_counter() - began)
@@ -511,7 +586,8 @@ def wide_sweep(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     ub = threshold * (1 + PRUNE_TOL_REL)
     t = tables
     m_lo, m_hi, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        t.xy, arrays.can_meet, t.H, t.Hord, t.col, t.W, t.gm_lo, t.gm_hi, ub, t.lo_bits)
+        t.xy, arrays.can_meet, t.H, t.Hord, t.PV, t.PK, t.col, t.W, t.gm_lo, t.gm_hi, ub,
+        t.lo_bits)
     pruned_fmin = float(pruned_fmin)
     out = SweepResult("time", bound=min(float(fmin), pruned_fmin), states_live=int(pts.shape[0]),
                       layers_done=1, peak_layer_states=int(pts.shape[0]))
@@ -526,8 +602,9 @@ def wide_sweep(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             if deadline.expired():
                 out.status, out.held_bytes = "time", held
                 return out
-            res = _extend(t.xy, arrays.can_meet, t.H, t.Hord, t.col, t.W, t.gm_lo, t.gm_hi, ub,
-                          m_lo, m_hi, offs, pts, vals, t_lo[start:start + TARGETS_PER_CHUNK],
+            res = _extend(t.xy, arrays.can_meet, t.H, t.Hord, t.PV, t.PK, t.col, t.W, t.gm_lo,
+                          t.gm_hi, ub, m_lo, m_hi, offs, pts, vals,
+                          t_lo[start:start + TARGETS_PER_CHUNK],
                           t_hi[start:start + TARGETS_PER_CHUNK], t.lo_bits)
             parts.append(res[:5])
             layer_fmin = min(layer_fmin, float(res[5]))
