@@ -144,8 +144,13 @@ def test_an_instance_above_every_cap_is_unproven_without_solving():
     assert "no exact solver applies at this size" in out.message
 
 
-def _best_known_file(tmp_path, n=28, family="uniform", seed=0):
-    """An instance above every propagation exact solver's cap (so only heuristics apply)."""
+def _best_known_file(tmp_path, n=None, family="uniform", seed=0):
+    """An instance above every propagation exact solver's cap (so only heuristics apply;
+    the default n follows the caps: exact-bounded's moved from 26 to 30)."""
+    from orderbench.references import exact_solvers
+
+    if n is None:
+        n = max(s.max_n for s in exact_solvers("propagation") if s.max_n is not None) + 1
     return write_instance(generate(family, n, seed), tmp_path / f"{family}-{n}-{seed}.json")
 
 
