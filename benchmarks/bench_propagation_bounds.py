@@ -4,9 +4,12 @@ For each family (uniform, clustered, near-parallel) and n (20, 50, 100, 200, 500
 seeded instances it records every relaxation's bound and time, the solver's reported
 bound (their maximum) and the best known cost:
 
-- n <= 20: the ``exact-dp`` optimum (proven);
-- larger n: the best verified cost of ``local-search`` over a few seeds, and of the
-  ``lower-bound`` solver's own local-search solution.
+- the standard instances' ``propagation_value`` (``instances/standard/manifest.csv``: the
+  proven optimum at n = 20, the best of long ``gtsp`` / ``local-search`` runs beyond)
+  where the instance is listed (the generated instance of that name is the same);
+- otherwise n <= 20: the ``exact-dp`` optimum; larger n: the best verified cost of
+  ``local-search`` over a few seeds;
+- and the ``lower-bound`` solver's own local-search solution if it is better.
 
 The gap of a bound is ``(best known - bound) / best known``; targets (issue "Propagation
 at scale"): at most 5 % at n = 50 and 10 % at n = 100, bound time at most 60 s at n = 100
@@ -36,6 +39,7 @@ used instead.
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime as dt
 import json
 import os
@@ -57,7 +61,8 @@ from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.priced_groups import priced_groups_bound
 from orderbench.solvers.propagation.bounds.solver import Relaxation
-from orderbench.solvers.propagation.bounds.threshold import MAX_N as THRESHOLD_MAX_N
+from orderbench.solvers.propagation.bounds.threshold import NARROW_MAX_N as THRESHOLD_NARROW_MAX_N
+from orderbench.solvers.propagation.bounds.wide_sweep import FAR_CLUSTERS
 from orderbench.solvers.propagation.bounds.threshold import threshold_bound
 from orderbench.solvers.propagation.common import MeetingArrays
 
@@ -103,7 +108,25 @@ def bound_time_limit_s(n: int, quick: bool) -> float:
     return (fast if quick else full).get(n, 60.0)
 
 
+MANIFEST = Path(__file__).resolve().parents[1] / "instances" / "standard" / "manifest.csv"
+
+
+def manifest_value(name: str) -> tuple[float, str] | None:
+    """The standard instances' propagation value (``instances/standard/manifest.csv``:
+    the generated instance of the same name is the same instance), if listed."""
+    if not MANIFEST.exists():
+        return None
+    with MANIFEST.open(encoding="utf-8") as fh:
+        for rec in csv.DictReader(fh):
+            if rec["name"] == name and rec.get("propagation_value"):
+                return float(rec["propagation_value"]), f"manifest: {rec['propagation_source']}"
+    return None
+
+
 def best_known(instance, n: int, ls_seeds: int, ls_time_s: float) -> tuple[float, str]:
+    listed = manifest_value(instance.name)
+    if listed is not None:
+        return listed
     if n <= EXACT_MAX_N:
         rec = run(instance, "exact-dp", 120.0)
         if rec.status == "optimal":
@@ -189,14 +212,20 @@ def priced_group_count(n: int, budget_s: float) -> int:
     return r
 
 
+ROUND3_CANDIDATES = ["threshold-sweep", "wide-sweep", "wide-sweep-no-far-pairs"]
+
+
 def candidates_report(families: list[str], sizes: list[int], seeds: int,
-                      header: list[str]) -> str:
-    """Each candidate alone on the same instances with the same budget."""
-    names = ["threshold-sweep", "priced-groups", "groups", "neighbour-tree"]
+                      header: list[str], names: list[str] | None = None) -> str:
+    """Each candidate alone on the same instances with the same budget (round 2's four,
+    or ``names``: round 3's :data:`ROUND3_CANDIDATES`: the sweep of ``exact-bounded``
+    (n <= 60), the wide sweep, the wide sweep without its far-pair term)."""
+    names = names or ["threshold-sweep", "priced-groups", "groups", "neighbour-tree"]
     lines = header + ["## Candidate relaxations side by side (each alone, same budget)", "",
                       "Cells: bound / best known (time s, detail: sweeps, groups r or "
                       "iterations). `-`: not run at this n (threshold sweep n <= "
-                      f"{THRESHOLD_MAX_N}: 63-bit set masks and an 8 n^4-byte pair table; "
+                      f"{THRESHOLD_NARROW_MAX_N}: 63-bit set masks and an 8 n^4-byte pair "
+                      "table; "
                       f"priced groups n <= {PRICED_MAX_N}: one iteration alone exceeds the "
                       "budget beyond).", "",
                       "| instance | budget (s) | best known | by | " + " | ".join(names) + " |",
@@ -213,11 +242,18 @@ def candidates_report(families: list[str], sizes: list[int], seeds: int,
                     start = time.perf_counter()
                     deadline = start + budget
                     if name == "threshold-sweep":
-                        if n > THRESHOLD_MAX_N:
+                        if n > THRESHOLD_NARROW_MAX_N:
                             cells.append("-")
                             continue
                         res = threshold_bound(arrays, inst.positions, lower_bound=0.0,
-                                              upper_bound=known, deadline_s=deadline, seed=seed)
+                                              upper_bound=known, deadline_s=deadline, seed=seed,
+                                              wide=False)
+                        value, detail = res.bound, f"{res.sweeps} sweeps"
+                    elif name.startswith("wide-sweep"):
+                        far = 0 if name.endswith("no-far-pairs") else FAR_CLUSTERS
+                        res = threshold_bound(arrays, inst.positions, lower_bound=0.0,
+                                              upper_bound=known, deadline_s=deadline, seed=seed,
+                                              wide=True, far_clusters=far)
                         value, detail = res.bound, f"{res.sweeps} sweeps"
                     elif name == "priced-groups":
                         if n > PRICED_MAX_N:
@@ -317,6 +353,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="only the n = 10 comparison with the GTSP without precedence")
     ap.add_argument("--candidates", action="store_true",
                     help="the round-2 candidate relaxations side by side (n = 20, 50, 100)")
+    ap.add_argument("--round3", action="store_true",
+                    help="with --candidates: round 3's (narrow sweep, wide sweep with and "
+                         "without the far-pair term) instead")
     args = ap.parse_args(argv)
     default_sizes = ("20,50,100" if args.quick or args.candidates
                      else ",".join(map(str, SIZES)))
@@ -352,7 +391,8 @@ def main(argv: list[str] | None = None) -> int:
                "with other CPU-heavy work, so times are noisy."), "",
               "Gap = (best known - bound) / best known; every cost is the verifier's.", ""]
     if args.candidates:
-        text = candidates_report(args.families, args.sizes, args.seeds, header)
+        text = candidates_report(args.families, args.sizes, args.seeds, header,
+                                 ROUND3_CANDIDATES if args.round3 else None)
         out.write_text(text, encoding="utf-8")
         print(text)
         return 0
