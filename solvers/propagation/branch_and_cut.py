@@ -35,6 +35,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from pyscipopt import SCIP_PARAMSETTING
@@ -45,9 +46,11 @@ from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
+from orderbench.solvers.propagation.exact_bounded import PropagationExactBounded
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 from orderbench.solvers.propagation.milp_reduction import layer_bounds, reach_bound, reduce_by_bound
 from orderbench.solvers.propagation.milp_scip_cuts import CutFamily
+from orderbench.solvers.propagation.milp_scip_layers import add_layer_rows, start_values
 from orderbench.solvers.propagation.milp_scip_handler import ProgressReporter, SequenceHandler
 from orderbench.solvers.propagation.milp_scip_model import ScipFormulation, ScipModel
 
@@ -71,9 +74,19 @@ MIN_TREE_TIME_S = 0.05
 BUILD_S_PER_ARC = 1.5e-4
 
 
+class WarmStart(StrEnum):
+    """Where the first incumbent (and so the reduction's upper bound) comes from."""
+
+    LOCAL_SEARCH = "local-search"
+    #: ``exact-bounded``'s best sequence within the warm-start time; only its sequence is
+    #: used, never its bound: the proof stays SCIP's.
+    EXACT_BOUNDED = "exact-bounded"
+
+
 @dataclass(frozen=True)
 class _Settings:
     formulation: ScipFormulation
+    warm_start: WarmStart
     warm_start_time_s: float
     cuts: frozenset[CutFamily]
     meeting_cuts: bool
@@ -120,8 +133,10 @@ class PropagationBranchAndCut(BaseSolver):
 
     def __init__(self, formulation: str = "cuts", warm_start_time_s: float | None = None,
                  cuts: str = "gsec,precedence,tree", meeting_cuts: bool = True,
-                 max_meeting_cuts: int = 25, meeting_cut_depth: int = 0) -> None:
+                 max_meeting_cuts: int = 25, meeting_cut_depth: int = 0,
+                 warm_start: str = "local-search") -> None:
         self.formulation = formulation
+        self.warm_start = warm_start
         self.warm_start_time_s = warm_start_time_s
         self.cuts = cuts
         self.meeting_cuts = meeting_cuts
@@ -139,7 +154,9 @@ class PropagationBranchAndCut(BaseSolver):
         valid = [f.value for f in CutFamily]
         for c in names:
             options.choice(self.name, "cuts", c, valid)
-        return _Settings(formulation,
+        warm_start = WarmStart(options.choice(self.name, "warm_start", self.warm_start,
+                                              [w.value for w in WarmStart]))
+        return _Settings(formulation, warm_start,
                          warm_s if warm_s is not None else min(WARM_START_MAX_S,
                                                               WARM_START_TIME_SHARE * time_limit_s),
                          frozenset(CutFamily(c) for c in names),
@@ -154,8 +171,11 @@ class PropagationBranchAndCut(BaseSolver):
         deadline = Deadline(time_limit_s)
         arrays = MeetingArrays.from_problem(problem)
         stage = deadline.sub(settings.warm_start_time_s)
-        warm = PropagationLocalSearch(stall_rounds=WARM_START_STALL_ROUNDS).solve(
-            problem, time_limit_s=max(1e-3, stage.remaining_s()), seed=seed)
+        if settings.warm_start is WarmStart.EXACT_BOUNDED:
+            warm_solver: BaseSolver = PropagationExactBounded()
+        else:
+            warm_solver = PropagationLocalSearch(stall_rounds=WARM_START_STALL_ROUNDS)
+        warm = warm_solver.solve(problem, time_limit_s=max(1e-3, stage.remaining_s()), seed=seed)
         if warm.solution is None:
             return warm
         start = warm.solution
@@ -171,7 +191,8 @@ class PropagationBranchAndCut(BaseSolver):
             reduction = reduce_by_bound(arrays, start_cost, keep=start, deadline=deadline)
             # Valid whatever happens next: a sequence shorter than the warm start lies in
             # the reduction, and no walk through the reduction is shorter than this.
-            fallback = min(start_cost, layer_bounds(arrays, reduction, deadline).walk_lower_bound)
+            walks = layer_bounds(arrays, reduction, deadline)
+            fallback = min(start_cost, walks.walk_lower_bound)
         except TimeoutError as exc:
             return best.result(min(start_cost, reach_bound(arrays)), stats, str(exc))
         stats.update({"meetings_kept": len(reduction.nodes), "arcs_kept": len(reduction.arcs)})
@@ -180,6 +201,10 @@ class PropagationBranchAndCut(BaseSolver):
                                f"the model ({len(reduction.arcs)} arcs); the warm start is returned")
         try:
             model = ScipModel(arrays, reduction, scale, settings.formulation, deadline)
+            layers = None
+            if settings.formulation is ScipFormulation.LAYERED:
+                layers = add_layer_rows(model, walks, start_cost / scale, start, deadline)
+                stats.update(layers.size)
         except TimeoutError as exc:
             return best.result(fallback, stats, str(exc))
         stats["build_s"] = deadline.elapsed_s()
@@ -187,7 +212,8 @@ class PropagationBranchAndCut(BaseSolver):
         if tree_s < MIN_TREE_TIME_S:
             return best.result(fallback, stats,
                                "branch-and-cut: the time limit ran out before the tree")
-        outcome = _run_tree(model, start, tree_s, settings, best, progress, seed)
+        extra = start_values(layers, model, start) if layers is not None else None
+        outcome = _run_tree(model, start, tree_s, settings, best, progress, seed, extra)
         stats.update(outcome)
         bound = min(start_cost, outcome["dual_bound"] * scale - BOUND_ROUNDING_REL * scale)
         bound = max(bound, fallback, 0.0)
@@ -252,7 +278,8 @@ def _configure(m, seed: int) -> None:
 
 
 def _run_tree(model: ScipModel, start: Solution, tree_s: float, settings: _Settings,
-              best: _Best, progress: Progress, seed: int) -> dict:
+              best: _Best, progress: Progress, seed: int,
+              start_extra: list | None = None) -> dict:
     """SCIP's search on ``model``; returns its status, dual bound (model units) and counts."""
     m = model.model
     _configure(m, seed)
@@ -271,7 +298,7 @@ def _run_tree(model: ScipModel, start: Solution, tree_s: float, settings: _Setti
 
     reporter = ProgressReporter(model, best.offer, on_bound)
     m.includeEventhdlr(reporter, "progress", "incumbents and dual bounds to the solve's Progress")
-    if not model.add_start(start):
+    if not model.add_start(start, start_extra):
         log.warning("branch-and-cut: SCIP rejected the warm start (a modelling bug?)")
     m.setParam("limits/time", max(MIN_TREE_TIME_S, tree_s))
     m.optimize()

@@ -65,6 +65,9 @@ class ScipFormulation(StrEnum):
 
     CUTS = "cuts"
     ORDER = "order"
+    #: The cuts model plus time-indexed step and leg columns linked to it
+    #: (:mod:`.milp_scip_layers`; added by the solver after the build).
+    LAYERED = "layered"
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,10 @@ class ScipModel:
         self._check_time()
         self._short_cycle_rows(n)
         self._check_time()
-        self._arc_bound_rows(reduction, c0, c)
+        if formulation is not ScipFormulation.LAYERED:
+            # Dense rows (every arc): the layers' pruning holds the same information, and
+            # in the larger layered LP these rows slowed the simplex (measured).
+            self._arc_bound_rows(reduction, c0, c)
         if formulation is ScipFormulation.ORDER:
             self._check_time()
             self._order_rows(n)
@@ -284,8 +290,11 @@ class ScipModel:
             return None
         return Solution(tuple(idx.nodes[q] for q in seq))
 
-    def add_start(self, solution: Solution) -> bool:
-        """Give SCIP a valid sequence as its first solution (True if accepted)."""
+    def add_start(self, solution: Solution, extra: list[tuple[Any, float]] | None = None) -> bool:
+        """Give SCIP a valid sequence as its first solution (True if accepted).
+
+        ``extra`` holds the values of columns added outside this class (the layers).
+        """
         idx = self.index
         pos = {a: q for q, a in enumerate(idx.nodes)}
         chosen = [pos[a] for a in solution.meetings]
@@ -304,4 +313,6 @@ class ScipModel:
             for (j, k), v in self.order.items():
                 if j < k:
                     m.setSolVal(sol, v, 1.0 if step[j] < step[k] else 0.0)
+        for v, value in extra or []:
+            m.setSolVal(sol, v, value)
         return bool(m.addSol(sol, free=True))
