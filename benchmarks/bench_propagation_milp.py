@@ -6,15 +6,18 @@ Measures, on seeded instances (``orderbench.generate``), every cost from the ver
    and CBC, lifted MTZ) and of ``exact-dp`` at n = 8, 10, 12, 14 x seeds x (uniform,
    clustered, near-parallel), with the gap left at the time limit; the target is n = 14
    proven within 60 s;
-2. the formulations side by side: the root bound (share of the optimum) and proof time
-   of ``branch-and-cut`` with meeting-level cuts (default), with cluster-level cuts only
+2. the formulations side by side: the root bound (share of the optimum), nodes and proof
+   time of ``branch-and-cut`` with meeting-level cuts (default), with its first incumbent
+   from ``exact-bounded`` instead of a local search (``warm_start="exact-bounded"``), with
+   the time-indexed layer rows (``formulation="layered"``), with cluster-level cuts only
    (``meeting_cuts=false``) and of the PuLP model.
 
 Usage::
 
     OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/bench_propagation_milp.py \
         [--sizes 8,10,12,14] [--seeds 3] [--time-limit 60] [--milp-sizes 8,10] \
-        [--compare-sizes 8,10,12] [--replace | --out PATH]
+        [--compare-sizes 8,10,12] [--variants "meeting cuts,exact-bounded start,layered"] \
+        [--replace | --out PATH]
 
 The table is printed and written to a new file in ``results/benchmarks/runs/`` (``--replace``
 regenerates the shipped ``results/benchmarks/propagation_milp.md``); every run is appended
@@ -74,6 +77,8 @@ class Log(RunLog):
 
 VARIANTS = {
     "meeting cuts": ("branch-and-cut", {}),
+    "exact-bounded start": ("branch-and-cut", {"warm_start": "exact-bounded"}),
+    "layered": ("branch-and-cut", {"formulation": "layered", "warm_start": "exact-bounded"}),
     "cluster cuts": ("branch-and-cut", {"meeting_cuts": False}),
     "pulp mtz": ("milp", {}),
     "exact-dp": ("exact-dp", {}),
@@ -113,13 +118,16 @@ def table(runs: list[Run], sizes: list[int], limit_s: float) -> list[str]:
     lines = ["## 1. Proof time (proven within the limit; median / max time of the proven runs; "
              "largest gap left by the others)", "",
              f"Time limit {limit_s:g} s per run.", "",
-             "| family | n | branch-and-cut proven | time (s) | open gap | milp (PuLP) proven | time (s) "
+             "| family | n | branch-and-cut proven | time (s) | open gap "
+             "| exact-bounded start proven | time (s) | open gap | layered proven | time (s) | open gap "
+             "| milp (PuLP) proven | time (s) "
              "| open gap | exact-dp proven | time (s) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for family in FAMILIES:
         for n in sizes:
             cells = [family, str(n)]
-            for variant, with_gap in (("meeting cuts", True), ("pulp mtz", True), ("exact-dp", False)):
+            for variant, with_gap in (("meeting cuts", True), ("exact-bounded start", True),
+                                      ("layered", True), ("pulp mtz", True), ("exact-dp", False)):
                 rs = [r for r in runs if r.family == family and r.n == n and r.variant == variant]
                 if not rs:
                     cells += ["not run", "-"] + (["-"] if with_gap else [])
@@ -135,9 +143,10 @@ def compare_table(runs: list[Run], sizes: list[int]) -> list[str]:
     lines = ["", "## 2. Formulations side by side (seed 0 of each family)", "",
              "Root bound as a share of the optimum (SCIP's root dual bound; for the PuLP model "
              "not reported), proof time or the gap left.", "",
-             "| family | n | meeting cuts: root | time / gap | nodes | cluster cuts: root | time / gap | nodes "
-             "| PuLP mtz: time / gap |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| family | n | meeting cuts: root | time / gap | nodes "
+             "| exact-bounded start: root | time / gap | nodes | layered: root | time / gap | nodes "
+             "| cluster cuts: root | time / gap | nodes | PuLP mtz: time / gap |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
 
     def cell(r: Run | None) -> list[str]:
         if r is None:
@@ -158,7 +167,11 @@ def compare_table(runs: list[Run], sizes: list[int]) -> list[str]:
             p = pick["pulp mtz"]
             pulp = "not run" if p is None else (f"{p.time_s:.1f} s" if p.proven
                                                 else f"gap {100 * (p.gap or 0):.1f} %")
+            if all(v is None for v in pick.values()):
+                continue
             lines.append("| " + " | ".join([family, str(n), *cell(pick["meeting cuts"]),
+                                            *cell(pick["exact-bounded start"]),
+                                            *cell(pick["layered"]),
                                             *cell(pick["cluster cuts"]), pulp]) + " |")
     return lines
 
@@ -174,6 +187,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="seeds of the PuLP milp (default: --seeds)")
     parser.add_argument("--compare-sizes", default="8,10,12",
                         help="sizes of part 2's cluster-cuts-only runs (seed 0)")
+    parser.add_argument("--variants", default="meeting cuts,exact-bounded start,layered",
+                        help="branch-and-cut variants run on every instance (comma-separated: "
+                             "meeting cuts, exact-bounded start, layered, cluster cuts)")
     parser.add_argument("--from-log", type=Path, default=None,
                         help="only render the tables from an earlier run's .jsonl log")
     add_output_arguments(parser, "propagation_milp.md")
@@ -193,13 +209,18 @@ def main(argv: list[str] | None = None) -> None:
     meta = machine_facts("pyscipopt", "pulp")
     log = Log(paths.sibling(".jsonl"), meta)
     limit = args.time_limit
+    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+    for v in variants:
+        if v not in VARIANTS or VARIANTS[v][0] != "branch-and-cut":
+            parser.error(f"unknown branch-and-cut variant {v!r}")
     for n in sizes:
         for family in FAMILIES:
             for seed in range(args.seeds):
                 inst = generate(family, n, seed)
                 exact = run_one(log, inst, family, n, seed, "exact-dp", limit, None)
                 optimum = exact.cost if exact.proven else None
-                run_one(log, inst, family, n, seed, "meeting cuts", limit, optimum)
+                for variant in variants:
+                    run_one(log, inst, family, n, seed, variant, limit, optimum)
                 if seed == 0 and n in compare_sizes:
                     run_one(log, inst, family, n, seed, "cluster cuts", limit, optimum)
                 if n in milp_sizes and seed < milp_seeds:
@@ -219,12 +240,12 @@ def render(args: argparse.Namespace, meta: dict, runs: list[Run]) -> str:
     """The markdown page of a run."""
     limit = args.time_limit
     sizes = sorted({r.n for r in runs})
-    compare_sizes = sorted({r.n for r in runs if r.variant == "cluster cuts"})
+    compare_sizes = sorted({r.n for r in runs if r.seed == 0})
     lines = ["# Exact MILPs for propagation: SCIP branch-and-cut vs PuLP", "",
              "Command: `OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/bench_propagation_milp.py "
              f"--sizes {args.sizes} --seeds {args.seeds} --time-limit {limit:g} --milp-sizes {args.milp_sizes} "
              + (f"--milp-seeds {args.milp_seeds} " if args.milp_seeds is not None else "")
-             + f"--compare-sizes {args.compare_sizes}`", "",
+             + f"--compare-sizes {args.compare_sizes} --variants \"{args.variants}\"`", "",
              "Machine: " + ", ".join(f"{k} {v}" for k, v in meta.items()), "",
              f"Load average (1 min) during the runs: {min(r.load_average for r in runs):.1f} to "
              f"{max(r.load_average for r in runs):.1f} (a shared 2-core machine: times are noisy).", ""]

@@ -256,8 +256,9 @@ class _Best:
 def _configure(m, seed: int) -> None:
     """SCIP settings for this model (measured on uniform n = 9 and 10, shared machine).
 
-    Presolve would aggregate columns the cuts refer to, and dual reductions could fix
-    variables that lazily added cuts need: both off.  SCIP's own separators (MIR
+    Presolve would aggregate columns the cuts refer to, and strong dual reductions could
+    fix variables that lazily added cuts need: both off (weak ones, reduced-cost fixing
+    against the incumbent, stay on).  SCIP's own separators (MIR
     aggregation, Gomory, ...) and the knapsack-cover separation of linear rows took 7 s
     and 20 s of a 43 s solve of uniform n = 9 without lifting the bound (the handler's
     cuts do that): off, 11 s.  Primal heuristics are off: the warm start is usually
@@ -269,7 +270,11 @@ def _configure(m, seed: int) -> None:
     m.setParam("randomization/randomseedshift", int(seed) % 2**31)
     m.setPresolve(SCIP_PARAMSETTING.OFF)
     m.setParam("misc/allowstrongdualreds", False)
-    m.setParam("misc/allowweakdualreds", False)
+    # Weak dual reductions stay on: they let the reduced-cost propagators fix columns whose
+    # LP reduced cost lifts the bound above the incumbent (valid for every relaxation of
+    # the problem, so whatever cuts come later); dual fixing cannot touch the columns the
+    # cuts use, the handler locks them both ways.
+    m.setParam("misc/allowweakdualreds", True)
     m.setHeuristics(SCIP_PARAMSETTING.OFF)
     for key, value in m.getParams().items():
         if key.startswith("separating/") and key.endswith("/freq") and value >= 0:
