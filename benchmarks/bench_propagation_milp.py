@@ -233,7 +233,13 @@ def main(argv: list[str] | None = None) -> None:
 def read_log(path: Path) -> tuple[dict, list[Run]]:
     """The machine facts and runs of a ``.jsonl`` log written by :class:`Log`."""
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    return rows[0]["meta"], [Run(**r) for r in rows[1:]]
+    # Logs of several runs may be concatenated: later "meta" rows are skipped.
+    return rows[0]["meta"], [Run(**r) for r in rows[1:] if "meta" not in r]
+
+
+def _arg(value: str) -> str:
+    """A list argument as it must be typed (an empty one quoted)."""
+    return value if value else '""'
 
 
 def render(args: argparse.Namespace, meta: dict, runs: list[Run]) -> str:
@@ -243,9 +249,9 @@ def render(args: argparse.Namespace, meta: dict, runs: list[Run]) -> str:
     compare_sizes = sorted({r.n for r in runs if r.seed == 0})
     lines = ["# Exact MILPs for propagation: SCIP branch-and-cut vs PuLP", "",
              "Command: `OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/bench_propagation_milp.py "
-             f"--sizes {args.sizes} --seeds {args.seeds} --time-limit {limit:g} --milp-sizes {args.milp_sizes} "
+             f"--sizes {args.sizes} --seeds {args.seeds} --time-limit {limit:g} --milp-sizes {_arg(args.milp_sizes)} "
              + (f"--milp-seeds {args.milp_seeds} " if args.milp_seeds is not None else "")
-             + f"--compare-sizes {args.compare_sizes} --variants \"{args.variants}\"`", "",
+             + f"--compare-sizes {_arg(args.compare_sizes)} --variants \"{args.variants}\"`", "",
              "Machine: " + ", ".join(f"{k} {v}" for k, v in meta.items()), "",
              f"Load average (1 min) during the runs: {min(r.load_average for r in runs):.1f} to "
              f"{max(r.load_average for r in runs):.1f} (a shared 2-core machine: times are noisy).", ""]
