@@ -50,8 +50,12 @@ from orderbench.solvers.propagation.exact_bounded import PropagationExactBounded
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 from orderbench.solvers.propagation.milp_reduction import layer_bounds, reach_bound, reduce_by_bound
 from orderbench.solvers.propagation.milp_scip_cuts import CutFamily
-from orderbench.solvers.propagation.milp_scip_layers import add_layer_rows, start_values
 from orderbench.solvers.propagation.milp_scip_handler import ProgressReporter, SequenceHandler
+from orderbench.solvers.propagation.milp_scip_layers import (
+    TEARDOWN_S_PER_COLUMN,
+    add_layer_rows,
+    start_values,
+)
 from orderbench.solvers.propagation.milp_scip_model import ScipFormulation, ScipModel
 
 log = logging.getLogger(__name__)
@@ -72,6 +76,9 @@ MIN_TREE_TIME_S = 0.05
 #: Time to build the SCIP model per kept arc (measured 1.4e-4 s at n = 14 and 20 on the
 #: shared machine); the model is not built unless twice this estimate is left.
 BUILD_S_PER_ARC = 1.5e-4
+#: Share of the time left after the arc model that the layer rows may take to build
+#: (predicted from their leg count); beyond it they are left out.
+LAYER_BUILD_SHARE = 0.3
 
 
 class WarmStart(StrEnum):
@@ -203,12 +210,19 @@ class PropagationBranchAndCut(BaseSolver):
             model = ScipModel(arrays, reduction, scale, settings.formulation, deadline)
             layers = None
             if settings.formulation is ScipFormulation.LAYERED:
-                layers = add_layer_rows(model, walks, start_cost / scale, start, deadline)
-                stats.update(layers.size)
+                layers = add_layer_rows(model, walks, start_cost / scale, start, deadline,
+                                        budget_s=LAYER_BUILD_SHARE * deadline.remaining_s())
+                if layers is None:
+                    stats["layers"] = "left out: predicted build time over the budget"
+                    model.add_arc_bound_rows()
+                else:
+                    stats.update(layers.size)
         except TimeoutError as exc:
             return best.result(fallback, stats, str(exc))
         stats["build_s"] = deadline.elapsed_s()
         tree_s = deadline.remaining_s() - RESERVE_S
+        if layers is not None:
+            tree_s -= TEARDOWN_S_PER_COLUMN * model.model.getNVars()
         if tree_s < MIN_TREE_TIME_S:
             return best.result(fallback, stats,
                                "branch-and-cut: the time limit ran out before the tree")

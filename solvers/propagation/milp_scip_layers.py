@@ -42,6 +42,7 @@ rounding of equal lengths must not drop it).
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +57,11 @@ from orderbench.solvers.propagation.milp_reduction import LayerBounds
 #: Branching priority of the step binaries (the meetings ``y`` have 10): deciding which
 #: meeting is step k fixes the order, which the arc variables cannot.
 STEP_BRANCH_PRIORITY = 20
+#: Build time per leg column with its share of the rows (measured: 95k legs of clustered
+#: n = 14 in about 12 s, shared machine, load 6), and SCIP's time to free the model per
+#: column after the search (the same run overran its limit by 2.8 s).
+BUILD_S_PER_LEG = 1.5e-4
+TEARDOWN_S_PER_COLUMN = 3e-5
 
 
 @dataclass
@@ -89,12 +95,14 @@ def kept_steps(bounds: LayerBounds, informer: NDArray[np.int64], limit: float,
 
 
 def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
-                   keep: Solution | None, deadline: Deadline | None = None) -> LayerRows:
+                   keep: Solution | None, deadline: Deadline | None = None,
+                   budget_s: float = math.inf) -> LayerRows | None:
     """Add the time-indexed columns and rows (module docstring) to ``scip_model``.
 
     ``bounds`` must be the layer bounds of the reduction the model was built on (same
     meeting order); ``upper_scaled`` is the upper bound in model units (lengths divided by
-    the model's scale).
+    the model's scale).  Nothing is added, and None returned, when the predicted build
+    time (:data:`BUILD_S_PER_LEG` per leg) exceeds ``budget_s``.
 
     Raises
     ------
@@ -111,6 +119,19 @@ def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
     pos = {a: q for q, a in enumerate(idx.nodes)}
     chosen = [pos[a] for a in keep.meetings] if keep is not None else []
     ok = kept_steps(bounds, idx.node_informer, limit, chosen)
+    # Legs between consecutive steps: arc e = (q, r) kept when both ends are and the
+    # shortest walk through it at this step is no longer than the limit.
+    arc_from, arc_to = idx.arc_from, idx.arc_to
+    arc_len = bounds.dist[arc_from, arc_to]
+    arc_pos = {(int(a), int(b)): e for e, (a, b) in enumerate(zip(arc_from, arc_to))}
+    alive = np.empty((max(n_steps - 1, 0), len(arc_from)), dtype=bool)
+    for k in range(n_steps - 1):
+        total = bounds.prefix[k, arc_from] + arc_len + bounds.suffix[k + 1, arc_to]
+        alive[k] = ok[k, arc_from] & ok[k + 1, arc_to] & (total <= limit)
+    for k, (a, b) in enumerate(itertools.pairwise(chosen)):
+        alive[k, arc_pos[a, b]] = True
+    if BUILD_S_PER_LEG * int(alive.sum()) > budget_s:
+        return None
     first_col = {int(q): v for q, v in zip(idx.first_nodes.tolist(), scip_model.z0)}
     steps: dict[tuple[int, int], Any] = {}
     for k in range(n_steps):
@@ -124,32 +145,22 @@ def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
     for v in first_col.values():  # first meetings that no short enough sequence starts with
         m.chgVarUb(v, 0.0)
     n_pruned_steps = int(n_steps * n_nodes - len(steps))
-    # Legs between consecutive steps: arc e = (q, r) kept when both ends are and the
-    # shortest walk through it at this step is no longer than the limit.
-    arc_from, arc_to = idx.arc_from, idx.arc_to
-    arc_len = bounds.dist[arc_from, arc_to]
-    keep_arcs = {(k, int(a), int(b)) for k, (a, b) in enumerate(itertools.pairwise(chosen))}
     legs: dict[tuple[int, int], Any] = {}
-    n_pruned_legs = 0
+    n_pruned_legs = int((~alive).sum())
     out_terms: dict[tuple[int, int], list[Any]] = {}
     in_terms: dict[tuple[int, int], list[Any]] = {}
     arc_terms: list[list[Any]] = [[] for _ in range(len(arc_from))]
     for k in range(n_steps - 1):
-        if deadline is not None and deadline.expired():
-            raise TimeoutError("branch-and-cut: the time limit ran out while building the layers")
-        total = bounds.prefix[k, arc_from] + arc_len + bounds.suffix[k + 1, arc_to]
-        alive = ok[k, arc_from] & ok[k + 1, arc_to] & (total <= limit)
-        for t, (a, b) in enumerate(zip(arc_from.tolist(), arc_to.tolist())):
-            if (k, a, b) in keep_arcs:
-                alive[t] = True
-        n_pruned_legs += int((~alive).sum())
-        for e in np.nonzero(alive)[0].tolist():
+        for t, e in enumerate(np.nonzero(alive[k])[0].tolist()):
+            if t % 2000 == 0:
+                _check(deadline)
             a, b = int(arc_from[e]), int(arc_to[e])
             v = m.addVar(vtype="C", lb=0.0, ub=1.0, name=f"f_{k}_{e}")
             legs[k, e] = v
             out_terms.setdefault((k, a), []).append(v)
             in_terms.setdefault((k + 1, b), []).append(v)
             arc_terms[e].append(v)
+    _check(deadline)
     by_step: dict[int, list[Any]] = {}
     by_node: dict[int, list[Any]] = {}
     for (k, q), v in steps.items():
@@ -161,9 +172,12 @@ def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
             m.addCons(quicksum(in_terms.get((k, q), [])) == v, name=f"lin_{k}_{q}")
     for k in range(1, n_steps):
         m.addCons(quicksum(by_step.get(k, [])) == 1, name=f"lstep_{k}")
+    _check(deadline)
     for q in range(n_nodes):
         m.addCons(quicksum(by_node.get(q, [])) == scip_model.y[q], name=f"lnode_{q}")
     for e, terms in enumerate(arc_terms):
+        if e % 2000 == 0:
+            _check(deadline)
         m.addCons(quicksum(terms) == scip_model.z[e], name=f"larc_{e}")
     # Informed sets by step, and the cumulative informer rows.
     informed: dict[tuple[int, int], Any] = {}
@@ -179,6 +193,7 @@ def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
                       name=f"linf_{k}_{i}")
             informed[k, i] = s
             previous = s
+    _check(deadline)
     for q in range(n_nodes):
         i = int(idx.node_informer[q])
         if i == 0:
@@ -190,6 +205,11 @@ def add_layer_rows(scip_model: Any, bounds: LayerBounds, upper_scaled: float,
                 # k >= 1 here: a meeting with informer i != 0 is never step 0.
                 m.addCons(quicksum(used) <= informed[k - 1, i], name=f"lprec_{k}_{q}")
     return LayerRows(steps, legs, informed, n_pruned_steps, n_pruned_legs)
+
+
+def _check(deadline: Deadline | None) -> None:
+    if deadline is not None and deadline.expired():
+        raise TimeoutError("branch-and-cut: the time limit ran out while building the layers")
 
 
 def start_values(rows: LayerRows, scip_model: Any, solution: Solution) -> list[tuple[Any, float]]:

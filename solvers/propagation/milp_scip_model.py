@@ -158,10 +158,11 @@ class ScipModel:
         self._check_time()
         self._short_cycle_rows(n)
         self._check_time()
+        self._arc_bound_inputs = (reduction, c0, c)
         if formulation is not ScipFormulation.LAYERED:
             # Dense rows (every arc): the layers' pruning holds the same information, and
             # in the larger layered LP these rows slowed the simplex (measured).
-            self._arc_bound_rows(reduction, c0, c)
+            self.add_arc_bound_rows()
         if formulation is ScipFormulation.ORDER:
             self._check_time()
             self._order_rows(n)
@@ -215,8 +216,10 @@ class ScipModel:
             if w.get((j, k)) and w.get((k, j)):
                 m.addCons(quicksum(w[j, k]) + quicksum(w[k, j]) <= 1, name=f"twocycle_{j}_{k}")
 
-    def _arc_bound_rows(self, reduction: Reduction, c0: NDArray[np.float64],
-                        c: NDArray[np.float64]) -> None:
+    def add_arc_bound_rows(self) -> None:
+        """The arc-bound rows (module docstring); the layered formulation adds them only
+        when its layers are left out."""
+        reduction, c0, c = self._arc_bound_inputs
         if not reduction.arc_lb:
             return
         m, idx = self.model, self.index

@@ -89,3 +89,21 @@ def test_layered_agrees_with_exact_dp(family):
         assert rec.status == "optimal", (n, rec.message, rec.stats)
         assert rec.cost == pytest.approx(exact.cost, rel=1e-7)
         assert rec.bound <= exact.cost * (1 + 1e-9)
+
+
+def test_layered_honours_a_short_limit_with_a_valid_bound():
+    """At n = 12 with 3 s the layers are left out or built within the limit (loose wall-clock
+    margin: a shared machine), and the bound stays below the optimum."""
+    import time
+
+    from orderbench.generate import generate
+
+    inst = generate("clustered", 12, seed=1)
+    exact = solve_b(inst, "exact-dp")
+    solve_b(generate("uniform", 5, seed=0), "branch-and-cut", time_limit_s=5.0,
+            formulation="layered")  # loads the numba kernels
+    t0 = time.perf_counter()
+    rec = solve_b(inst, "branch-and-cut", time_limit_s=3.0, formulation="layered")
+    assert time.perf_counter() - t0 <= 2 * 3.0 + 2.0
+    assert rec.bound is not None and rec.bound <= exact.cost * (1 + 1e-9)
+    assert rec.cost >= exact.cost * (1 - 1e-9)
