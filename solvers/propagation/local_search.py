@@ -71,6 +71,7 @@ from orderbench.solvers.propagation.gtsp_glns import (
 )
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
+from orderbench.solvers.propagation.neighbour_ils import ils_rounds, neighbour_table
 
 #: Relative improvement a move must bring to be accepted (guards against float ties).
 IMPROVEMENT_TOL_REL = 1e-12
@@ -95,6 +96,18 @@ EXACT_INFORMERS_MARGIN = 0.01
 BURST_THRESHOLD = 0.005
 #: Largest share of the time left a renewal of the candidate informers may take.
 RENEW_SHARE = 0.05
+#: From this n on the re-insertion engine runs its kicks and descents with neighbour lists
+#: (:mod:`.neighbour_ils`).
+NEIGHBOUR_LISTS_MIN_N = 150
+#: Longest segment of the neighbour-list engine's local double bridge.
+MAX_SEGMENT = 30
+#: Kicks of the neighbour-list engine per round, per informee (a round is the unit of
+#: ``stall_rounds`` and of the stopping rules' iterations).
+KICKS_PER_INFORMEE = 1.0
+#: Rounds of the neighbour-list engine between two renewals of the candidate informers.
+RENEW_EVERY_ROUNDS = 5
+#: Descent steps one kick of the neighbour-list engine may take, per informee.
+STEPS_PER_KICK_PER_INFORMEE = 10
 #: Conservative seconds per n^3 of a layered pass before one has been timed (about 1e-9
 #: measured at n = 1000 on a loaded 2-core machine).
 LAYERED_S_PER_CUBE = 2e-9
@@ -432,6 +445,9 @@ class SearchSettings:
     reinsertion_candidates: int = 40
     lns_per_kick: int = 30
     restarts: int | None = 0
+    neighbour_lists_min_n: int = NEIGHBOUR_LISTS_MIN_N
+    max_segment: int = MAX_SEGMENT
+    lns_rounds: bool = False
 
 
 class Candidates:
@@ -556,6 +572,11 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
     if reporter.should_stop(0):  # e.g. the start already meets a target or a bound
         stats["stopped_by"] = "rule"
         return best
+    if not exact and arrays.n >= settings.neighbour_lists_min_n and candidates.table is not None:
+        stats["engine"] = "neighbour-lists"
+        best = _neighbour_search(arrays, best, deadline, rng, settings, reporter, stats, timing,
+                                 clock, candidates, restart_from, max_restarts)
+        return _rescored(arrays, best, deadline, clock, reporter)
     while True:
         if exact:
             current = _descend_exact(arrays, current.order, deadline, rng, settings, stats, timing)
@@ -610,12 +631,106 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
         kicked = clock.best_informers(arrays, kicked_order)
         assert kicked is not None  # a repaired order always has informers
         current = kicked
-    if not exact and clock.fits(deadline):
+    return best if exact else _rescored(arrays, best, deadline, clock, reporter)
+
+
+def _rescored(arrays, best: Sequence, deadline: Deadline, clock: LayeredClock,
+              reporter: AnytimeReporter) -> Sequence:
+    """``best`` with its exact best informers, when that pass fits the time left."""
+    if clock.fits(deadline):
         rescored = clock.best_informers(arrays, best.order)
         if rescored is not None and rescored.cost < best.cost:
             best = rescored
             reporter.improved(best, best.cost)
     return best
+
+
+def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings: SearchSettings,
+                      reporter: AnytimeReporter, stats: dict, timing: dict, clock: LayeredClock,
+                      candidates: Candidates, restart_from: Sequence,
+                      max_restarts: float) -> Sequence:
+    """The re-insertion engine with neighbour lists (:mod:`.neighbour_ils`), n large.
+
+    A trial descends from its start with the full re-insertion scan (the greedy path's long
+    legs take insertions that no neighbour list of their end points sees), then runs rounds
+    of ``KICKS_PER_INFORMEE * m`` local double bridges, each followed by a don't-look-bit
+    descent over neighbour lists and accepted when it shortens the trial's path.  A trial
+    ends after ``stall_rounds`` rounds without improving its best; the next one starts from
+    ``restart_from``.  Returns the best of all trials (reported as it improves).
+    """
+    best = start
+    m = len(start.order)
+    kicks_per_round = max(1, int(round(KICKS_PER_INFORMEE * m)))
+    timing.setdefault("sec_per_kick", 2e-7 * m * MAX_SEGMENT)
+    seq = start
+    renewed_at = stats["rounds"]
+    while True:
+        # The trial's start: a full-scan descent (with exact informers when near the best).
+        cur = _descend_reinsertion(arrays, seq, deadline, rng, settings, stats, timing, clock,
+                                   candidates.table, best.cost)
+        if cur.cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
+            best = cur
+            reporter.improved(best, best.cost)
+            stats["improvements"] += 1
+        cand, ncand = candidates.table
+        near = neighbour_table(arrays, cur, cand, ncand)
+        cur_o, cur_i = cur.order.copy(), cur.informers.copy()
+        trial_o, trial_i = cur_o.copy(), cur_i.copy()
+        trial_cost = cur.cost
+        stall = 0
+        while True:
+            if deadline.expired():
+                stats["stopped_by"] = "time"
+                return best
+            kicks = _call_budget(kicks_per_round, timing["sec_per_kick"], deadline)
+            t0 = time.perf_counter()
+            _, found, _, steps = ils_rounds(
+                arrays.points, cand, ncand, near, cur_o, cur_i, trial_o, trial_i, kicks,
+                int(settings.max_segment), 0.0, int(rng.integers(2**31 - 1)),
+                STEPS_PER_KICK_PER_INFORMEE * m)
+            round_s = time.perf_counter() - t0
+            timing["sec_per_kick"] = _learn(timing["sec_per_kick"], round_s / kicks)
+            stats["rounds"] += 1
+            stats["evaluations"] += int(steps)
+            if found < trial_cost * (1 - IMPROVEMENT_TOL_REL):
+                trial_cost = found
+                stall = 0
+                if found < best.cost * (1 - IMPROVEMENT_TOL_REL):
+                    best = Sequence(trial_o.copy(), trial_i.copy(),
+                                    sequence_cost(arrays, trial_i, trial_o))
+                    reporter.improved(best, best.cost)
+                    stats["improvements"] += 1
+                # Informers change as the path improves: renew the candidate informers
+                # (when cheap) and the neighbour lists from the trial's best.
+                # A candidate renewal (0.3 s at n = 500, as long as a third of a round) at
+                # most every RENEW_EVERY_ROUNDS rounds (counted, not timed: a search that
+                # ends by stalling stays reproducible from its seed).
+                trial = Sequence(trial_o, trial_i, trial_cost)
+                if stats["rounds"] - renewed_at >= RENEW_EVERY_ROUNDS:
+                    before = candidates.table
+                    candidates.renew(trial, deadline)
+                    if candidates.table is not before:
+                        cand, ncand = candidates.table
+                        renewed_at = stats["rounds"]
+                near = neighbour_table(arrays, trial, cand, ncand)
+            else:
+                stall += 1
+            if settings.lns_rounds and stats["rounds"] % 2 == 1:
+                kicked = _burst(arrays, Sequence(trial_o, trial_i, trial_cost), (cand, ncand), rng, deadline,
+                                settings, timing)
+                cur_o, cur_i = kicked.order.copy(), kicked.informers.copy()
+            if reporter.should_stop(1):
+                stats["stopped_by"] = "rule"
+                return best
+            if settings.max_kicks is not None and stats["rounds"] > settings.max_kicks:
+                stats["stopped_by"] = "kicks"
+                return best
+            if stall >= settings.stall_rounds:
+                break
+        if stats["restarts"] >= max_restarts:
+            return best
+        stats["restarts"] += 1
+        seq = restart_from
 
 
 def _burst(arrays, best: Sequence, cand, rng, deadline: Deadline, settings: SearchSettings,
@@ -754,7 +869,10 @@ class PropagationLocalSearch(BaseSolver):
     def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000,
                  exact_scoring_max_n: int = 30, max_kicks: int | None = None,
                  reinsertion_candidates: int = 40, lns_per_kick: int = 30,
-                 restarts: int | None = None) -> None:
+                 restarts: int | None = None,
+                 neighbour_lists_min_n: int = NEIGHBOUR_LISTS_MIN_N,
+                 max_segment: int = MAX_SEGMENT, lns_rounds: bool = False) -> None:
+        self.lns_rounds = lns_rounds
         self.stall_rounds = stall_rounds
         self.window = window
         self.evals_per_call = evals_per_call
@@ -763,10 +881,12 @@ class PropagationLocalSearch(BaseSolver):
         self.reinsertion_candidates = reinsertion_candidates
         self.lns_per_kick = lns_per_kick
         self.restarts = restarts
+        self.neighbour_lists_min_n = neighbour_lists_min_n
+        self.max_segment = max_segment
 
     def settings(self) -> SearchSettings:
         """The validated options."""
-        for opt in ("stall_rounds", "window", "evals_per_call", "lns_per_kick"):
+        for opt in ("stall_rounds", "window", "evals_per_call", "lns_per_kick", "max_segment"):
             options.integer(self.name, opt, getattr(self, opt), minimum=1)
         return SearchSettings(
             stall_rounds=int(self.stall_rounds), window=int(self.window),
@@ -777,7 +897,10 @@ class PropagationLocalSearch(BaseSolver):
             reinsertion_candidates=options.integer(self.name, "reinsertion_candidates",
                                                    self.reinsertion_candidates, minimum=0),
             lns_per_kick=int(self.lns_per_kick),
-            restarts=options.optional_integer(self.name, "restarts", self.restarts, minimum=0))
+            restarts=options.optional_integer(self.name, "restarts", self.restarts, minimum=0),
+            neighbour_lists_min_n=options.integer(self.name, "neighbour_lists_min_n",
+                                                  self.neighbour_lists_min_n, minimum=0),
+            max_segment=int(self.max_segment), lns_rounds=bool(self.lns_rounds))
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
         settings = self.settings()

@@ -217,10 +217,11 @@ def test_local_search_on_two_informees_is_exhausted():
 
 
 def test_large_instance_search_improves_the_start():
-    """n = 300 (re-insertion engine, candidate informers): verified, better than its start."""
+    """n = 300 (re-insertion engine with neighbour lists, candidate informers): verified,
+    better than its start."""
     inst = generate("uniform", 300, 0)
     rec = solve_b(inst, "local-search", time_limit_s=60.0, stall_rounds=2, restarts=0)
-    assert rec.stats["engine"] == "reinsertion" and rec.stats["stopped_by"] == "stall"
+    assert rec.stats["engine"] == "neighbour-lists" and rec.stats["stopped_by"] == "stall"
     assert rec.cost < rec.stats["start_cost"]
     _check_trace(rec)
 
