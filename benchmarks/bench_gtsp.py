@@ -20,6 +20,7 @@ compiled kernels is not charged to the first measured run.
 Usage::
 
     .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--parts 123] [--engines glns,pyvrp]
+                                              [--large-limit S] [--large-only n500-s0,...]
                                               [--replace | --out PATH]
 
 The full run takes about 50 minutes with the default engine (each further engine adds
@@ -34,7 +35,7 @@ import csv
 import os
 import statistics
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from orderbench.instance_io import read_instance
@@ -103,10 +104,22 @@ def references() -> dict[str, float]:
                 if row["propagation_value"]}
 
 
+#: ``--ablations``: the round-3 changes switched off, measured next to the defaults.
+ABLATIONS = [("gtsp[glns, engine runs its share]", "gtsp",
+              {"engine": "glns", "engine_stops_when_stalled": False}),
+             ("local-search[no neighbour lists]", "local-search",
+              {"neighbour_lists_min_n": 10**9})]
+
+
+#: Whether ``--ablations`` was given (set by :func:`main`).
+ABLATE = False
+
+
 def contenders(engines: list[str]) -> list[tuple[str, str, dict]]:
-    """(label, solver, options) of every heuristic measured."""
+    """(label, solver, options) of every heuristic measured (with ``--ablations``: also
+    :data:`ABLATIONS`)."""
     return ([(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in engines]
-            + [("local-search", "local-search", {})])
+            + [("local-search", "local-search", {})] + (ABLATIONS if ABLATE else []))
 
 
 def measure(log: Log, part: int, name: str, label: str, solver: str, options: dict,
@@ -212,14 +225,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--engines", default="glns",
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
+    ap.add_argument("--ablations", action="store_true",
+                    help="also measure gtsp with the engine running its whole share and "
+                         "local-search without neighbour lists")
+    ap.add_argument("--large-limit", type=float, default=None,
+                    help="seconds per contender in part 2 (default: 60, --quick 10)")
+    ap.add_argument("--large-only", default="",
+                    help="part 2 keeps the instances whose names contain one of these "
+                         "comma-separated strings (e.g. n500-s0,ring-n100-s0)")
     add_output_arguments(ap, "gtsp.md")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
+    global ABLATE
+    ABLATE = bool(args.ablations)
     unknown = sorted(set(engines) - set(ENGINES))
     if unknown or not engines:
         ap.error(f"--engines: unknown engine(s) {', '.join(unknown) or '(none given)'}; "
                  f"choose from {', '.join(ENGINES)}")
     plan = QUICK if args.quick else FULL
+    if args.large_limit is not None:
+        plan = replace(plan, large_limit_s=float(args.large_limit))
+    if args.large_only:
+        keys = [k for k in args.large_only.split(",") if k]
+        plan = replace(plan, large=tuple(nm for nm in plan.large if any(k in nm for k in keys)))
     paths = output_paths(args)
     facts = machine_facts("numba", "scipy")
     log = Log(paths.sibling(".jsonl"), facts)
@@ -227,7 +255,10 @@ def main(argv: list[str] | None = None) -> int:
     warm_up(engines)
     command = "benchmarks/bench_gtsp.py" + (" --quick" if args.quick else "") + (
         f" --parts {args.parts}" if args.parts != "123" else "") + (
-        f" --engines {args.engines}" if args.engines != "glns" else "")
+        f" --engines {args.engines}" if args.engines != "glns" else "") + (
+        f" --large-limit {args.large_limit:g}" if args.large_limit is not None else "") + (
+        f" --large-only {args.large_only}" if args.large_only else "") + (
+        " --ablations" if args.ablations else "")
     lines = ["# Propagation gtsp and local-search: benchmark", "",
              f"Generated {facts['date_utc']} UTC by `{command}` ({facts['cpus']} cores, Python "
              f"{facts['python']}, numpy {facts['numpy']}, numba {facts['numba']}; load average "

@@ -162,6 +162,9 @@ class PropagationGTSP(BaseSolver):
     stall_rounds : int
         The polish stops after this many rounds without improvement (100, as
         ``local-search``: with 20 the polish ended half-way through a 60 s limit at n = 100).
+    engine_stops_when_stalled : bool
+        The ``glns`` engine hands its time over to the polish once it stalls (true; see
+        :data:`~.gtsp_glns.STALL_MIN_SHARE`), else it runs its whole share.
     """
 
     name = "gtsp"
@@ -171,8 +174,9 @@ class PropagationGTSP(BaseSolver):
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,
                  candidates_per_cluster: int | None = None,
-                 stall_rounds: int = 100) -> None:
+                 stall_rounds: int = 100, engine_stops_when_stalled: bool = True) -> None:
         self.engine = engine
+        self.engine_stops_when_stalled = engine_stops_when_stalled
         self.engine_time_share = engine_time_share
         self.full_candidates_max_n = full_candidates_max_n
         self.candidates_per_cluster = candidates_per_cluster
@@ -189,6 +193,7 @@ class PropagationGTSP(BaseSolver):
         for opt in ("full_candidates_max_n", "candidates_per_cluster"):
             options.optional_integer(self.name, opt, getattr(self, opt), minimum=1)
         options.integer(self.name, "stall_rounds", self.stall_rounds, minimum=1)
+        options.flag(self.name, "engine_stops_when_stalled", self.engine_stops_when_stalled)
         return engine
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
@@ -216,6 +221,7 @@ class PropagationGTSP(BaseSolver):
         hook = {}
         if engine is GtspEngine.GLNS:
             hook["on_progress"] = _glns_reporter(arrays, reporter)
+            hook["stop_when_stalled"] = bool(self.engine_stops_when_stalled)
         path = None
         if not reporter.should_stop(0):  # a rule may be met by the start already
             path = solve_engine(reduction, time_limit_s=engine_s, seed=int(seed),

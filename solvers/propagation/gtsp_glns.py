@@ -52,6 +52,13 @@ SPATIAL_SHARE = 1.0 / 3.0
 FIRST_CALL_ITERATIONS = 1
 #: Longest stretch (seconds) one kernel call may run before the clock is checked.
 CALL_SLICE_S = 0.2
+#: The search ends early once it has run this share of its limit and its best improved by
+#: less than STALL_REL in the second half of the time so far (GLNS ends a trial after a
+#: number of iterations without improvement; on ring-n100-s0 the engine reached 1.91 and
+#: 2.14 (seeds 0, 1) within 3 s of 28 and 1.89 and 2.11 at the end, while the local search
+#: finds 1.48: the rest of its time is worth more to the polish).
+STALL_MIN_SHARE = 0.2
+STALL_REL = 0.005
 
 
 @numba.njit(cache=True)
@@ -232,16 +239,30 @@ def point_table(reduction: GtspReduction, n: int) -> NDArray[np.float64]:
     return points
 
 
+def stalled(history: list[tuple[float, float]], elapsed_s: float, limit_s: float) -> bool:
+    """Whether a search with this ``(elapsed seconds, best length)`` history has stalled:
+    it has run :data:`STALL_MIN_SHARE` of its limit, and its best improved by less than
+    :data:`STALL_REL` since half of the time so far."""
+    if elapsed_s < STALL_MIN_SHARE * limit_s or not history:
+        return False
+    earlier = [length for at, length in history if at <= elapsed_s / 2]
+    if not earlier:
+        return False
+    return history[-1][1] > earlier[-1] * (1 - STALL_REL)
+
+
 def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
                     initial_path: list[int] | None = None,
-                    on_progress: ProgressHook | None = None) -> list[int] | None:
+                    on_progress: ProgressHook | None = None,
+                    stop_when_stalled: bool = False) -> list[int] | None:
     """A precedence-feasible GTSP path (node numbers, origin left out) from ``initial_path``.
 
     ``initial_path`` must respect the precedence (the search only keeps it); without one
     there is nothing to start from and None is returned.  ``on_progress`` (optional) is
     called after every kernel call with the best path so far as meeting arrays
     ``(informers, order)``, its length and the iterations of that call; the search ends
-    when it returns True.
+    when it returns True.  ``stop_when_stalled`` ends it early when it stalls (see
+    :data:`STALL_MIN_SHARE`); :func:`stalled` states the rule.
     """
     if initial_path is None:
         return None
@@ -257,16 +278,20 @@ def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
     m = len(cur_order)
     max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
     iterations = FIRST_CALL_ITERATIONS
+    history: list[tuple[float, float]] = []  # (elapsed seconds, best length) per call
     while True:
         elapsed = time.perf_counter() - started
         left = time_limit_s - elapsed
         if left <= 0:
+            break
+        if stop_when_stalled and stalled(history, elapsed, time_limit_s):
             break
         threshold = START_THRESHOLD * max(0.0, left / time_limit_s)
         t0 = time.perf_counter()
         _, best_length, _ = lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order,
                                            best_inf, iterations, max_remove, threshold,
                                            int(rng.integers(2**31 - 1)))
+        history.append((time.perf_counter() - started, best_length))
         if on_progress is not None and on_progress(best_inf, best_order, best_length, iterations):
             break
         per_iteration = max((time.perf_counter() - t0) / iterations, 1e-7)

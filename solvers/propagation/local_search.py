@@ -900,7 +900,8 @@ class PropagationLocalSearch(BaseSolver):
             restarts=options.optional_integer(self.name, "restarts", self.restarts, minimum=0),
             neighbour_lists_min_n=options.integer(self.name, "neighbour_lists_min_n",
                                                   self.neighbour_lists_min_n, minimum=0),
-            max_segment=int(self.max_segment), lns_rounds=bool(self.lns_rounds))
+            max_segment=int(self.max_segment),
+            lns_rounds=options.flag(self.name, "lns_rounds", self.lns_rounds))
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
         settings = self.settings()

@@ -19,6 +19,7 @@ from orderbench.solvers.propagation.gtsp_glns import (
     lns_iterations,
     point_table,
     solve_gtsp_glns,
+    stalled,
 )
 from orderbench.solvers.propagation.gtsp_lkh import arc_scale, noon_bean_matrix
 from orderbench.solvers.propagation.gtsp_polish import restore
@@ -196,6 +197,18 @@ def test_glns_kernel_is_seeded_and_never_worsens_the_best():
         results.append((best_o.tolist(), best_i.tolist(), best_cost))
     assert results[0] == results[1]
     assert results[0][2] <= start.cost + 1e-12
+
+
+def test_glns_stall_rule():
+    """The engine stalls only after a fifth of its limit, and only when its best improved
+    by less than 0.5 % since half of the time so far."""
+    history = [(0.5, 2.0), (1.0, 1.9), (2.0, 1.895), (4.0, 1.894)]
+    assert not stalled(history, 1.9, 10.0)  # before a fifth of the limit
+    assert stalled(history, 4.0, 10.0)  # 1.895 at 2 s (half of 4 s), then 1.894: 0.05 %
+    improving = history[:-1] + [(4.0, 1.85)]
+    assert not stalled(improving, 4.0, 10.0)  # 2.4 % better than at 2 s
+    assert not stalled([], 4.0, 10.0)
+    assert not stalled([(3.0, 2.0)], 4.0, 10.0)  # nothing from the first half to compare
 
 
 def test_glns_needs_a_start():
