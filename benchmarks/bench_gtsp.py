@@ -105,8 +105,8 @@ def references() -> dict[str, float]:
 
 
 #: ``--ablations``: the round-3 changes switched off, measured next to the defaults.
-ABLATIONS = [("gtsp[glns, engine runs its share]", "gtsp",
-              {"engine": "glns", "engine_stops_when_stalled": False}),
+ABLATIONS = [("gtsp[glns, engine stops when stalled]", "gtsp",
+              {"engine": "glns", "engine_stops_when_stalled": True}),
              ("local-search[no neighbour lists]", "local-search",
               {"neighbour_lists_min_n": 10**9})]
 
@@ -226,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
     ap.add_argument("--ablations", action="store_true",
-                    help="also measure gtsp with the engine running its whole share and "
+                    help="also measure gtsp with the engine stopping when it stalls and "
                          "local-search without neighbour lists")
     ap.add_argument("--large-limit", type=float, default=None,
                     help="seconds per contender in part 2 (default: 60, --quick 10)")

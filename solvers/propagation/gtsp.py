@@ -163,8 +163,11 @@ class PropagationGTSP(BaseSolver):
         The polish stops after this many rounds without improvement (100, as
         ``local-search``: with 20 the polish ended half-way through a 60 s limit at n = 100).
     engine_stops_when_stalled : bool
-        The ``glns`` engine hands its time over to the polish once it stalls (true; see
-        :data:`~.gtsp_glns.STALL_MIN_SHARE`), else it runs its whole share.
+        The ``glns`` engine hands its time over to the polish once it stalls (see
+        :data:`~.gtsp_glns.STALL_MIN_SHARE`); false (the default) runs its whole share.
+        At n = 100 with 10 s the rule made the mean gap 11.6 % instead of 9.2 % (12
+        instances, load 6; ``results/benchmarks/gtsp_round3_ablations_n100_10s.md``),
+        at n = 500 9.2 % instead of 9.4 % (8 instances): not a gain, so it is off.
     """
 
     name = "gtsp"
@@ -174,7 +177,7 @@ class PropagationGTSP(BaseSolver):
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,
                  candidates_per_cluster: int | None = None,
-                 stall_rounds: int = 100, engine_stops_when_stalled: bool = True) -> None:
+                 stall_rounds: int = 100, engine_stops_when_stalled: bool = False) -> None:
         self.engine = engine
         self.engine_stops_when_stalled = engine_stops_when_stalled
         self.engine_time_share = engine_time_share
