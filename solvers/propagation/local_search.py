@@ -28,6 +28,14 @@ Re-insertion engine (larger n)
     descent converges near the best, all informers are re-chosen exactly by the layered
     shortest path and the descent repeats while that helps.
 
+Neighbour-list engine (n >= ``neighbour_lists_min_n``, default 150; :mod:`.neighbour_ils`)
+    At n = 500 a round of the re-insertion engine (a full-scan descent plus an exact
+    informer pass) took 1.5 s, so a 10 s search ran six rounds.  From this n, each trial
+    descends once with the full scan, then runs rounds of m local double bridges, each
+    followed by a don't-look-bit re-insertion descent that tries a candidate meeting point
+    only next to the path points nearest to it, all in one numba kernel per round (about
+    1 ms per kick at n = 500); a kick is kept when it shortens the path.
+
 Both descents run in numba kernels with budgets sized from measured speed, so control
 returns to Python often enough to honour the time limit; every O(n^3) pass is predicted by
 :class:`LayeredClock` and skipped when it would not fit.  Between descents the best is
