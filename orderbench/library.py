@@ -133,7 +133,8 @@ SUITES: dict[str, Suite] = {s.name: s for s in (
     Suite("quick", "CI and smoke tests: 20 instances, n = 4..12, every family, proven "
           "references for both problems.", "quick", _ALL_SIZES),
     Suite("small", "The library up to n = 30 (every family, 3 seeds): references proven for "
-          "both problems up to n = 20, best-known for propagation at n = 25 and 30.", "standard",
+          "both problems up to n = 25; propagation at n = 30 proven on most instances, "
+          "best-known with a certified bound on the rest.", "standard",
           (SizeTier("small", 1, 30, 10.0),)),
     Suite("main", "The README's main job: one seed per family at n = 10, 20, 30, 100 and 500: "
           "propagation's exact solvers stop proving at n = 20..30, no-propagation's at n = 500 "

@@ -101,7 +101,7 @@ def test_every_quick_instance_has_both_references():
 
 def test_exact_solvers_come_from_the_tags_in_the_order_used_so_far():
     """Built-ins tagged exact, capped at their max_n, capped ones first: held-karp, then the
-    uncapped milp and branch-and-cut in registry order; exact-bounded (cap 26), exact-dp
+    uncapped milp and branch-and-cut in registry order; exact-bounded (cap 30), exact-dp
     (cap 20), then milp and branch-and-cut (both capped at 14, in registry order)."""
     from orderbench.references import ExactSolver, exact_solvers
     from orderbench.registry import find_solver_class
@@ -144,8 +144,13 @@ def test_an_instance_above_every_cap_is_unproven_without_solving():
     assert "no exact solver applies at this size" in out.message
 
 
-def _best_known_file(tmp_path, n=28, family="uniform", seed=0):
-    """An instance above every propagation exact solver's cap (so only heuristics apply)."""
+def _best_known_file(tmp_path, family="uniform", seed=0, n=None):
+    """An instance above every propagation exact solver's cap (so only heuristics apply),
+    or of size n."""
+    from orderbench.references import exact_solvers
+
+    if n is None:
+        n = max(s.max_n for s in exact_solvers("propagation")) + 1
     return write_instance(generate(family, n, seed), tmp_path / f"{family}-{n}-{seed}.json")
 
 
