@@ -467,6 +467,10 @@ def solve_tsp_branch_and_cut(
                           start_tour, deadline, objective_limit=limit_c, use_combs=use_combs,
                           on_tour=report.tour, on_bound=tree_bound)
         stats["tree_s"] = round(float(stats.get("tree_s", 0.0)) + time.perf_counter() - t_tree, 4)
+        log.info("tree pass %d: %d edges, threshold %.3g of gap %.3g, %s after %.1f s, "
+                 "%d nodes, dual bound %.9g (cutoff %.9g)", stats["tree_passes"], ki.size,
+                 threshold, best_len / scale - bound_c, tree.status,
+                 time.perf_counter() - t_tree, tree.nodes, tree.dual_bound, cutoff_c)
         stats["nodes"] = int(stats["nodes"]) + tree.nodes
         stats["tree_status"] = tree.status
         stats["tree_build_s"] = round(float(stats.get("tree_build_s", 0.0)) + tree.build_s, 4)

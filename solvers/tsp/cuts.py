@@ -49,9 +49,10 @@ class Blossom:
         a = np.minimum(self.teeth[:, 0], self.teeth[:, 1])
         b = np.maximum(self.teeth[:, 0], self.teeth[:, 1])
         lo, hi = np.minimum(ei, ej), np.maximum(ei, ej)
-        tooth_codes = set((a * (1 << 32) + b).tolist())
-        is_tooth = np.fromiter(((int(p) << 32) + int(q) in tooth_codes
-                                for p, q in zip(lo, hi)), dtype=bool, count=len(lo))
+        # One membership test over integer codes of (low end, high end): vectorised,
+        # since the tree calls this for every blossom on tens of thousands of edges.
+        shift = np.int64(1 << 32)
+        is_tooth = np.isin(lo.astype(np.int64) * shift + hi, a.astype(np.int64) * shift + b)
         return coef + is_tooth
 
 

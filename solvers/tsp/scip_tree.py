@@ -78,6 +78,22 @@ STRONG_BRANCHING_ITER_OFFSET = 1000
 #: (as there): proven in 98 s of tree (860 nodes) where all three levels left 0.0029 %.
 TREE_COMBS_COARSE = False
 
+#: SCIP's weak dual reductions (on): above all its reduced-cost fixing (``propagating/redcost``
+#: and ``rootredcost``), which returns at once when they are not allowed.  Valid here: the
+#: node LP is a relaxation (the subtour handler's constraints only add rows), and fixing
+#: an edge whose LP reduced cost exceeds ``cutoff - LP value`` removes only tours no better
+#: than the incumbent.  The lock-based dual fixings that would not be valid cannot happen:
+#: :meth:`SubtourHandler.conslock` locks every edge variable both ways.  Strong dual
+#: reductions stay off.
+ALLOW_WEAK_DUAL_REDUCTIONS = True
+#: Separation that never runs (not even at the root): SCIP's aggregation separator
+#: (c-MIR, flow covers) and the linear constraint handler's own separation (relaxed
+#: knapsack covers of the pool's rows).  Measured by SCIP's statistics (uniform n = 500,
+#: problem A, seed 1, the full-gap pass at 16,186 edges): 6.6 s and 16.5 s in 22 root
+#: rounds for 0 and 1 applied cuts, while Gomory and zero-half applied 40 in 1.2 s.
+NO_SEPARATION = ("separating/aggregation/freq", "constraints/linear/sepafreq")
+
+
 @dataclass
 class TreeOutcome:
     """What the tree search ended with (costs in the caller's scaled units).
@@ -136,8 +152,14 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         self.transformed = [self.model.getTransformedVar(v) for v in self.variables]
 
     def _values(self, solution: Any = None) -> NDArray[np.float64]:
-        get = self.model.getSolVal
         vars_ = self.transformed or self.variables
+        if solution is None and self.transformed:
+            # The current LP point: ``Variable.getLPSol`` skips getSolVal's argument and
+            # stage checks, about 3-5 times cheaper per call (measured 0.07 against 0.2-1 us;
+            # the tree reads every edge variable at every separation call).
+            return np.fromiter((v.getLPSol() for v in vars_), dtype=np.float64,
+                               count=len(vars_))
+        get = self.model.getSolVal
         return np.fromiter((get(solution, v) for v in vars_), dtype=np.float64,
                            count=len(vars_))
 
@@ -292,6 +314,8 @@ def _general_cuts_at_root_only(model: Model) -> None:
         if key.startswith("separating/") and key.endswith("/freq") and value > 0:
             model.setParam(key, 0)
     model.setParam("separating/rapidlearning/freq", -1)
+    for key in NO_SEPARATION:
+        model.setParam(key, -1)
 
 
 
@@ -336,7 +360,7 @@ def solve_tree(cost: NDArray[np.float64], ei: NDArray[np.int64], ej: NDArray[np.
     model.hideOutput()
     model.setPresolve(SCIP_PARAMSETTING.OFF)
     model.setParam("misc/allowstrongdualreds", False)
-    model.setParam("misc/allowweakdualreds", False)
+    model.setParam("misc/allowweakdualreds", ALLOW_WEAK_DUAL_REDUCTIONS)
     model.setParam("parallel/maxnthreads", 1)
     model.setParam("branching/relpscost/sbiterofs", STRONG_BRANCHING_ITER_OFFSET)
     _general_cuts_at_root_only(model)
