@@ -40,9 +40,9 @@ R. E. Tarjan, "Depth-first search and linear graph algorithms", SIAM J. Comput. 
 
 from __future__ import annotations
 
-import heapq
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix, csr_matrix
@@ -153,43 +153,76 @@ def blocks_and_cut_nodes(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]
     return out, cut
 
 
-def _grow_tooth(g: _Support, v: int, blocked: NDArray[np.bool_]) -> tuple[list[int], float]:
-    """A tooth grown from v over unblocked nodes: the prefix of smallest cut value of the
-    greedy order (always add the outside node most strongly joined to the tooth)."""
-    indptr, indices, data = g.adj.indptr, g.adj.indices, g.adj.data
-    degree = g.degree
-    members = [v]
-    inside = {v}
-    cut = float(degree[v])
-    join: dict[int, float] = {}
-    heap: list[tuple[float, int]] = []
+@nb.njit(cache=True, nogil=True)
+def _grow_tooth_kernel(indptr, indices, data, degree, v, blocked, max_nodes):  # pragma: no cover
+    m = degree.size
+    inside = np.zeros(m, dtype=np.bool_)
+    in_front = np.zeros(m, dtype=np.bool_)
+    join = np.zeros(m)
+    front = np.empty(m, dtype=np.int64)
+    n_front = 0
+    members = np.empty(max_nodes, dtype=np.int64)
+    members[0] = v
+    size = 1
+    inside[v] = True
+    cut = degree[v]
     for p in range(indptr[v], indptr[v + 1]):
-        w = int(indices[p])
+        w = indices[p]
         if not blocked[w]:
-            join[w] = join.get(w, 0.0) + float(data[p])
-    for w, val in join.items():
-        heapq.heappush(heap, (-val, w))
-    best_cut, best_len = np.inf, 0
-    while heap and len(members) < MAX_TOOTH_NODES:
-        neg, w = heapq.heappop(heap)
-        if w in inside or -neg != join.get(w):
-            continue  # stale entry
-        inside.add(w)
-        members.append(w)
-        cut += float(degree[w]) - 2.0 * join.pop(w)
+            join[w] += data[p]
+            if not in_front[w]:
+                in_front[w] = True
+                front[n_front] = w
+                n_front += 1
+    best_cut = np.inf
+    best_len = 0
+    while n_front > 0 and size < max_nodes:
+        k = 0
+        for q in range(1, n_front):
+            a = front[q]
+            b = front[k]
+            if join[a] > join[b] or (join[a] == join[b] and a < b):
+                k = q
+        w = front[k]
+        n_front -= 1
+        front[k] = front[n_front]
+        in_front[w] = False
+        inside[w] = True
+        members[size] = w
+        size += 1
+        cut += degree[w] - 2.0 * join[w]
         if cut < best_cut - 1e-9:
-            best_cut, best_len = cut, len(members)
+            best_cut = cut
+            best_len = size
         if cut <= 2.0 + 1e-9:
             break
         for p in range(indptr[w], indptr[w + 1]):
-            u = int(indices[p])
-            if u in inside or blocked[u]:
+            u = indices[p]
+            if inside[u] or blocked[u]:
                 continue
-            join[u] = join.get(u, 0.0) + float(data[p])
-            heapq.heappush(heap, (-join[u], u))
+            join[u] += data[p]
+            if not in_front[u]:
+                in_front[u] = True
+                front[n_front] = u
+                n_front += 1
+    return members[:best_len].copy(), best_cut, best_len
+
+
+def _grow_tooth(g: _Support, v: int, blocked: NDArray[np.bool_]) -> tuple[list[int], float]:
+    """A tooth grown from v over unblocked nodes: the prefix of smallest cut value of the
+    greedy order (always add the outside node most strongly joined to the tooth; ties go
+    to the smallest node index).
+
+    Compiled (numba): the tree separates combs at every node, and growing teeth in Python
+    took a third of its comb separation time.  The frontier is scanned for its strongest
+    node instead of kept in a heap: a tooth has at most :data:`MAX_TOOTH_NODES` nodes, so
+    the frontier stays short.
+    """
+    members, best_cut, best_len = _grow_tooth_kernel(
+        g.adj.indptr, g.adj.indices, g.adj.data, g.degree, int(v), blocked, MAX_TOOTH_NODES)
     if best_len < 2:
         return [], np.inf
-    return members[:best_len], best_cut
+    return members.tolist(), float(best_cut)
 
 
 def _comb_for_handle(g: _Support, handle: NDArray[np.bool_], cut_nodes: NDArray[np.bool_]

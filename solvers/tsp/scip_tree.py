@@ -77,6 +77,9 @@ STRONG_BRANCHING_ITER_OFFSET = 1000
 #: grows less than the node rate.  Measured with the strong-branching cap above, seed 0
 #: (as there): proven in 98 s of tree (860 nodes) where all three levels left 0.0029 %.
 TREE_COMBS_COARSE = False
+#: Combs are separated at every this-many-th separation call that found no subtour
+#: (0: never in the tree).
+TREE_COMB_PERIOD = 1
 
 #: SCIP's weak dual reductions (on): above all its reduced-cost fixing (``propagating/redcost``
 #: and ``rootredcost``), which returns at once when they are not allowed.  Valid here: the
@@ -147,6 +150,7 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
         self.cuts = {"tree_subtour_cuts": 0, "tree_blossom_cuts": 0, "tree_comb_cuts": 0}
         self.pool = CutPool(m)
         self.transformed: list[Any] = []
+        self.comb_calls = 0
 
     def consinitsol(self, constraints: list[Any]) -> None:
         self.transformed = [self.model.getTransformedVar(v) for v in self.variables]
@@ -231,7 +235,8 @@ class SubtourHandler(Conshdlr):  # type: ignore[misc]
             self._add_subtour(s, force=False)
         if not found:
             combs: list[Blossom | Comb] = [*separate_blossoms(self.m, self.ei, self.ej, x)]
-            if self.use_combs:
+            self.comb_calls += 1
+            if self.use_combs and TREE_COMB_PERIOD > 0 and self.comb_calls % TREE_COMB_PERIOD == 0:
                 combs += separate_combs(self.m, self.ei, self.ej, x, coarse=TREE_COMBS_COARSE)
             for b in combs:
                 self._add_blossom(b)
