@@ -120,8 +120,10 @@ BUILD_S_PER_EDGE = 2e-4
 #: :data:`RESERVE_S` (measured: 0.25 s of work outside the tree at n = 1000).
 RESERVE_SHARE = 0.02
 RESERVE_S = 0.1
-#: Share of the warm-start time given to LKH-3 (the local search gets the rest).
-LKH_SHARE = 0.4
+#: Share of the warm-start time given to LKH-3 (the local search gets the rest).  Measured
+#: on uniform n = 500 (problem A, seeds 0-9, warm start 5.2 s): with a share of 0.4 LKH's
+#: tour was the shorter one (or tied) on all ten seeds, so it gets most of the time now.
+LKH_SHARE = 0.75
 #: LKH runs only with this much time (its preprocessing cannot be interrupted: about
 #: 0.5 s at n = 500 on the shared machine) and from this many nodes.
 LKH_MIN_S = 1.0
@@ -272,7 +274,8 @@ def _warm_start(prob: _Problem, time_s: float, rng: np.random.Generator,
 
     Measured on uniform n = 500 (problem A, seeds 0-2): LKH's 1-s tour was shorter than
     the 5-s local search's on two seeds (by 0.025 % and 0.003 %) and longer on the third;
-    a tree whose cutoff is the optimum only has to prove the bound.
+    on seeds 0-9 LKH's 2-s tour was never longer than the local search's 3-s tour (hence
+    :data:`LKH_SHARE`); a tree whose cutoff is the optimum only has to prove the bound.
     """
     d, start = prob.dist, prob.start
     tours: list[tuple[float, NDArray[np.int64], str]] = []
