@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -51,9 +53,14 @@ class BranchAndCutSolver(TspCoreSolver):
 
     def _solve(self, problem: NoPropagationProblem, *, time_limit_s: float, seed: int,
                progress: Progress) -> SolverResult:
+        t_start = time.perf_counter()
         reporter = AnytimeReporter(progress, _solution_of_path)
-        res = self.solve_matrix(np.asarray(problem.distance_matrix), 0,
-                                time_limit_s=time_limit_s, seed=seed, reporter=reporter)
+        dist = np.asarray(problem.distance_matrix)
+        # The distance matrix counts against the limit (0.1-0.3 s at n = 1000 on the
+        # loaded machine, where a 5-s solve came back 6 % late).
+        remaining_s = max(0.0, time_limit_s - (time.perf_counter() - t_start))
+        res = self.solve_matrix(dist, 0, time_limit_s=remaining_s, seed=seed,
+                                reporter=reporter)
         return result_from_path(res)
 
     def solve_matrix(self, dist: NDArray[np.float64], start: int | None, *,

@@ -41,6 +41,7 @@ R. E. Tarjan, "Depth-first search and linear graph algorithms", SIAM J. Comput. 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -75,6 +76,16 @@ class _Support:
     x: NDArray[np.float64]
     adj: csr_matrix
     degree: NDArray[np.float64]
+
+    @cached_property
+    def indptr(self) -> NDArray[np.int64]:
+        """``adj.indptr`` as int64 (the compiled tooth growing's type)."""
+        return self.adj.indptr.astype(np.int64)
+
+    @cached_property
+    def indices(self) -> NDArray[np.int64]:
+        """``adj.indices`` as int64."""
+        return self.adj.indices.astype(np.int64)
 
     def cut_value(self, s: NDArray[np.bool_]) -> float:
         return float(self.x[s[self.ei] != s[self.ej]].sum())
@@ -153,7 +164,10 @@ def blocks_and_cut_nodes(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64]
     return out, cut
 
 
-@nb.njit(cache=True, nogil=True)
+# Explicit signature: compiled (or loaded from the cache) at import, never inside a timed
+# solve (a first compilation on the loaded machine took a 30-s test solve to 52 s).
+@nb.njit("Tuple((int64[::1], float64, int64))(int64[::1], int64[::1], float64[::1], "
+         "float64[::1], int64, boolean[::1], int64)", cache=True, nogil=True)
 def _grow_tooth_kernel(indptr, indices, data, degree, v, blocked, max_nodes):  # pragma: no cover
     m = degree.size
     inside = np.zeros(m, dtype=np.bool_)
@@ -219,7 +233,8 @@ def _grow_tooth(g: _Support, v: int, blocked: NDArray[np.bool_]) -> tuple[list[i
     the frontier stays short.
     """
     members, best_cut, best_len = _grow_tooth_kernel(
-        g.adj.indptr, g.adj.indices, g.adj.data, g.degree, int(v), blocked, MAX_TOOTH_NODES)
+        g.indptr, g.indices, g.adj.data, g.degree, int(v),
+        np.ascontiguousarray(blocked, dtype=np.bool_), int(MAX_TOOTH_NODES))
     if best_len < 2:
         return [], np.inf
     return members.tolist(), float(best_cut)

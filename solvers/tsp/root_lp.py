@@ -40,6 +40,10 @@ log = logging.getLogger(__name__)
 
 #: Most priced-in edges per pricing round, per node (the most negative reduced costs first).
 PRICED_PER_NODE = 2
+#: Time of one Lagrangian bound per (cut + node) and node pair, an estimate until one has
+#: been timed (its dual term is a (cuts x nodes) matrix product: measured 0.36 s at
+#: m = 1001 with 650 cuts).
+LAGRANGIAN_S_PER_UNIT = 2.5e-10
 #: Reduced costs above ``-PRICING_TOLERANCE`` count as non-negative.
 PRICING_TOLERANCE = 1e-9
 
@@ -231,7 +235,20 @@ def solve_root_lp(cost: NDArray[np.float64], forced: NDArray[np.bool_],
                                      "root_blossom_cuts": 0, "root_comb_cuts": 0,
                                      "priced_edges": 0}
     out = RootLp(lp.ei, lp.ej, np.zeros(0), lp.pool, stats=stats)
+    round_s = 0.0  # the longest round so far (LP solve, separation, pricing)
+    lagrangian_s = 0.0  # the longest Lagrangian bound computation so far
+    t_round = time.perf_counter()
     while not deadline.expired():
+        now = time.perf_counter()
+        round_s = max(round_s, now - t_round)
+        t_round = now
+        # A round starts only if one as long as the longest so far still fits, and the
+        # Lagrangian bound of the last duals after it: neither the separation after the
+        # LP solve nor that bound can be interrupted (at n = 1000 on the loaded machine,
+        # 0.4-0.5 s of them after the deadline took a 5-s solve 6 % over its limit).
+        lagrangian_s = max(lagrangian_s, LAGRANGIAN_S_PER_UNIT * (len(lp.pool) + m) * m * m)
+        if stats["root_rounds"] and deadline.remaining_s() < round_s + lagrangian_s:
+            break
         solved = lp.solve(deadline.remaining_s())
         stats["root_rounds"] += 1
         if solved is None:
@@ -251,7 +268,9 @@ def solve_root_lp(cost: NDArray[np.float64], forced: NDArray[np.bool_],
             stats["root_blossom_cuts"] += len(blossoms)
             stats["root_comb_cuts"] += len(combs)
             continue
+        t_lag = time.perf_counter()
         bound, r = lp.lagrangian(duals)
+        lagrangian_s = max(lagrangian_s, time.perf_counter() - t_lag)
         if bound > out.bound:
             out.bound, out.reduced_costs = bound, r
         iu, ju = np.nonzero(np.triu(r < -PRICING_TOLERANCE, k=1) & (lp.index < 0))

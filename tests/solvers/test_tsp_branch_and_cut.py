@@ -206,3 +206,22 @@ def test_restricted_first_passes_still_prove_the_optimum(monkeypatch):
         res = _solve(d, 0, seed, limit=60, use_combs=False)
         assert res.stats["tree_passes"] >= 2
         _check_proven(res, d, 0, ref.length)
+
+
+def test_tree_with_reduced_cost_fixing_matches_held_karp_on_every_family():
+    """The tree runs with SCIP's reduced-cost fixing (weak dual reductions allowed) and
+    without its aggregation and linear-handler separation: with no combs and almost no
+    warm-start time, many of these instances need the tree, and every one is proven at
+    Held-Karp's optimum with its bound below it."""
+    from orderbench.solvers.tsp import scip_tree
+
+    assert scip_tree.ALLOW_WEAK_DUAL_REDUCTIONS
+    nodes = 0
+    for family in sorted(FAMILIES):
+        n = 4 if family == "paper" else 13
+        for seed in range(2):
+            d = np.array(NoPropagationProblem(generate(family, n, seed)).distance_matrix)
+            res = _solve(d, 0, seed, heuristic_time_s=0.0, use_combs=False)
+            _check_proven(res, d, 0, held_karp(d, 0).length)
+            nodes += int(res.stats["nodes"])
+    assert nodes > 0  # the tree was used

@@ -236,3 +236,68 @@ def test_callbacks_see_improvements_only_and_the_final_path_last():
     assert bounds == sorted(bounds) and bounds[-1] <= res.length
     assert bounds[-1] >= res.length * (1 - 1e-6)
     assert orders[-1][0] == res.order
+
+
+def _grow_tooth_with_a_heap(g, v, blocked, max_nodes):
+    """The tooth growing as first written (a heap of join values, ties to the smaller
+    node): the reference of the compiled frontier scan."""
+    import heapq
+
+    indptr, indices, data, degree = (g.adj.indptr, g.adj.indices, g.adj.data, g.degree)
+    members, inside, cut = [v], {v}, float(degree[v])
+    join: dict[int, float] = {}
+    for p in range(indptr[v], indptr[v + 1]):
+        w = int(indices[p])
+        if not blocked[w]:
+            join[w] = join.get(w, 0.0) + float(data[p])
+    heap = [(-val, w) for w, val in join.items()]
+    heapq.heapify(heap)
+    best_cut, best_len = np.inf, 0
+    while heap and len(members) < max_nodes:
+        neg, w = heapq.heappop(heap)
+        if w in inside or -neg != join.get(w):
+            continue
+        inside.add(w)
+        members.append(w)
+        cut += float(degree[w]) - 2.0 * join.pop(w)
+        if cut < best_cut - 1e-9:
+            best_cut, best_len = cut, len(members)
+        if cut <= 2.0 + 1e-9:
+            break
+        for p in range(indptr[w], indptr[w + 1]):
+            u = int(indices[p])
+            if u not in inside and not blocked[u]:
+                join[u] = join.get(u, 0.0) + float(data[p])
+                heapq.heappush(heap, (-join[u], u))
+    return ([], np.inf) if best_len < 2 else (members[:best_len], best_cut)
+
+
+@pytest.mark.parametrize("family", ["uniform", "clustered"])
+def test_compiled_tooth_growing_matches_a_heap_reference(family):
+    """The numba tooth growing picks the same nodes in the same order as a heap would, on
+    the fractional root points of the subtour relaxation, for random blocked sets."""
+    from orderbench.solvers.tsp import combs
+
+    rng = np.random.default_rng(1)
+    for seed in range(2):
+        d = np.array(NoPropagationProblem(generate(family, 60, seed)).distance_matrix)
+        c = dummy_matrix(d, 0, 0.0)
+        m = c.shape[0]
+        forced = np.zeros((m, m), dtype=bool)
+        forced[m - 1, 0] = forced[0, m - 1] = True
+        nb = neighbour_lists(c, 6)
+        root = solve_root_lp(c, forced, (np.repeat(np.arange(m), 6), nb.ravel()),
+                             Deadline(20.0), use_combs=False)
+        g = combs._support(m, root.ei, root.ej, root.x)
+        for _ in range(200):
+            v = int(rng.integers(m))
+            blocked = rng.random(m) < rng.uniform(0.0, 0.6)
+            blocked[v] = True
+            for cap in (5, combs.MAX_TOOTH_NODES):
+                default_cap = combs.MAX_TOOTH_NODES
+                combs.MAX_TOOTH_NODES = cap
+                try:
+                    got = combs._grow_tooth(g, v, blocked)
+                finally:
+                    combs.MAX_TOOTH_NODES = default_cap
+                assert got == _grow_tooth_with_a_heap(g, v, blocked, cap)
