@@ -26,9 +26,9 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    and the next pass doubles the number of edges (at most up to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
-   separating subtours, blossoms and combs at every node, reliability branching with
-   its strong branching capped, warm started from the incumbent; the tree's cuts are
-   kept for the next pass.
+   separating subtours, blossoms and combs at every node, SCIP's reduced-cost fixing
+   against its node LPs, reliability branching with its strong branching capped, warm
+   started from the incumbent; the tree's cuts are kept for the next pass.
 5. **Anytime reporting** (optional callbacks): each shorter tour (warm starts, SCIP's
    new best solutions) and each higher valid bound (the root's once its pool has been
    checked on the warm-start tour, then SCIP's global dual bound capped at the pass's
