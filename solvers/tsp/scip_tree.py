@@ -17,8 +17,9 @@ SCIP brings the rest of Concorde's recipe that is not TSP-specific: reliability 
 branching, with its strong-branching effort capped (:data:`STRONG_BRANCHING_ITER_OFFSET`),
 node selection, reduced-cost fixing at every node (:data:`ALLOW_WEAK_DUAL_REDUCTIONS`), its
 general-purpose cuts (at the root: Gomory and zero-half cuts, which include blossoms and
-combs; not the aggregation separator, :data:`NO_SEPARATION`) and the LP warm starts.  The incumbent tour is handed in as a solution, so SCIP's
-cutoff starts at the heuristic's length.
+combs; not the aggregation separator, :data:`NO_SEPARATION`) and the LP warm starts.
+The incumbent tour is handed in as a solution, so SCIP's cutoff starts at the heuristic's
+length.
 
 Presolve is off: it would aggregate the edge variables of low-degree nodes, and the cuts
 built here refer to the original edge columns.
