@@ -26,9 +26,9 @@ The algorithm, in the order it runs (after Concorde's, Applegate, Bixby, Chváta
    and the next pass doubles the number of edges (at most up to the full gap).
 4. **Tree** (:mod:`~orderbench.solvers.tsp.scip_tree`): SCIP branch-and-cut on the kept
    edges with the root's pool as rows, a subtour constraint handler enforcing tours and
-   separating subtours, blossoms and combs at every node, reliability branching with
-   its strong branching capped, warm started from the incumbent; the tree's cuts are
-   kept for the next pass.
+   separating subtours, blossoms and combs at every node, SCIP's reduced-cost fixing
+   against its node LPs, reliability branching with its strong branching capped, warm
+   started from the incumbent; the tree's cuts are kept for the next pass.
 5. **Anytime reporting** (optional callbacks): each shorter tour (warm starts, SCIP's
    new best solutions) and each higher valid bound (the root's once its pool has been
    checked on the warm-start tour, then SCIP's global dual bound capped at the pass's
@@ -120,8 +120,10 @@ BUILD_S_PER_EDGE = 2e-4
 #: :data:`RESERVE_S` (measured: 0.25 s of work outside the tree at n = 1000).
 RESERVE_SHARE = 0.02
 RESERVE_S = 0.1
-#: Share of the warm-start time given to LKH-3 (the local search gets the rest).
-LKH_SHARE = 0.4
+#: Share of the warm-start time given to LKH-3 (the local search gets the rest).  Measured
+#: on uniform n = 500 (problem A, seeds 0-9, warm start 5.2 s): with a share of 0.4 LKH's
+#: tour was the shorter one (or tied) on all ten seeds, so it gets most of the time now.
+LKH_SHARE = 0.75
 #: LKH runs only with this much time (its preprocessing cannot be interrupted: about
 #: 0.5 s at n = 500 on the shared machine) and from this many nodes.
 LKH_MIN_S = 1.0
@@ -272,7 +274,8 @@ def _warm_start(prob: _Problem, time_s: float, rng: np.random.Generator,
 
     Measured on uniform n = 500 (problem A, seeds 0-2): LKH's 1-s tour was shorter than
     the 5-s local search's on two seeds (by 0.025 % and 0.003 %) and longer on the third;
-    a tree whose cutoff is the optimum only has to prove the bound.
+    on seeds 0-9 LKH's 2-s tour was never longer than the local search's 3-s tour (hence
+    :data:`LKH_SHARE`); a tree whose cutoff is the optimum only has to prove the bound.
     """
     d, start = prob.dist, prob.start
     tours: list[tuple[float, NDArray[np.int64], str]] = []
@@ -467,6 +470,10 @@ def solve_tsp_branch_and_cut(
                           start_tour, deadline, objective_limit=limit_c, use_combs=use_combs,
                           on_tour=report.tour, on_bound=tree_bound)
         stats["tree_s"] = round(float(stats.get("tree_s", 0.0)) + time.perf_counter() - t_tree, 4)
+        log.info("tree pass %d: %d edges, threshold %.3g of gap %.3g, %s after %.1f s, "
+                 "%d nodes, dual bound %.9g (cutoff %.9g)", stats["tree_passes"], ki.size,
+                 threshold, best_len / scale - bound_c, tree.status,
+                 time.perf_counter() - t_tree, tree.nodes, tree.dual_bound, cutoff_c)
         stats["nodes"] = int(stats["nodes"]) + tree.nodes
         stats["tree_status"] = tree.status
         stats["tree_build_s"] = round(float(stats.get("tree_build_s", 0.0)) + tree.build_s, 4)
