@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solver_api import SolverTags
+from orderbench.solvers.kit.anytime import AnytimeReporter
 from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver
 from orderbench.solvers.tsp.lkh import solve_tsp_lkh
 from orderbench.solvers.tsp.tours import TspResult
@@ -17,11 +18,14 @@ class LkhSolver(TspCoreSolver):
     The open path from agent 0 is a symmetric closed tour through a dummy node; costs are
     scaled to integers with a whole-path rounding error below ``5e-9 * n`` relative (bound
     derived in :mod:`orderbench.solvers.tsp.lkh`); the reported cost is the verifier's.
-    LKH stops at its own time limit between trials, but its preprocessing (about 0.5 s at
-    n = 1000, O(n^2)) cannot be interrupted, so a very short limit on a large instance is
-    overrun; the harness's watchdog applies.  With a time limit that is reached the result
-    depends on the machine's speed (``deterministic=False``); with ``max_trials`` and a
-    limit that is not reached it depends on the seed only.
+    LKH runs in a child process, in slices that resume from the best tour, and the child
+    is killed at the time limit (LKH's own limit is on CPU time and its preprocessing
+    cannot be interrupted): every call returns within its limit with the last slice's
+    tour, each slice's tour is reported as an incumbent, and when no tour arrives in time
+    (a limit shorter than LKH's preprocessing) the answer is the nearest-neighbour path.
+    With a time limit that is reached the result depends on the machine's speed
+    (``deterministic=False``); with ``max_trials`` (one slice) and a limit that is not
+    reached it depends on the seed only.
 
     Parameters
     ----------
@@ -40,8 +44,9 @@ class LkhSolver(TspCoreSolver):
         self.max_trials = max_trials
 
     def solve_matrix(self, dist: NDArray[np.float64], start: int | None, *,
-                     time_limit_s: float, seed: int) -> TspResult:
+                     time_limit_s: float, seed: int,
+                     reporter: AnytimeReporter | None = None) -> TspResult:
         # Keep a little time for the caller's conversion and verification.
         budget = max(time_limit_s - min(0.02, 0.05 * time_limit_s), 1e-3)
         return solve_tsp_lkh(dist, start, time_limit_s=budget, seed=seed, runs=self.runs,
-                             max_trials=self.max_trials)
+                             max_trials=self.max_trials, reporter=reporter)

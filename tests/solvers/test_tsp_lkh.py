@@ -15,9 +15,13 @@ from orderbench.solvers.tsp.lkh import (
     _open_path,
     integer_costs,
     lkh_matrix,
+    MIN_INITIAL_PERIOD,
+    PREPROCESS_CPU_S,
+    ascent_plan,
     lkh_parameters,
     solve_tsp_lkh,
 )
+from orderbench.solvers.tsp.lkh_worker import LAST_SLICE_SHARE, lkh_seed, slice_search_s
 from orderbench.solvers.tsp.tours import is_permutation, order_length
 from tests.solvers._tsp_helpers import euclidean
 
@@ -67,12 +71,40 @@ def test_open_path_is_read_off_either_orientation_and_a_misplaced_dummy():
     assert _open_path([0, 1, 4, 2, 3], 0, 4) == (0, 1, 2, 3)  # dummy between 1 and 2
 
 
-def test_parameters_never_seed_from_the_clock_and_keep_a_search_time():
-    """SEED is never 0 (LKH's clock seed); TIME_LIMIT is at least the minimum search."""
-    text = lkh_parameters(seed=2_147_483_646, runs=1, max_trials=None, time_limit_s=-5)
-    assert "SEED = 2147483647" in text and "TIME_LIMIT = 0.500" in text
-    assert "PRECISION = 1" in text and "MAX_TRIALS" not in text
-    assert "SEED = 1\n" in lkh_parameters(seed=0, runs=1, max_trials=3, time_limit_s=1)
+def test_parameters_never_seed_from_the_clock_and_leave_the_slice_settings_to_the_child():
+    """SEED is never 0 (LKH's clock seed); the shared text has no per-slice settings."""
+    assert lkh_seed(2_147_483_646, 0) == 2_147_483_647 and lkh_seed(0, 0) == 1
+    assert lkh_seed(2_147_483_646, 1) == 1 and lkh_seed(5, 2) == 8
+    text = lkh_parameters(runs=1)
+    assert "PRECISION = 1" in text and "EXCESS = 1" in text
+    for key in ("SEED", "TIME_LIMIT", "MAX_TRIALS", "INITIAL_PERIOD", "PI_FILE"):
+        assert key not in text
+    assert "INITIAL_PERIOD = 40\n" in lkh_parameters(runs=1, initial_period=40)
+
+
+def test_slices_aim_halfway_to_the_deadline_until_the_rest_is_short():
+    """A slice aims at half the time left (its overhead deducted) while the rest is long,
+    then the last at LAST_SLICE_SHARE of it; a trial-budget run is one last slice."""
+    search, last = slice_search_s(8.0, 0.5, 0.1)
+    assert not last and search == pytest.approx(0.5 * 0.5 * 8.0 - 0.1)
+    search, last = slice_search_s(1.0, 0.5, 0.2)  # half the rest < 3 overheads (1.2 s)
+    assert last and search == pytest.approx(0.5 * LAST_SLICE_SHARE * 1.0 - 0.2)
+    assert slice_search_s(8.0, 1.0, 0.1, only=True)[1]
+    # The search never plans past the deadline on the measured CPU share.
+    for remaining in (0.3, 1.0, 3.0, 10.0, 60.0):
+        for share in (0.2, 0.5, 1.0):
+            search, _ = slice_search_s(remaining, share, 0.15)
+            assert search + 0.15 <= share * remaining
+
+
+def test_the_ascent_is_shortened_only_when_the_budget_is_short():
+    """LKH's default period when the ascent fits in ASCENT_SHARE of the run; otherwise a
+    shorter one (at least MIN_INITIAL_PERIOD) with a smaller estimate."""
+    assert ascent_plan(1000, 10.0) == (None, pytest.approx(PREPROCESS_CPU_S))
+    period, estimate = ascent_plan(1000, 1.0)
+    assert MIN_INITIAL_PERIOD <= period < 500 and estimate < PREPROCESS_CPU_S
+    assert ascent_plan(1000, 0.01)[0] == MIN_INITIAL_PERIOD
+    assert ascent_plan(200, 1.0)[0] is None  # 0.014 CPU s of ascent
 
 
 @needs_elkai
@@ -167,3 +199,67 @@ def test_bad_options_are_refused_with_their_name():
         solve_tsp_lkh(d, 0, time_limit_s=1, seed=0, runs=0)
     with pytest.raises(ValueError, match="max_trials"):
         solve_tsp_lkh(d, 0, time_limit_s=1, seed=0, max_trials=0)
+
+
+def _fake_worker(tmp_path: Path, body: str) -> Path:
+    """A stand-in for the LKH child: ``body`` runs with ``job_dir`` and ``m`` set."""
+    script = tmp_path / "fake_worker.py"
+    script.write_text("import json, os, sys, time\n"
+                      "job_dir = sys.argv[1]\n"
+                      "m = json.load(open(os.path.join(job_dir, 'job.json')))['dimension']\n"
+                      + body)
+    return script
+
+
+@needs_elkai
+def test_a_child_that_never_ends_is_killed_and_its_last_tour_answers(tmp_path, monkeypatch):
+    """The child writes a tour and then hangs: the solve returns that tour (the child is
+    killed at the deadline), read back as a path from start."""
+    import orderbench.solvers.tsp.lkh as lkh
+
+    body = ("tour = list(range(m, 0, -1))\n"  # 1-based: the dummy (m) first, then n-1..1
+            "open(os.path.join(job_dir, 'best.tour'), 'w').write(' '.join(map(str, tour)))\n"
+            "time.sleep(600)\n")
+    monkeypatch.setattr(lkh, "WORKER", _fake_worker(tmp_path, body))
+    d = euclidean(12, 4)
+    t0 = time.perf_counter()
+    res = solve_tsp_lkh(d, 0, time_limit_s=0.5, seed=0)
+    assert time.perf_counter() - t0 < 60  # a hang guard, not a timing target
+    assert res.order == tuple(range(12)) and "fallback" not in res.stats
+    assert res.length == pytest.approx(order_length(d, res.order, 0))
+
+
+@needs_elkai
+def test_no_tour_from_the_child_falls_back_to_nearest_neighbour(tmp_path, monkeypatch):
+    """A child that dies without a tour (or writes a broken one) gives the
+    nearest-neighbour path, flagged in the stats."""
+    import orderbench.solvers.tsp.lkh as lkh
+    from orderbench.solvers.tsp.construct import nearest_neighbour
+
+    monkeypatch.setattr(lkh, "WORKER", _fake_worker(
+        tmp_path, "open(os.path.join(job_dir, 'best.tour'), 'w').write('1 2 2')\n"
+                  "sys.exit(3)\n"))
+    d = euclidean(12, 5)
+    res = solve_tsp_lkh(d, 0, time_limit_s=5, seed=0)
+    assert res.stats["fallback"] == "nearest-neighbour"
+    assert res.order == nearest_neighbour(d, 0).order
+
+
+@needs_elkai
+def test_every_slice_tour_is_reported_and_the_last_is_returned():
+    """With a reporter, the incumbents are valid paths from start with their lengths,
+    decreasing, and the returned path is no longer than the last one reported."""
+    from orderbench.progress import Progress
+    from orderbench.solvers.kit.anytime import AnytimeReporter
+    from orderbench.solvers.no_propagation.base import path_solution
+
+    d = euclidean(300, 6)
+    seen: list[tuple[int, ...]] = []
+    reporter = AnytimeReporter(Progress(), lambda order: seen.append(order) or path_solution(order))
+    res = solve_tsp_lkh(d, 0, time_limit_s=3, seed=1, reporter=reporter)
+    assert is_permutation(res.order, 300) and res.order[0] == 0
+    for order in seen:
+        assert order[0] == 0 and is_permutation(order, 300)
+    lengths = [order_length(d, o, 0) for o in seen]
+    assert lengths == sorted(lengths, reverse=True)
+    assert not seen or res.length <= lengths[-1] + 1e-9
