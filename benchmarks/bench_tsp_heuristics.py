@@ -240,6 +240,7 @@ def table(runs: list[Run], cfgs: list[Config], references: dict[str, float],
             lines.append(f"| {name} | {references[name]:.6g} | {cfg.label} | "
                          f"{statistics.fmean(gaps):.3f} | {', '.join(f'{g:.3f}' for g in gaps)} "
                          f"| {statistics.fmean(times):.2f} | {max(times):.2f} | {kick_text} |")
+    lines += phase_table(runs, cfgs, references)
     lines += ["", "Mean gap per setting over all instances:", "",
               "| setting | mean gap % | max gap % |", "|---|---|---|"]
     for cfg in cfgs:
@@ -247,6 +248,35 @@ def table(runs: list[Run], cfgs: list[Config], references: dict[str, float],
         if gaps:
             lines.append(f"| {cfg.label} | {statistics.fmean(gaps):.3f} | {max(gaps):.3f} |")
     return "\n".join(lines) + "\n"
+
+
+#: local-search's phases (its stats, wall seconds) in the order they run.
+PHASES = ("candidates_s", "construction_s", "descent_s", "kicks_s")
+
+
+def phase_table(runs: list[Run], cfgs: list[Config], references: dict[str, float]) -> list[str]:
+    """Where local-search's time goes: mean wall seconds per phase (candidate lists with
+    the alpha ascent, the starting tour, the first descent, the kicks), the gap after the
+    first descent and the kicks per second of the kick phase."""
+    lines = ["", "Where local-search's time goes (mean wall seconds per phase; gap after "
+             "the first descent; kicks per second of the kick phase):", "",
+             "| instance | setting | candidates s | construction s | first descent s | "
+             "kicks s | descent gap % | kicks per s |", "|---|---|---|---|---|---|---|---|"]
+    for name in references:
+        for cfg in cfgs:
+            rs = [r for r in runs if r.instance == name and r.config == cfg.label
+                  and all(p in r.stats for p in PHASES)]
+            if not rs:
+                continue
+            means = [statistics.fmean(float(r.stats[p]) for r in rs) for p in PHASES]
+            descent = statistics.fmean(_gap(float(r.stats["descent_length"]), references[name])
+                                       for r in rs)
+            rate = statistics.fmean(r.stats["kicks"] / max(float(r.stats["kicks_s"]), 1e-9)
+                                    for r in rs)
+            lines.append(f"| {name} | {cfg.label} | "
+                         + " | ".join(f"{m:.3f}" for m in means)
+                         + f" | {descent:.2f} | {rate:.0f} |")
+    return lines if len(lines) > 5 else []
 
 
 def overhead(rec: Recorder, pairs: int, kicks: int) -> str:

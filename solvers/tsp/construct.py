@@ -1,4 +1,4 @@
-"""Construction heuristics: nearest neighbour and cheapest insertion.
+"""Construction heuristics: nearest neighbour, cheapest insertion and greedy edge.
 
 Both build an open path from a fixed start (``start=int``) or a closed tour (``start=None``,
 built from node 0).  They are O(n^2) (cheapest insertion O(n^2) on typical instances, O(n^3)
@@ -129,3 +129,113 @@ def cheapest_insertion(dist: NDArray[np.float64], start: int | None = 0) -> TspR
     check_start(d.shape[0], start)
     order = _cheapest_insertion(d, 0 if start is None else int(start), start is None)
     return TspResult(tuple(int(v) for v in order), order_length(d, order, start))
+
+
+@nb.njit(cache=True)
+def _find(parent, v):
+    while parent[v] != v:
+        parent[v] = parent[parent[v]]  # path halving
+        v = parent[v]
+    return v
+
+
+@nb.njit(cache=True)
+def _greedy_edge_tour(dist, neigh):
+    """Greedy-edge (greedy matching) tour on the candidate edges, fragments joined by
+    nearest end.
+
+    The candidate edges (i, neigh[i, c]) are taken shortest first; one is kept when both
+    ends still have degree below 2 and it closes no cycle (union-find).  That leaves paths
+    (fragments, a node without kept edges being one); from the end of one fragment the
+    tour walks to the nearest free end of another, until all are joined.  O(m k log(m k))
+    for the edges plus O(f^2) for f fragments (a few per cent of m on Euclidean points).
+    """
+    m = dist.shape[0]
+    k = neigh.shape[1]
+    us = np.empty(m * k, dtype=np.int64)
+    vs = np.empty(m * k, dtype=np.int64)
+    ws = np.empty(m * k)
+    e = 0
+    for i in range(m):
+        for c in range(k):
+            j = neigh[i, c]
+            if j != i:
+                us[e] = i
+                vs[e] = j
+                ws[e] = dist[i, j]
+                e += 1
+    order = np.argsort(ws[:e], kind="mergesort")
+    parent = np.arange(m)
+    deg = np.zeros(m, dtype=np.int64)
+    adj = np.full((m, 2), -1, dtype=np.int64)
+    for r in range(e):
+        u = us[order[r]]
+        v = vs[order[r]]
+        if deg[u] >= 2 or deg[v] >= 2:
+            continue
+        ru = _find(parent, u)
+        rv = _find(parent, v)
+        if ru == rv:
+            continue  # would close a cycle (or is an edge already kept)
+        parent[ru] = rv
+        adj[u, deg[u]] = v
+        deg[u] += 1
+        adj[v, deg[v]] = u
+        deg[v] += 1
+    # Walk fragment by fragment, joining each end to the nearest free end.
+    tour = np.empty(m, dtype=np.int64)
+    used = np.zeros(m, dtype=np.bool_)
+    ends = np.empty(m, dtype=np.int64)
+    f = 0
+    for v in range(m):
+        if deg[v] < 2:
+            ends[f] = v
+            f += 1
+    cur = ends[0]
+    count = 0
+    while True:
+        # Walk the fragment that starts at cur.
+        prev = -1
+        v = cur
+        while True:
+            tour[count] = v
+            count += 1
+            used[v] = True
+            nxt = -1
+            for s in range(deg[v]):
+                w = adj[v, s]
+                if w != prev and not used[w]:
+                    nxt = w
+                    break
+            if nxt < 0:
+                break
+            prev = v
+            v = nxt
+        if count == m:
+            break
+        best = -1
+        best_d = np.inf
+        for r in range(f):
+            w = ends[r]
+            if not used[w] and dist[v, w] < best_d:
+                best_d = dist[v, w]
+                best = w
+        cur = best
+    return tour
+
+
+def greedy_edge_tour(dist: NDArray[np.float64], neigh: NDArray[np.int64]) -> NDArray[np.int64]:
+    """A closed tour (array of all nodes) by greedy matching on the candidate lists
+    ``neigh`` (shape (m, k)), fragments joined by nearest end; see :func:`_greedy_edge_tour`.
+
+    Greedy starts are the usual choice for Lin-Kernighan (Johnson and McGeoch, 1997: about
+    15-20 % above the optimum on random Euclidean points, against 25 % for nearest
+    neighbour, and LK from it ends shorter and sooner).
+    """
+    d = check_distance_matrix(dist)
+    nb_ = np.ascontiguousarray(neigh, dtype=np.int64)
+    if nb_.ndim != 2 or nb_.shape[0] != d.shape[0]:
+        raise ValueError(f"neigh must have shape ({d.shape[0]}, k), got {nb_.shape}")
+    if d.shape[0] == 1:
+        return np.zeros(1, dtype=np.int64)
+    return _greedy_edge_tour(d, nb_)

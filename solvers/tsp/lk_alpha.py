@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numba as nb
 import numpy as np
@@ -210,7 +211,8 @@ def _alpha_lists(dist, pi, k):
 
 
 def alpha_lists(dist: NDArray[np.float64], k: int, upper_bound: float,
-                steps: int = ASCENT_STEPS, time_limit_s: float = math.inf) -> NDArray[np.int64]:
+                steps: int = ASCENT_STEPS, time_limit_s: float = math.inf,
+                clock: Callable[[], float] = time.perf_counter) -> NDArray[np.int64]:
     """The ``k`` alpha-nearest other nodes of every node, shape (n, k), best first.
 
     Parameters
@@ -224,11 +226,13 @@ def alpha_lists(dist: NDArray[np.float64], k: int, upper_bound: float,
     steps : int
         Subgradient steps (0: alpha on the plain costs).
     time_limit_s : float
-        The ascent stops after the chunk of steps that reaches this wall-clock time (so
+        The ascent stops after the chunk of steps that reaches this time on ``clock`` (so
         a short solve is not spent on candidates); without it the result depends only
         on the arguments.
+    clock : callable
+        The clock of ``time_limit_s`` (wall clock by default; the caller's search clock).
     """
-    deadline = time.perf_counter() + time_limit_s
+    deadline = clock() + time_limit_s
     d = np.ascontiguousarray(dist, dtype=np.float64)
     n = d.shape[0]
     k = max(1, min(k, n - 1))
@@ -236,7 +240,7 @@ def alpha_lists(dist: NDArray[np.float64], k: int, upper_bound: float,
     best_pi = np.zeros(n)
     state = np.array([2.0, 0.0, -np.inf, 0.0])
     done = 0
-    while done < steps and state[3] == 0.0 and time.perf_counter() < deadline:
+    while done < steps and state[3] == 0.0 and clock() < deadline:
         chunk = min(ASCENT_CHUNK, steps - done)
         _ascent(d, float(upper_bound), chunk, pi, best_pi, state)
         done += chunk

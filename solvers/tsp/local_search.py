@@ -96,7 +96,7 @@ from numpy.typing import NDArray
 from orderbench.solvers.kit.anytime import AnytimeReporter
 from orderbench.solvers.kit.deadline import MONOTONIC_CLOCK, Deadline
 from orderbench.solvers.kit.seeding import rng_from_seed
-from orderbench.solvers.tsp.construct import _nearest_neighbour
+from orderbench.solvers.tsp.construct import _nearest_neighbour, greedy_edge_tour
 from orderbench.solvers.tsp.held_karp import held_karp
 from orderbench.solvers.tsp.lk_alpha import alpha_lists
 from orderbench.solvers.tsp.lk_kicks import KICK_RANDOMS, kick_positions, swap_after_cuts
@@ -116,6 +116,8 @@ from orderbench.solvers.tsp.tours import (
     tour_to_path,
 )
 
+#: Starting tours (``construction``) when no initial order is given.
+CONSTRUCTIONS = ("greedy", "nearest-neighbour")
 #: Below this many nodes the local search hands over to Held-Karp (exact and instant).
 SMALL_N = 8
 #: Longest segment a double-bridge kick moves.
@@ -295,19 +297,21 @@ def _by_distance(dist: NDArray[np.float64], lists: NDArray[np.int64]) -> NDArray
 
 
 def candidate_lists(dist: NDArray[np.float64], start: int | None, k: int, kind: str,
-                    upper_bound: float, time_limit_s: float = math.inf) -> NDArray[np.int64]:
+                    upper_bound: float, time_limit_s: float = math.inf,
+                    clock: Callable[[], float] = MONOTONIC_CLOCK) -> NDArray[np.int64]:
     """Candidate lists for the work matrix (with the dummy node ``n`` when ``start`` is set).
 
     ``kind`` is ``"alpha"`` (the ``k`` alpha-nearest, :mod:`~orderbench.solvers.tsp.lk_alpha`)
     or ``"nearest"``; each list is sorted nearest first.  For an open path the lists are
     computed on the n real nodes and the dummy is added in front of ``start``'s list (its
     only useful edge costs 0), and the dummy's list is ``start`` and ``start``'s candidates.
-    ``time_limit_s`` caps the alpha ascent (see :func:`~orderbench.solvers.tsp.lk_alpha.alpha_lists`).
+    ``time_limit_s`` caps the alpha ascent on ``clock`` (see
+    :func:`~orderbench.solvers.tsp.lk_alpha.alpha_lists`).
     """
     n = dist.shape[0]
     if kind == "alpha" and n >= 3:
         base = _by_distance(dist, alpha_lists(dist, k + 1, upper_bound,
-                                              time_limit_s=time_limit_s))
+                                              time_limit_s=time_limit_s, clock=clock))
     elif kind in ("alpha", "nearest"):
         base = neighbour_lists(dist, k + 1)
     else:
@@ -415,6 +419,8 @@ def iterated_local_search(
     or3: bool = True,
     restart_after: int | None = RESTART_AFTER,
     restart_kicks: int = RESTART_KICKS,
+    construction: str = "greedy",
+    ascent_share: float = ASCENT_SHARE,
     reporter: AnytimeReporter | None = None,
     clock: Callable[[], float] = MONOTONIC_CLOCK,
 ) -> TspResult:
@@ -437,7 +443,11 @@ def iterated_local_search(
     neighbours : int
         Length of the candidate lists.
     initial : tuple of int, optional
-        Starting order (a path from ``start`` or a tour); nearest neighbour otherwise.
+        Starting order (a path from ``start`` or a tour); ``construction`` otherwise.
+    construction : str
+        The starting tour when ``initial`` is not given: ``"greedy"`` (greedy edge on the
+        candidate lists, :func:`~orderbench.solvers.tsp.construct.greedy_edge_tour`) or
+        ``"nearest-neighbour"``.
     max_depth : int
         Longest Lin-Kernighan chain (1 gives 2-opt + Or-opt only).
     breadth : tuple of int
@@ -470,7 +480,9 @@ def iterated_local_search(
     clock : callable
         The clock of the time limit (default: wall clock).  Benchmarks on a shared
         machine pass ``time.process_time`` to give the search a budget of CPU seconds;
-        the alpha ascent's cap stays on the wall clock.
+        the alpha ascent's cap is on the same clock.
+    ascent_share : float
+        Most of the time limit the alpha ascent may take (default :data:`ASCENT_SHARE`).
 
     Returns
     -------
@@ -494,6 +506,8 @@ def iterated_local_search(
         raise ValueError(f"breadth entries must be >= 1, got {tuple(breadth)}")
     if candidates not in ("alpha", "nearest"):
         raise ValueError(f"candidates must be 'alpha' or 'nearest', got {candidates!r}")
+    if construction not in CONSTRUCTIONS:
+        raise ValueError(f"construction must be one of {CONSTRUCTIONS}, got {construction!r}")
     d = check_distance_matrix(dist)
     n = d.shape[0]
     check_start(n, start)
@@ -517,9 +531,15 @@ def iterated_local_search(
     else:
         path = _nearest_neighbour(d, first)
         tour = path if start is None else path_to_tour(path, n)
+    # The ascent's upper bound: the initial order's length (nearest neighbour by default).
     ub = order_length(d, path if initial is None else init, start)
+    phase_s = {"start": time.perf_counter()}
     neigh = candidate_lists(d, start, neighbours, candidates, ub,
-                            time_limit_s=ASCENT_SHARE * time_limit_s)
+                            time_limit_s=ascent_share * time_limit_s, clock=clock)
+    phase_s["candidates"] = time.perf_counter()
+    if initial is None and construction == "greedy":
+        tour = greedy_edge_tour(work, neigh)
+    phase_s["construction"] = time.perf_counter()
     st = _TourState(tour)
     cur = order_length(work, st.t, None)
     eps = 1e-12 * max(cur / m, 1e-300) + 4e-16 * float(work.max())
@@ -530,12 +550,14 @@ def iterated_local_search(
     while st.state[1] > 0 and not deadline.expired():
         cur += local_search(work, neigh, st.t, st.pos, st.queue, st.inq, st.state, eps,
                             max_depth, widths, DESCENT_SLICE, or3)
+    phase_s["descent"] = time.perf_counter()
     st.saved_t[:] = st.t
     st.saved_pos[:] = st.pos
     best_t = st.t.copy()
     best = np.array([cur])
     # The slack is measured on the real edges (an open path's tour has one penalty edge).
     real_len = cur - (0.0 if start is None else float(work[n, :n].max()))
+    descent_length = real_len
     slack = accept_slack * max(real_len, 0.0) / m
     feed = _IncumbentFeed(reporter or AnytimeReporter(None, tuple), d, start, n)
     feed.offer(best_t, best[0], force=True)
@@ -568,16 +590,24 @@ def iterated_local_search(
     feed.offer(best_t, best[0], force=True)
     order = feed.order(best_t)
     length = order_length(d, order, start)
+    # Where the time went (wall seconds): candidate lists (with the alpha ascent), the
+    # starting tour, the first descent, and the kicks.
+    marks = list(phase_s.values()) + [time.perf_counter()]
+    phases = {f"{name}_s": round(b - a, 4)
+              for name, a, b in zip(("candidates", "construction", "descent", "kicks"),
+                                    marks[:-1], marks[1:])}
     return TspResult(order, length, None, False,
                      {"kicks": kicks_done, "accepted": accepted, "trials": int(trial[2]) + 1,
-                      "merges": int(trial[3])})
+                      "merges": int(trial[3]), **phases,
+                      "descent_length": float(descent_length)})
 
 
 def _warm_up() -> None:
     """Compile (or load from numba's cache) every kernel now, not inside a timed solve."""
     pts = np.linspace(0.0, 1.0, 2 * (SMALL_N + 2)).reshape(-1, 2)
     d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
-    iterated_local_search(d, 0, time_limit_s=10.0, rng=rng_from_seed(0), max_kicks=4)
+    for start in (0, None):
+        iterated_local_search(d, start, time_limit_s=10.0, rng=rng_from_seed(0), max_kicks=4)
 
 
 _warm_up()

@@ -132,3 +132,54 @@ def test_neighbour_lists_are_sorted_nearest_first_without_self():
         assert v not in nb[v]
         assert np.all(np.diff(d[v, nb[v]]) >= 0)
         assert d[v, nb[v][-1]] <= np.sort(d[v])[6] + 1e-15
+
+
+def _reference_greedy_edges(d: np.ndarray) -> set[frozenset[int]]:
+    """Textbook greedy matching on the complete graph, written independently: edges
+    shortest first, kept while both ends have degree < 2 and no cycle closes; the one
+    Hamiltonian path left is closed into a tour."""
+    n = d.shape[0]
+    comp = list(range(n))
+    deg = [0] * n
+    kept: set[frozenset[int]] = set()
+    for _, a, b in sorted((d[a, b], a, b) for a in range(n) for b in range(a + 1, n)):
+        if deg[a] < 2 and deg[b] < 2 and comp[a] != comp[b]:
+            kept.add(frozenset((a, b)))
+            deg[a] += 1
+            deg[b] += 1
+            old = comp[b]
+            comp = [comp[a] if c == old else c for c in comp]
+    ends = [v for v in range(n) if deg[v] < 2]
+    kept.add(frozenset(ends))
+    return kept
+
+
+@pytest.mark.parametrize("n", [3, 9, 25])
+def test_greedy_edge_tour_on_complete_lists_is_the_textbook_greedy(n):
+    """With every other node as a candidate, the tour's edges are greedy matching's."""
+    from orderbench.solvers.tsp.construct import greedy_edge_tour
+
+    for seed in range(3):
+        d = euclidean(n, 100 + seed)
+        tour = greedy_edge_tour(d, neighbour_lists(d, n - 1)).tolist()
+        assert is_permutation(tuple(tour), n)
+        edges = {frozenset((a, b)) for a, b in zip(tour, tour[1:] + tour[:1])}
+        assert edges == _reference_greedy_edges(d)
+
+
+@pytest.mark.parametrize("k", [1, 2, 5])
+def test_greedy_edge_tour_joins_fragments_of_sparse_lists_and_ties(k):
+    """Short candidate lists leave fragments, duplicate points give ties: still every node
+    once; on 300 uniform points greedy is shorter than nearest neighbour."""
+    from orderbench.solvers.tsp.construct import greedy_edge_tour
+
+    d = euclidean(300, 8)
+    tour = greedy_edge_tour(d, neighbour_lists(d, k))
+    assert is_permutation(tuple(tour.tolist()), 300)
+    if k == 5:
+        assert tour_length(d, tour) < nearest_neighbour(d, None).length
+    pts = np.repeat(np.random.default_rng(3).random((20, 2)), 3, axis=0)  # triples
+    dd = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    assert is_permutation(tuple(greedy_edge_tour(dd, neighbour_lists(dd, k)).tolist()), 60)
+    with pytest.raises(ValueError, match="neigh"):
+        greedy_edge_tour(d, neighbour_lists(d, k)[:10])

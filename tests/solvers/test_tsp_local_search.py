@@ -206,11 +206,13 @@ def test_alpha_candidates_hold_most_optimal_edges_of_pcb442_with_six_per_node():
 
 
 def test_bad_options_are_refused_with_their_name():
-    """max_depth, walk_share and candidates are checked with a message naming them."""
+    """max_depth, walk_share, candidates and construction are checked with a message
+    naming them."""
     d = euclidean(20, 1)
     rng = np.random.default_rng(0)
     for kwargs, word in [({"max_depth": 0}, "max_depth"), ({"walk_share": 2.0}, "walk_share"),
-                         ({"candidates": "quadrant"}, "candidates")]:
+                         ({"candidates": "quadrant"}, "candidates"),
+                         ({"construction": "christofides"}, "construction")]:
         with pytest.raises(ValueError, match=word):
             iterated_local_search(d, 0, time_limit_s=1, rng=rng, max_kicks=1, **kwargs)
 
@@ -238,3 +240,18 @@ def test_random_walk_kicks_give_valid_improving_paths():
                                  max_kicks=300, walk_share=1.0)
     assert walk.order[0] == 3 and is_permutation(walk.order, 200)
     assert walk.length <= descent.length and walk.stats["kicks"] == 300
+
+
+@pytest.mark.parametrize("construction", ["greedy", "nearest-neighbour"])
+@pytest.mark.parametrize("start", [0, None])
+def test_both_starting_tours_give_valid_descents(construction, start):
+    """Greedy and nearest-neighbour starts both give a valid path or tour after the first
+    descent (no kick), and the stats say where the time went."""
+    d = euclidean(250, 12)
+    res = iterated_local_search(d, start, time_limit_s=30, rng=np.random.default_rng(0),
+                                max_kicks=0, construction=construction)
+    assert is_permutation(res.order, 250) and res.order[0] == 0
+    for phase in ("candidates_s", "construction_s", "descent_s", "kicks_s"):
+        assert res.stats[phase] >= 0.0
+    # No kick: the result is the descent's tour (an open path's length without the dummy).
+    assert res.stats["descent_length"] == pytest.approx(res.length, rel=1e-9)
