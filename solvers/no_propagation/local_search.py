@@ -14,7 +14,7 @@ from orderbench.solvers.kit.anytime import AnytimeReporter
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.no_propagation.base import NO_PROPAGATION, TspCoreSolver, result_from_path
-from orderbench.solvers.tsp.local_search import iterated_local_search
+from orderbench.solvers.tsp.local_search import CONSTRUCTIONS, iterated_local_search
 from orderbench.solvers.tsp.tours import TspResult
 
 
@@ -39,19 +39,23 @@ class LocalSearchSolver(TspCoreSolver):
         Stop after this many kicks (>= 0); with it the result depends only on the seed,
         not on the machine's speed (the time limit still applies).  Same option, same
         meaning, as problem B's ``local-search``.
+    construction : str
+        The starting tour: ``"auto"`` (default: nearest neighbour for the open path,
+        greedy edge for closed tours), ``"greedy"`` or ``"nearest-neighbour"``.
     """
 
     name = "local-search"
     tags = SolverTags(problems=NO_PROPAGATION, exact=False, deterministic=False, anytime=True)
 
-    version = "4"
+    version = "5"
 
     def __init__(self, neighbours: int = 6, max_kicks: int | None = None, max_depth: int = 10,
-                 candidates: str = "alpha") -> None:
+                 candidates: str = "alpha", construction: str = "auto") -> None:
         self.neighbours = neighbours
         self.max_kicks = max_kicks
         self.max_depth = max_depth
         self.candidates = candidates
+        self.construction = construction
 
     def _solve(self, problem: NoPropagationProblem, *, time_limit_s: float, seed: int,
                progress: Progress | None = None) -> SolverResult:
@@ -77,7 +81,9 @@ class LocalSearchSolver(TspCoreSolver):
                                      neighbours=neighbours, max_depth=max_depth,
                                      reporter=reporter,
                                      candidates=options.choice(self.name, "candidates", self.candidates,
-                                                               ("alpha", "nearest")))
+                                                               ("alpha", "nearest")),
+                                     construction=options.choice(self.name, "construction",
+                                                                 self.construction, CONSTRUCTIONS))
 
 
 def _solution_of_path(order: tuple[int, ...]) -> Solution:

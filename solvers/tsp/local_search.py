@@ -116,8 +116,15 @@ from orderbench.solvers.tsp.tours import (
     tour_to_path,
 )
 
-#: Starting tours (``construction``) when no initial order is given.
-CONSTRUCTIONS = ("greedy", "nearest-neighbour")
+#: Starting tours (``construction``) when no initial order is given.  ``"auto"``: greedy
+#: for a closed tour, nearest neighbour for an open path.  On an open path a greedy start
+#: can leave an outlying node inside the path with two long edges where the best path
+#: ends at it with one (``uniform-n1000-s1``: node 62, edges of 367 and 382 where the
+#: average is 1): moving the end of the path there takes an edge to the dummy node, whose
+#: cost (the penalty of :func:`~orderbench.solvers.tsp.tours.dummy_penalty`) no positive-
+#: gain LK step or candidate-list Or-opt move takes, and the path stayed 25 % above the
+#: best known after 2 s.  Nearest neighbour visits such outliers last.
+CONSTRUCTIONS = ("auto", "greedy", "nearest-neighbour")
 #: Below this many nodes the local search hands over to Held-Karp (exact and instant).
 SMALL_N = 8
 #: Longest segment a double-bridge kick moves.
@@ -419,7 +426,7 @@ def iterated_local_search(
     or3: bool = True,
     restart_after: int | None = RESTART_AFTER,
     restart_kicks: int = RESTART_KICKS,
-    construction: str = "greedy",
+    construction: str = "auto",
     ascent_share: float = ASCENT_SHARE,
     reporter: AnytimeReporter | None = None,
     clock: Callable[[], float] = MONOTONIC_CLOCK,
@@ -446,8 +453,9 @@ def iterated_local_search(
         Starting order (a path from ``start`` or a tour); ``construction`` otherwise.
     construction : str
         The starting tour when ``initial`` is not given: ``"greedy"`` (greedy edge on the
-        candidate lists, :func:`~orderbench.solvers.tsp.construct.greedy_edge_tour`) or
-        ``"nearest-neighbour"``.
+        candidate lists, :func:`~orderbench.solvers.tsp.construct.greedy_edge_tour`),
+        ``"nearest-neighbour"``, or ``"auto"`` (greedy for a closed tour, nearest
+        neighbour for an open path; see :data:`CONSTRUCTIONS`).
     max_depth : int
         Longest Lin-Kernighan chain (1 gives 2-opt + Or-opt only).
     breadth : tuple of int
@@ -537,7 +545,8 @@ def iterated_local_search(
     neigh = candidate_lists(d, start, neighbours, candidates, ub,
                             time_limit_s=ascent_share * time_limit_s, clock=clock)
     phase_s["candidates"] = time.perf_counter()
-    if initial is None and construction == "greedy":
+    if initial is None and (construction == "greedy"
+                            or (construction == "auto" and start is None)):
         tour = greedy_edge_tour(work, neigh)
     phase_s["construction"] = time.perf_counter()
     st = _TourState(tour)

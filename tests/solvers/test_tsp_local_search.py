@@ -242,7 +242,7 @@ def test_random_walk_kicks_give_valid_improving_paths():
     assert walk.length <= descent.length and walk.stats["kicks"] == 300
 
 
-@pytest.mark.parametrize("construction", ["greedy", "nearest-neighbour"])
+@pytest.mark.parametrize("construction", ["auto", "greedy", "nearest-neighbour"])
 @pytest.mark.parametrize("start", [0, None])
 def test_both_starting_tours_give_valid_descents(construction, start):
     """Greedy and nearest-neighbour starts both give a valid path or tour after the first
@@ -255,3 +255,14 @@ def test_both_starting_tours_give_valid_descents(construction, start):
         assert res.stats[phase] >= 0.0
     # No kick: the result is the descent's tour (an open path's length without the dummy).
     assert res.stats["descent_length"] == pytest.approx(res.length, rel=1e-9)
+
+
+def test_an_open_path_starts_from_nearest_neighbour_by_default():
+    """"auto" is nearest neighbour on an open path (greedy can leave an outlier inside it,
+    which no LK move fixes) and greedy on a closed tour."""
+    d = euclidean(120, 13)
+    for start, same_as in ((0, "nearest-neighbour"), (None, "greedy")):
+        a, b = (iterated_local_search(d, start, time_limit_s=30, rng=np.random.default_rng(0),
+                                      max_kicks=0, construction=c).order
+                for c in ("auto", same_as))
+        assert a == b
