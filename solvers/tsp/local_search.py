@@ -36,6 +36,18 @@ differences are within the seed-to-seed noise (single runs end at 0, 0.16, 0.25 
 0.3 %); all of them beat a single chain.  Merges improve the best tour rarely (0 or 1
 per 10 s run on pr1002): most of the gain is the restarts.
 
+**Start.**  The first tour is greedy edge on the candidate lists for a closed tour
+(:func:`~orderbench.solvers.tsp.construct.greedy_edge_tour`: 17 % above pr1002's
+optimum against 28 % for nearest neighbour) and nearest neighbour for an open path (see
+:data:`CONSTRUCTIONS` for why); then one descent from every node.  Measured with 1 CPU s,
+6 seeds: pr1002 0.43 % (greedy) and 0.46 % (nearest neighbour), rat783 0.10 % and
+0.08 %, uniform n = 1000 0.027 % and 0.033 %: within the noise.  Where the first
+seconds go at n = 1000 (the stats of every run: ``candidates_s``, ``construction_s``,
+``descent_s``, ``kicks_s``): the alpha ascent about 0.14 CPU s (60 steps, capped at
+:data:`ASCENT_SHARE` of the limit on the search's clock), greedy 1-10 ms, the first
+descent 0.04 s, and the rest kicks (7,000-9,000 per CPU second).  So at 2 s the search
+is kick-bound: what a shorter limit loses is kicks.
+
 After a failed LK chain the search tries the pure 3-opt *or3* move
 (:func:`~orderbench.solvers.tsp.lk_moves.or3_move`: t4 on the side of t3 that a flip
 cannot take, so any two adjacent paths can be swapped) and then Or-opt.  Anytime
