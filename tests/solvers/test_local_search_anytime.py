@@ -142,10 +142,12 @@ def _as_solution(order):
 
 
 def test_the_time_limit_runs_on_the_clock_given():
-    """An injected clock decides when the search ends (benchmarks pass CPU time): a clock
-    that jumps 1 s per look ends a 5 s search after a few chunks of kicks."""
+    """An injected clock decides when the search ends (benchmarks pass CPU time), the alpha
+    ascent's cap included: a clock that jumps 0.25 s per look ends a 5 s search after a
+    few chunks of kicks."""
     ticks = iter(range(10**9))
     res = iterated_local_search(euclidean(300, 2), 0, time_limit_s=5.0,
-                                rng=np.random.default_rng(0), clock=lambda: float(next(ticks)))
+                                rng=np.random.default_rng(0),
+                                clock=lambda: 0.25 * float(next(ticks)))
     assert is_permutation(res.order, 300) and res.order[0] == 0
     assert 0 < res.stats["kicks"] < 5_000
