@@ -84,7 +84,10 @@ def test_trials_are_deterministic_for_a_seed_and_a_kick_budget():
     runs = [iterated_local_search(d, 0, time_limit_s=60, rng=np.random.default_rng(s),
                                   max_kicks=1500, restart_after=100, restart_kicks=10)
             for s in (3, 3)]
-    assert runs[0].order == runs[1].order and runs[0].stats == runs[1].stats
+    # The stats also time the phases (wall seconds), which differ from run to run.
+    counts = [{k: v for k, v in r.stats.items() if not k.endswith("_s")} for r in runs]
+    assert runs[0].order == runs[1].order and counts[0] == counts[1]
+    assert {"kicks", "trials", "merges", "descent_length"} <= counts[0].keys()
     assert runs[0].stats["trials"] > 2
     assert runs[0].length == pytest.approx(path_length(d, runs[0].order))
 
