@@ -17,6 +17,24 @@ def _reuse_calibration():
     yield
     mp.undo()
 
+
+@pytest.fixture(autouse=True, scope="session")
+def _watchdog_cannot_end_the_test_process():
+    """In-process CLI tests (``main(["solve", ...])``) arm the command's watchdog, which ends
+    the *process* with ``os._exit`` at limit + grace.  On a clean clone (CI) a numba kernel
+    may compile inside such a timed solve, and under load that outlasts a 1 s limit's 2.1 s
+    grace: the watchdog would then end pytest itself, every later test unrun.  Here its
+    grace is ten minutes; what the watchdog does when it fires is tested in subprocesses
+    (tests/test_watchdog.py), which this does not reach, and time limits are checked on the
+    records' runtimes, not by the watchdog."""
+    import orderbench.watchdog
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(orderbench.watchdog, "default_grace_s", lambda time_limit_s: 600.0)
+    yield
+    mp.undo()
+
+
 FAMILY_NAMES = tuple(FAMILIES)
 
 
