@@ -104,6 +104,20 @@ def sync_points(points, order, inf, xs, ys, lo, hi):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def path_arrays(points, order, inf):  # pragma: no cover - numba
+    """The search's views of a path: each informee's position (-1: agent 0), and the
+    coordinates of the origin and of every step's meeting point in path order."""
+    m = order.shape[0]
+    pos_of = np.full(points.shape[0], -1, dtype=np.int64)
+    for s in range(m):
+        pos_of[order[s]] = s
+    xs = np.zeros(m + 1)
+    ys = np.zeros(m + 1)
+    sync_points(points, order, inf, xs, ys, 0, m)
+    return pos_of, xs, ys
+
+
+@numba.njit(cache=True)
 def _gap_delta(xs, ys, x, y, left, right, m):  # pragma: no cover - numba
     """Added length of a point (x, y) between steps ``left`` and ``right`` (``m``: the end)."""
     lx = xs[left + 1]
@@ -331,12 +345,7 @@ def ils_rounds(points, cand, ncand, near, cur_order, cur_inf, best_order, best_i
     n = points.shape[0]
     order = cur_order.copy()
     inf = cur_inf.copy()
-    pos_of = np.full(n, -1, dtype=np.int64)
-    for s in range(m):
-        pos_of[order[s]] = s
-    xs = np.zeros(m + 1)
-    ys = np.zeros(m + 1)
-    sync_points(points, order, inf, xs, ys, 0, m)
+    pos_of, xs, ys = path_arrays(points, order, inf)
     cur_pos = pos_of.copy()
     cur_xs = xs.copy()
     cur_ys = ys.copy()
@@ -393,12 +402,7 @@ def descend_all(points, cand, ncand, near, order, inf, max_steps):  # pragma: no
     Returns (steps, converged)."""
     m = order.shape[0]
     n = points.shape[0]
-    pos_of = np.full(n, -1, dtype=np.int64)
-    for s in range(m):
-        pos_of[order[s]] = s
-    xs = np.zeros(m + 1)
-    ys = np.zeros(m + 1)
-    sync_points(points, order, inf, xs, ys, 0, m)
+    pos_of, xs, ys = path_arrays(points, order, inf)
     queue = np.empty(m + 1, dtype=np.int64)
     queued = np.zeros(n, dtype=np.bool_)
     steps = 0
