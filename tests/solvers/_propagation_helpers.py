@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator
+
 import numpy as np
 
 from orderbench.instance import Instance
@@ -26,6 +29,16 @@ def solve_b(instance: Instance, solver, time_limit_s: float | None = None, seed:
         assert verdict.ok, verdict.violation
         assert verdict.cost == record.cost
     return record
+
+
+def valid_sequences(arrays) -> Iterator[tuple[tuple[int, int], ...]]:
+    """Every valid meeting sequence of a small instance (n <= 5) given its
+    ``MeetingArrays``: every informee order with every informer already informed."""
+    n = arrays.n
+    for order in itertools.permutations(range(1, n)):
+        choices = [[i for i in (0, *order[:k]) if arrays.can_meet[i, j]] for k, j in enumerate(order)]
+        for informers in itertools.product(*choices):
+            yield tuple(zip(informers, order))
 
 
 def partly_parallel_instance() -> Instance:

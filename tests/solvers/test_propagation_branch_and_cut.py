@@ -27,16 +27,8 @@ from orderbench.solvers.propagation.milp_scip_cuts import (  # noqa: E402
 from orderbench.solvers.propagation.milp_scip_model import Index, ScipModel  # noqa: E402
 from orderbench.verify import verify  # noqa: E402
 from tests.conftest import FAMILY_NAMES, small_instance  # noqa: E402
-from tests.solvers._propagation_helpers import solve_b  # noqa: E402
+from tests.solvers._propagation_helpers import solve_b, valid_sequences  # noqa: E402
 
-
-def _valid_sequences(arrays: MeetingArrays):
-    """Every valid meeting sequence of a small instance (n <= 5)."""
-    n = arrays.n
-    for order in itertools.permutations(range(1, n)):
-        choices = [[i for i in (0, *order[:k]) if arrays.can_meet[i, j]] for k, j in enumerate(order)]
-        for informers in itertools.product(*choices):
-            yield tuple(zip(informers, order))
 
 
 def _point(index: Index, meetings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -68,7 +60,7 @@ def test_every_separated_cut_holds_for_every_valid_sequence(family):
     graph = MeetingGraph(idx.node_informer, idx.node_cluster, idx.first_nodes, idx.arc_from,
                          idx.arc_to)
     rng = np.random.default_rng(0)
-    points = [_point(idx, s) for s in _valid_sequences(arrays)]
+    points = [_point(idx, s) for s in valid_sequences(arrays)]
     assert points
     sy, sz0, sz = (np.array(p) for p in zip(*points))
     agg = [idx.aggregate(*p) for p in points]
@@ -95,7 +87,7 @@ def test_integral_check_accepts_exactly_the_valid_sequences():
     """A path is rejected iff an informer comes after its informee; cycles are rejected."""
     arrays, sm = _model(generate("uniform", 5, seed=1))
     idx = sm.index
-    valid = set(_valid_sequences(arrays))
+    valid = set(valid_sequences(arrays))
     for order in itertools.permutations(range(1, 5)):
         for informers in itertools.product(range(5), repeat=4):
             seq = tuple(zip(informers, order))

@@ -15,15 +15,8 @@ from orderbench.solvers.propagation.milp_reduction import layer_bounds, reduce_b
 from orderbench.solvers.propagation.milp_scip_layers import add_layer_rows, start_values  # noqa: E402
 from orderbench.solvers.propagation.milp_scip_model import ScipFormulation, ScipModel  # noqa: E402
 from tests.conftest import FAMILY_NAMES, small_instance  # noqa: E402
-from tests.solvers._propagation_helpers import solve_b  # noqa: E402
+from tests.solvers._propagation_helpers import solve_b, valid_sequences  # noqa: E402
 
-
-def _valid_sequences(arrays: MeetingArrays):
-    n = arrays.n
-    for order in itertools.permutations(range(1, n)):
-        choices = [[i for i in (0, *order[:k]) if arrays.can_meet[i, j]] for k, j in enumerate(order)]
-        for informers in itertools.product(*choices):
-            yield tuple(zip(informers, order))
 
 
 def _layered(inst):
@@ -64,7 +57,7 @@ def test_every_valid_sequence_satisfies_the_layer_rows(family):
     arrays, sm, rows = _layered(small_instance(family, 5, seed=7))
     # Without an upper bound only the rule "step 0 is a meeting of agent 0" prunes.
     assert rows.n_pruned_steps == int((sm.index.node_informer != 0).sum())
-    sequences = list(_valid_sequences(arrays))
+    sequences = list(valid_sequences(arrays))
     assert sequences
     for seq in sequences:
         assert _check(sm, rows, seq), seq
