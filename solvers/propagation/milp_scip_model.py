@@ -65,6 +65,9 @@ class ScipFormulation(StrEnum):
 
     CUTS = "cuts"
     ORDER = "order"
+    #: The cuts model plus time-indexed step and leg columns linked to it
+    #: (:mod:`.milp_scip_layers`; added by the solver after the build).
+    LAYERED = "layered"
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,11 @@ class ScipModel:
         self._check_time()
         self._short_cycle_rows(n)
         self._check_time()
-        self._arc_bound_rows(reduction, c0, c)
+        self._arc_bound_inputs = (reduction, c0, c)
+        if formulation is not ScipFormulation.LAYERED:
+            # Dense rows (every arc): the layers' pruning holds the same information, and
+            # in the larger layered LP these rows slowed the simplex (measured).
+            self.add_arc_bound_rows()
         if formulation is ScipFormulation.ORDER:
             self._check_time()
             self._order_rows(n)
@@ -209,8 +216,10 @@ class ScipModel:
             if w.get((j, k)) and w.get((k, j)):
                 m.addCons(quicksum(w[j, k]) + quicksum(w[k, j]) <= 1, name=f"twocycle_{j}_{k}")
 
-    def _arc_bound_rows(self, reduction: Reduction, c0: NDArray[np.float64],
-                        c: NDArray[np.float64]) -> None:
+    def add_arc_bound_rows(self) -> None:
+        """The arc-bound rows (module docstring); the layered formulation adds them only
+        when its layers are left out."""
+        reduction, c0, c = self._arc_bound_inputs
         if not reduction.arc_lb:
             return
         m, idx = self.model, self.index
@@ -284,8 +293,11 @@ class ScipModel:
             return None
         return Solution(tuple(idx.nodes[q] for q in seq))
 
-    def add_start(self, solution: Solution) -> bool:
-        """Give SCIP a valid sequence as its first solution (True if accepted)."""
+    def add_start(self, solution: Solution, extra: list[tuple[Any, float]] | None = None) -> bool:
+        """Give SCIP a valid sequence as its first solution (True if accepted).
+
+        ``extra`` holds the values of columns added outside this class (the layers).
+        """
         idx = self.index
         pos = {a: q for q, a in enumerate(idx.nodes)}
         chosen = [pos[a] for a in solution.meetings]
@@ -304,4 +316,6 @@ class ScipModel:
             for (j, k), v in self.order.items():
                 if j < k:
                     m.setSolVal(sol, v, 1.0 if step[j] < step[k] else 0.0)
+        for v, value in extra or []:
+            m.setSolVal(sol, v, value)
         return bool(m.addSol(sol, free=True))
