@@ -44,6 +44,8 @@ class BranchAndCutSolver(TspCoreSolver):
     """
 
     name = "branch-and-cut"
+    # 2: reduced-cost fixing in the tree, compiled tooth growing, LKH's larger warm-start share.
+    version = "2"
     tags = SolverTags(problems=NO_PROPAGATION, exact=True, deterministic=False, anytime=True,
                       returns_bound=True)
 

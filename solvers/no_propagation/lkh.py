@@ -36,6 +36,8 @@ class LkhSolver(TspCoreSolver):
     """
 
     name = "lkh"
+    # 2: LKH runs in sliced child processes that honour the time limit.
+    version = "2"
     tags = SolverTags(problems=NO_PROPAGATION, exact=False, deterministic=False, anytime=True,
                       optional_dependencies=("elkai",))
 

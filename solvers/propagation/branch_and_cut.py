@@ -134,6 +134,9 @@ class PropagationBranchAndCut(BaseSolver):
     """
 
     name = "branch-and-cut"
+    # 2: weak dual reductions (reduced-cost fixing), the layered formulation option, the
+    # exact-bounded warm start option.
+    version = "2"
     # Not deterministic: the warm start's local search and SCIP stop on wall-clock limits.
     tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=False,
                       anytime=True, returns_bound=True, max_n=14)

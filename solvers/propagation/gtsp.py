@@ -171,6 +171,8 @@ class PropagationGTSP(BaseSolver):
     """
 
     name = "gtsp"
+    # 2: the polish runs the neighbour-list kick rounds from n = 150.
+    version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True)
 

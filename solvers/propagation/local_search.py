@@ -871,6 +871,8 @@ class PropagationLocalSearch(BaseSolver):
     """
 
     name = "local-search"
+    # 2: the neighbour-list engine (local double bridges + don't-look-bit descents) from n = 150.
+    version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
 

@@ -218,6 +218,8 @@ class PropagationLowerBound(BaseSolver):
     """
 
     name = "lower-bound"
+    # 2: the threshold sweep past n = 60 (wide sweep with the far-pair term).
+    version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True, returns_bound=True)
 
