@@ -79,7 +79,7 @@ from orderbench.solvers.propagation.gtsp_glns import (
 )
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
-from orderbench.solvers.propagation.neighbour_ils import ils_rounds, neighbour_table
+from orderbench.solvers.propagation.neighbour_ils import first_dependent, ils_rounds, neighbour_table
 
 #: Relative improvement a move must bring to be accepted (guards against float ties).
 IMPROVEMENT_TOL_REL = 1e-12
@@ -229,11 +229,7 @@ def _take_out(points, order, informers, k, r_ord, r_inf, pos_of):  # pragma: no 
     """
     m = order.shape[0]
     j = order[k]
-    first_dep = m
-    for s in range(k + 1, m):
-        if informers[s] == j:
-            first_dep = s
-            break
+    first_dep = first_dependent(order, informers, k)
     px = 0.0
     py = 0.0
     if k > 0:

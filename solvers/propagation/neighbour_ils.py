@@ -118,6 +118,18 @@ def path_arrays(points, order, inf):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def first_dependent(order, informers, k):  # pragma: no cover - numba
+    """The first step after k whose informer is step k's informee (``m`` if none): the
+    informee must stay before it, so a move of step k may not take it past that step."""
+    m = order.shape[0]
+    j = order[k]
+    for s in range(k + 1, m):
+        if informers[s] == j:
+            return s
+    return m
+
+
+@numba.njit(cache=True)
 def _gap_delta(xs, ys, x, y, left, right, m):  # pragma: no cover - numba
     """Added length of a point (x, y) between steps ``left`` and ``right`` (``m``: the end)."""
     lx = xs[left + 1]
@@ -139,11 +151,7 @@ def best_move(points, cand, ncand, near, order, inf, pos_of, xs, ys, k):  # prag
     """
     m = order.shape[0]
     j = order[k]
-    first_dep = m
-    for s in range(k + 1, m):
-        if inf[s] == j:
-            first_dep = s
-            break
+    first_dep = first_dependent(order, inf, k)
     kx = xs[k + 1]
     ky = ys[k + 1]
     lx = xs[k]
