@@ -21,7 +21,7 @@ from orderbench.problems import ProblemKind, make_problem
 from orderbench.progress import Progress, Trace
 from orderbench.registry import find_solver_class, solver_name
 from orderbench.solution import Solution, SolveRecord, SolverResult, Status
-from orderbench.solver_api import accepts_progress, reports_progress
+from orderbench.solver_api import accepts_progress, reports_progress, warm_up_once
 from orderbench.stopping import StoppingRules
 from orderbench.verify import verify
 
@@ -315,6 +315,13 @@ def solve(
         progress = Progress(stopping=stopping)
     elif stopping is not None:
         progress.stopping = stopping
+    try:
+        # Kernels the solver compiles on first use are compiled here, outside the timed
+        # region (a no-op after the first call per class in this process).
+        warm_up_once(type(solver))
+    except Exception as exc:  # noqa: BLE001 - a broken warm-up is the solver's error
+        log.debug("warm-up of %s raised:\n%s", name, traceback.format_exc())
+        return failed(Status.ERROR, f"warm-up failed: {type(exc).__name__}: {exc}", 0.0)
     start = time.perf_counter()
     try:
         # A BaseSolver takes progress in solve() even when its _solve does not report.

@@ -158,6 +158,20 @@ class BaseSolver(ABC):
     #: A version string stored with results; bump when the algorithm changes.
     version: ClassVar[str] = "1"
 
+    @classmethod
+    def warm_up(cls) -> None:
+        """Compile (or load from numba's cache) the kernels a timed solve would otherwise
+        compile itself; by default nothing.
+
+        Called at most once per process and class by :func:`warm_up_once`, outside the timed
+        region: by :func:`orderbench.solve.solve` before it starts the clock and by the
+        harness's worker in its warm-up phase.  Override it when the warm-up solves of
+        small instances do not reach some compiled code path (for example an engine used
+        only for large n), calling those kernels on tiny inputs of the types the solve uses.
+        It must not depend on options, and must take well under a second once the kernels
+        are cached.
+        """
+
     def get_params(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in constructor_params(type(self))}
 
@@ -206,6 +220,21 @@ class BaseSolver(ABC):
         Built-in solvers add a keyword ``progress: Progress`` (always given then) and report
         to it; see :mod:`orderbench.progress`.
         """
+
+
+#: Solver classes whose :meth:`BaseSolver.warm_up` ran in this process.
+_WARMED_UP: set[type] = set()
+
+
+def warm_up_once(cls: type) -> None:
+    """Run ``cls.warm_up()`` the first time it is asked for in this process (a class without
+    one, such as a plug-in that does not derive from :class:`BaseSolver`, needs nothing)."""
+    if cls in _WARMED_UP:
+        return
+    hook = getattr(cls, "warm_up", None)
+    if callable(hook):
+        hook()
+    _WARMED_UP.add(cls)
 
 
 SolverT = TypeVar("SolverT")

@@ -303,14 +303,24 @@ class _Worker:
         return self.classes[key]
 
     def warm_up(self, request: WorkRequest, cls: type) -> str:
-        """Solve the :data:`WARMUP_SIZES` instances untimed; returns the first error message."""
+        """Run the class's :meth:`~orderbench.solver_api.BaseSolver.warm_up` hook and solve
+        the :data:`WARMUP_SIZES` instances, untimed; returns the first error message."""
         from orderbench.generate import generate
         from orderbench.solution import Status
         from orderbench.solve import solve
 
+        from orderbench.solver_api import warm_up_once
+
         job = request.job
         self.send(("phase", request.job_id, "warmup"))
         error = ""
+        try:
+            # The class's own hook first: the kernels of code paths that the small
+            # warm-up solves below never reach (solve() would run it too, but inside the
+            # job's "solve" phase, on the watchdog's clock).
+            warm_up_once(cls)
+        except Exception as exc:  # noqa: BLE001 - recorded like a failed warm-up solve
+            error = f"warm_up() failed: {type(exc).__name__}: {exc}"
         for n in warmup_sizes(cls.tags.max_n):
             rec = solve(generate("uniform", n, seed=0), job.problem, cls(**job.options),
                         time_limit_s=request.warmup_time_limit_s, seed=0, name=job.solver)

@@ -49,11 +49,12 @@ from typing import Protocol
 import numpy as np
 
 from orderbench.solution import SolverResult, Status
-from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solver_api import BaseSolver, SolverTags, warm_up_once
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.anytime import AnytimeReporter
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.kit.seeding import rng_from_seed
+from orderbench.solvers.kit.warm_up import warm_up_by_solving
 from orderbench.solvers.propagation.common import (
     MeetingArrays,
     Sequence,
@@ -65,6 +66,7 @@ from orderbench.solvers.propagation.gtsp_polish import polish, restore
 from orderbench.solvers.propagation.gtsp_reduction import GtspReduction, build_reduction
 from orderbench.solvers.propagation.local_search import (
     LayeredClock,
+    PropagationLocalSearch,
     SearchSettings,
     start_sequence,
 )
@@ -175,6 +177,14 @@ class PropagationGTSP(BaseSolver):
     version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True)
+
+    @classmethod
+    def warm_up(cls) -> None:
+        # The polish is local-search's iterated local search (its large-n engines), and the
+        # reduced clusters of n > 150 are reached at n = 12 with the full-candidate switch
+        # moved down and fewer informers per cluster than agents.
+        warm_up_once(PropagationLocalSearch)
+        warm_up_by_solving(cls(full_candidates_max_n=2, candidates_per_cluster=3), "propagation")
 
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,

@@ -69,6 +69,7 @@ from orderbench.solvers.kit import options
 from orderbench.solvers.kit.anytime import AnytimeReporter
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.kit.seeding import rng_from_seed
+from orderbench.solvers.kit.warm_up import warm_up_by_solving
 from orderbench.solvers.propagation.common import MeetingArrays, Sequence, sequence_cost
 from orderbench.solvers.propagation.greedy import greedy_sequence
 from orderbench.solvers.propagation.gtsp_glns import (
@@ -871,6 +872,16 @@ class PropagationLocalSearch(BaseSolver):
     version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
+
+    @classmethod
+    def warm_up(cls) -> None:
+        # The re-insertion engine (n > 30, with its glns kicks) and the neighbour-list engine
+        # (n >= 150, which replaces those kicks) on n = 12 with the switches moved down, and
+        # fewer candidate informers than agents (with 40 of 11 every informer is one): the
+        # harness's warm-up solves (n <= 40) reach neither with candidates.
+        for neighbour_lists_min_n in (3, NEIGHBOUR_LISTS_MIN_N):
+            warm_up_by_solving(cls(exact_scoring_max_n=2, reinsertion_candidates=3,
+                                   neighbour_lists_min_n=neighbour_lists_min_n), "propagation")
 
     def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000,
                  exact_scoring_max_n: int = 30, max_kicks: int | None = None,

@@ -74,7 +74,7 @@ from orderbench.solvers.kit.integer_costs import scale_to_integers
 
 from orderbench.solvers.tsp.construct import nearest_neighbour
 from orderbench.solvers.tsp.held_karp import held_karp
-from orderbench.solvers.tsp.lkh_worker import LAST_SLICE_SHARE, SLICE_SHARE
+from orderbench.solvers.tsp.lkh_worker import LAST_SLICE_SHARE
 from orderbench.solvers.tsp.tours import (
     TspResult,
     check_distance_matrix,

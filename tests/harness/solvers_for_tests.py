@@ -173,6 +173,20 @@ class CallCounter(BaseSolver):
                             stats={"calls": _CALLS["count"], "n": problem.n})
 
 
+class SlowWarmUpHook(BaseSolver):
+    """Its warm_up() hook takes 1.5 s (a cold compilation); its solves are instant."""
+
+    name = "slow-warm-up-hook"
+    tags = SolverTags(problems=BOTH, exact=False)
+
+    @classmethod
+    def warm_up(cls):
+        time.sleep(1.5)
+
+    def _solve(self, problem, *, time_limit_s, seed):
+        return SolverResult(Status.FEASIBLE, Solution.from_order(range(1, problem.n)))
+
+
 class NeedsArgument(BaseSolver):
     """Breaks the protocol: its constructor has a required argument (cannot be built bare)."""
 

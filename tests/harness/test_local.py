@@ -101,3 +101,15 @@ def test_each_solver_is_warmed_up_once_per_worker(tmp_path, warmup, calls):
     with LocalExecutor(1, WorkerSettings(warmup=warmup)) as ex:
         outcomes = list(ex.run(jobs))
     assert [o.record.stats["calls"] for o in outcomes] == calls
+
+
+@pytest.mark.parametrize(("warmup", "status"), [(True, "feasible"), (False, "timeout")])
+def test_the_warm_up_hook_runs_in_the_warm_up_phase(tmp_path, warmup, status):
+    """A solver's warm_up() hook (1.5 s here) runs on the warm-up phase's clock, not on the
+    job's: with warm-up the 0.3 s job is answered; without, the hook runs inside the job
+    (solve() calls it) and the watchdog ends it at limit + grace = 0.6 s."""
+    jobs = _jobs(tmp_path, ["SlowWarmUpHook"], [6], time_limit_s=0.3)
+    settings = WorkerSettings(grace_s=0.3, warmup=warmup, warmup_time_limit_s=0.3)
+    with LocalExecutor(1, settings) as ex:
+        outcomes = list(ex.run(jobs))
+    assert [o.record.status for o in outcomes] == [status]

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orderbench.solution import SolverResult, Status
-from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solver_api import BaseSolver, SolverTags, warm_up_once
 from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
 from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
@@ -28,6 +28,7 @@ from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
 from orderbench.solvers.propagation.bounds.threshold import sweep_fits, threshold_bound
 from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.warm_up import warm_up_by_solving
 from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
 
@@ -223,6 +224,17 @@ class PropagationLowerBound(BaseSolver):
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True, returns_bound=True)
 
+    @classmethod
+    def warm_up(cls) -> None:
+        # The upper bound's local search has its own large-n kernels.  A solve of n = 12
+        # runs the tree and the group DP; the sweeps are called directly.  (The harness's
+        # warm-up solves reach no sweep: at n = 5 the local search's solution is proven
+        # first, at n = 40 the 0.3 s are too short for the sweep's tables; on an empty cache
+        # a 5 s solve at n = 20 then ran 3 sweeps instead of 16.)
+        warm_up_once(PropagationLocalSearch)
+        warm_up_by_solving(cls(), "propagation")
+        _warm_up_sweeps()
+
     def __init__(self, upper_bound_time_share: float = 0.3, group_dp_work: float = 2e9,
                  tree_iterations: int = 500, lagrangian_iterations: int = 200,
                  neighbours_k: int = 8, threshold_sweep: bool = True) -> None:
@@ -271,21 +283,22 @@ class PropagationLowerBound(BaseSolver):
                             stats=stats)
 
 
-def _warm_up() -> None:
-    """Compile (or load from numba's cache) the step Lagrangian's kernels now, not inside a
-    timed solve: the harness warms a worker up on n <= 40, where the threshold sweep runs
-    instead, and a first compilation inside a 10 s solve at n = 100 overran it by 3 s."""
+def _warm_up_sweeps() -> None:
+    """Compile (or load from numba's cache) the kernels of the relaxations a solve of a tiny
+    instance does not reach, on a tiny instance (:meth:`PropagationLowerBound.warm_up`):
+    the threshold sweep (up to n = 14 the group DP with singletons is already exact), the
+    step Lagrangian (n > 127, or budgets too short for the sweep) and the wide sweep
+    (n > 60).  A first compilation inside a 10 s solve at n = 100 (the step Lagrangian)
+    overran it by 3 s."""
     from orderbench.generate import generate
     from orderbench.problems import make_problem
 
-    inst = generate("uniform", 6, 0)
+    inst = generate("uniform", 8, 0)
     arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
     cand = CandidateNodes.from_arrays(arrays)
     lagrangian_bound(cand, in_neighbours(cand, 2), upper_bound=1e3, max_iterations=2,
                      deadline_s=time.perf_counter() + 60.0)
-    # The wide sweep's kernels too (it runs for n > 60 only, never in the warm-up).
+    threshold_bound(arrays, inst.positions, lower_bound=0.0, upper_bound=1e3,
+                    deadline_s=time.perf_counter() + 60.0, max_groups=4)
     wide_sweep(arrays, 1e3, deadline=Deadline(60.0), max_bytes=math.inf,
                tables=WideTables(arrays, inst.positions, groups=2, lo_bits=3))
-
-
-_warm_up()
