@@ -21,6 +21,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--parts 123] [--engines glns,pyvrp]
                                               [--large-limit S] [--large-only n500-s0,...]
+                                              [--seeds 0,1] [--ablations]
                                               [--replace | --out PATH]
 
 The full run takes about 50 minutes with the default engine (each further engine adds
@@ -104,11 +105,12 @@ def references() -> dict[str, float]:
                 if row["propagation_value"]}
 
 
-#: ``--ablations``: the round-3 changes switched off, measured next to the defaults.
-ABLATIONS = [("gtsp[glns, engine stops when stalled]", "gtsp",
-              {"engine": "glns", "engine_stops_when_stalled": True}),
-             ("local-search[no neighbour lists]", "local-search",
-              {"neighbour_lists_min_n": 10**9})]
+#: ``--ablations``: the round-4 changes switched off, measured next to the defaults.
+ABLATIONS = [("local-search[kicks only]", "local-search",
+              {"lns_chunks": False, "informer_pass_rounds": 0})]
+
+#: Solver seeds of every measurement (``--seeds``; part 2 reports the mean over them).
+SEEDS: tuple[int, ...] = (0,)
 
 
 #: Whether ``--ablations`` was given (set by :func:`main`).
@@ -123,9 +125,9 @@ def contenders(engines: list[str]) -> list[tuple[str, str, dict]]:
 
 
 def measure(log: Log, part: int, name: str, label: str, solver: str, options: dict,
-            limit_s: float, refs: dict[str, float]) -> Run:
+            limit_s: float, refs: dict[str, float], seed: int = 0) -> Run:
     inst = read_instance(STANDARD / f"{name}.json")
-    rec = solve(inst, "propagation", solver, time_limit_s=limit_s, seed=0, options=options)
+    rec = solve(inst, "propagation", solver, time_limit_s=limit_s, seed=seed, options=options)
     if rec.status in ("invalid", "error"):
         raise RuntimeError(f"{label} on {name}: {rec.status}: {rec.message}")
     if (rec.stats or {}).get("trace_mismatch"):
@@ -133,6 +135,7 @@ def measure(log: Log, part: int, name: str, label: str, solver: str, options: di
     ref = refs[name]
     gap = None if rec.cost is None else rec.cost / ref - 1
     stats = {k: v for k, v in (rec.stats or {}).items() if isinstance(v, (int, float, str))}
+    stats["seed"] = seed
     return log.add(Run(part, label, name, inst.n, limit_s, rec.status, rec.cost, ref, gap,
                        rec.runtime_s, len(rec.trace or ()), stats))
 
@@ -175,24 +178,35 @@ def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
     heads = [f"{label} {limit:g} s" for label, _, _, limit in cols]
     short = ("" if plan.short_limit_s is None
              else f", and `local-search` also {plan.short_limit_s:g} s")
+    seeds = ("" if SEEDS == (0,) else
+             f"; each cell is the mean over the solver seeds {', '.join(map(str, SEEDS))} "
+             "(time: the longest run)")
     lines += ["## 2. n = 100 and 500: gap to the best known value", "",
               "Gaps to the manifest's best-known value (negative: better than it); every "
-              f"contender gets {plan.large_limit_s:g} s{short}.  Below the table: the mean "
-              "gap per family and n.", "",
+              f"contender gets {plan.large_limit_s:g} s{short}{seeds}.  Below the table: the "
+              "mean gap per family and n, and per n.", "",
               "| instance | best known | " + " | ".join(heads) + " |",
               "| --- | ---: | " + " | ".join("---:" for _ in cols) + " |"]
     per: dict[tuple[str, int], list[list[float]]] = {}
     for nm in plan.large:
-        runs = [measure(log, 2, nm, label, solver, options, limit, refs)
-                for label, solver, options, limit in cols]
+        cells = []
+        for label, solver, options, limit in cols:
+            runs = [measure(log, 2, nm, label, solver, options, limit, refs, seed)
+                    for seed in SEEDS]
+            cells.append((statistics.fmean(r.gap for r in runs), max(r.runtime_s for r in runs),
+                          runs[0].n))
         lines.append(f"| {nm} | {refs[nm]:.6g} | "
-                     + " | ".join(f"{pct(r.gap)} ({r.runtime_s:.0f} s)" for r in runs) + " |")
-        per.setdefault((nm.rsplit("-n", 1)[0], runs[0].n), []).append([r.gap for r in runs])
+                     + " | ".join(f"{pct(g)} ({t:.0f} s)" for g, t, _ in cells) + " |")
+        per.setdefault((nm.rsplit("-n", 1)[0], cells[0][2]), []).append([g for g, _, _ in cells])
     lines += ["", "| family | n | instances | " + " | ".join(f"mean gap, {h}" for h in heads)
               + " |", "| --- | ---: | ---: | " + " | ".join("---:" for _ in cols) + " |"]
     for (family, n), gaps in sorted(per.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         means = [statistics.fmean(g[c] for g in gaps) for c in range(len(cols))]
         lines.append(f"| {family} | {n} | {len(gaps)} | " + " | ".join(map(pct, means)) + " |")
+    for n in sorted({n for _, n in per}):
+        gaps = [g for (_, size), rows in per.items() if size == n for g in rows]
+        means = [statistics.fmean(g[c] for g in gaps) for c in range(len(cols))]
+        lines.append(f"| all | {n} | {len(gaps)} | " + " | ".join(map(pct, means)) + " |")
     lines.append("")
 
 
@@ -226,8 +240,11 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
     ap.add_argument("--ablations", action="store_true",
-                    help="also measure gtsp with the engine stopping when it stalls and "
-                         "local-search without neighbour lists")
+                    help="also measure local-search with kicks only (its round-3 "
+                         "neighbour-list engine)")
+    ap.add_argument("--seeds", default="0",
+                    help="comma-separated solver seeds of every part-2 measurement "
+                         "(default 0; cells show the mean)")
     ap.add_argument("--large-limit", type=float, default=None,
                     help="seconds per contender in part 2 (default: 60, --quick 10)")
     ap.add_argument("--large-only", default="",
@@ -236,8 +253,11 @@ def main(argv: list[str] | None = None) -> int:
     add_output_arguments(ap, "gtsp.md")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
-    global ABLATE
+    global ABLATE, SEEDS
     ABLATE = bool(args.ablations)
+    SEEDS = tuple(int(x) for x in args.seeds.split(",") if x)
+    if not SEEDS:
+        ap.error("--seeds: give at least one seed")
     unknown = sorted(set(engines) - set(ENGINES))
     if unknown or not engines:
         ap.error(f"--engines: unknown engine(s) {', '.join(unknown) or '(none given)'}; "
@@ -258,7 +278,8 @@ def main(argv: list[str] | None = None) -> int:
         f" --engines {args.engines}" if args.engines != "glns" else "") + (
         f" --large-limit {args.large_limit:g}" if args.large_limit is not None else "") + (
         f" --large-only {args.large_only}" if args.large_only else "") + (
-        " --ablations" if args.ablations else "")
+        " --ablations" if args.ablations else "") + (
+        f" --seeds {args.seeds}" if args.seeds != "0" else "")
     lines = ["# Propagation gtsp and local-search: benchmark", "",
              f"Generated {facts['date_utc']} UTC by `{command}` ({facts['cpus']} cores, Python "
              f"{facts['python']}, numpy {facts['numpy']}, numba {facts['numba']}; load average "

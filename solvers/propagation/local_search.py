@@ -30,11 +30,15 @@ Re-insertion engine (larger n)
 
 Neighbour-list engine (n >= ``neighbour_lists_min_n``, default 150; :mod:`.neighbour_ils`)
     At n = 500 a round of the re-insertion engine (a full-scan descent plus an exact
-    informer pass) took 1.5 s, so a 10 s search ran six rounds.  From this n, each trial
-    descends once with the full scan, then runs rounds of m local double bridges, each
+    informer pass) took 1.5 s, so a 10 s search ran six rounds.  From this n, a trial
+    runs rounds of m local double bridges, each
     followed by a don't-look-bit re-insertion descent that tries a candidate meeting point
     only next to the path points nearest to it, all in one numba kernel per round (about
-    1 ms per kick at n = 500); a kick is kept when it shortens the path.
+    1 ms per kick at n = 500); a kick is kept when it shortens the path.  Rounds of
+    removal-insertion steps (``gtsp``'s glns kernel, one record-to-record walk) start each
+    trial and then compete with the kick rounds by their last gain (option
+    ``lns_chunks``; without it a trial starts with one full-scan descent), and every few
+    improving rounds the informers are re-chosen exactly (option ``informer_pass_rounds``).
 
 Both descents run in numba kernels with budgets sized from measured speed, so control
 returns to Python often enough to honour the time limit; every O(n^3) pass is predicted by
@@ -79,7 +83,12 @@ from orderbench.solvers.propagation.gtsp_glns import (
 )
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
-from orderbench.solvers.propagation.neighbour_ils import first_dependent, ils_rounds, neighbour_table
+from orderbench.solvers.propagation.neighbour_ils import (
+    descend_all,
+    first_dependent,
+    ils_rounds,
+    neighbour_table,
+)
 
 #: Relative improvement a move must bring to be accepted (guards against float ties).
 IMPROVEMENT_TOL_REL = 1e-12
@@ -114,6 +123,18 @@ MAX_SEGMENT = 30
 KICKS_PER_INFORMEE = 1.0
 #: Rounds of the neighbour-list engine between two renewals of the candidate informers.
 RENEW_EVERY_ROUNDS = 5
+#: Removal-insertion steps of one round of the neighbour-list engine, per informee (a step
+#: costs about as much as ten kicks at n = 500), and at least LNS_CHUNK_MIN.
+LNS_PER_INFORMEE = 0.1
+LNS_CHUNK_MIN = 8
+#: Steps of the neighbour-list descent before the first kicks after removal-insertion
+#: chunks, per informee (a handful of passes; the kicks descend further).
+DESCENT_STEPS_PER_INFORMEE = 20
+#: A trial of the neighbour-list engine starts with removal-insertion chunks while a chunk
+#: shortens the path by at least this share (then the operators compete round by round).
+WALK_MIN_GAIN = 0.005
+#: Rounds after which the neighbour-list engine tries the operator it has not run again.
+PROBE_EVERY = 4
 #: Descent steps one kick of the neighbour-list engine may take, per informee.
 STEPS_PER_KICK_PER_INFORMEE = 10
 #: Conservative seconds per n^3 of a layered pass before one has been timed (about 1e-9
@@ -452,6 +473,8 @@ class SearchSettings:
     neighbour_lists_min_n: int = NEIGHBOUR_LISTS_MIN_N
     max_segment: int = MAX_SEGMENT
     lns_rounds: bool = False
+    informer_pass_rounds: int = 0
+    lns_chunks: bool = False
 
 
 class Candidates:
@@ -655,23 +678,45 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
                       max_restarts: float) -> Sequence:
     """The re-insertion engine with neighbour lists (:mod:`.neighbour_ils`), n large.
 
-    A trial descends from its start with the full re-insertion scan (the greedy path's long
-    legs take insertions that no neighbour list of their end points sees), then runs rounds
-    of ``KICKS_PER_INFORMEE * m`` local double bridges, each followed by a don't-look-bit
-    descent over neighbour lists and accepted when it shortens the trial's path.  A trial
-    ends after ``stall_rounds`` rounds without improving its best; the next one starts from
+    A round is one of two operators, each adopted when it shortens the trial's path:
+    ``KICKS_PER_INFORMEE * m`` local double bridges, each followed by a don't-look-bit
+    descent over neighbour lists (the kicks), or, with ``settings.lns_chunks``,
+    ``LNS_PER_INFORMEE * m`` removal-insertion steps of the glns kernel
+    (:func:`~.gtsp_glns.lns_iterations`) that continue one record-to-record walk
+    (within :data:`BURST_THRESHOLD` of the trial's best; the walk restarts from the trial
+    when the kicks moved it), the walk's best adopted if shorter.  :class:`_OperatorChoice`
+    runs the walk first, while a round of it gains :data:`WALK_MIN_GAIN` or more, then the
+    operator whose last round gained more, trying the other one again after
+    :data:`PROBE_EVERY` rounds without it (rounds of both take roughly the same time).
+    Why the walk first: the kicks gain more per round from the greedy start, but end in a
+    worse basin (measured at n = 500: from the glns engine's path the same kicks gained 6
+    points in 5 s, from their own descended start 5.6 points in 7 s); the walk rebuilds the
+    path's global structure, which a local double bridge cannot.  Before the first kicks
+    after walk rounds, one neighbour-list descent of every informee.  Without
+    ``lns_chunks`` a trial starts with a full-scan descent (the greedy path's long legs
+    take insertions that no neighbour list of their end points sees) and runs kicks only.
+    With
+    ``settings.informer_pass_rounds`` the trial's informers are re-chosen exactly (a
+    layered pass) at most every that many rounds, after an improvement.  A trial ends after
+    ``stall_rounds`` rounds without improving its best; the next one starts from
     ``restart_from``.  Returns the best of all trials (reported as it improves).
     """
     best = start
     m = len(start.order)
     kicks_per_round = max(1, int(round(KICKS_PER_INFORMEE * m)))
+    lns_per_round = max(LNS_CHUNK_MIN, int(round(LNS_PER_INFORMEE * m)))
     timing.setdefault("sec_per_kick", 2e-7 * m * MAX_SEGMENT)
+    timing.setdefault("sec_per_list_step", 3e-8 * m)  # about 15 us at n = 500
+    for key in ("kick_rounds", "lns_chunk_rounds", "informer_pass_gains"):
+        stats.setdefault(key, 0)
     seq = start
     renewed_at = stats["rounds"]
     while True:
-        # The trial's start: a full-scan descent (with exact informers when near the best).
-        cur = _descend_reinsertion(arrays, seq, deadline, rng, settings, stats, timing, clock,
-                                   candidates.table, best.cost)
+        if settings.lns_chunks:
+            cur = seq  # the removal-insertion chunks do the full descent's work, and more
+        else:  # a full-scan descent (with exact informers when near the best)
+            cur = _descend_reinsertion(arrays, seq, deadline, rng, settings, stats, timing,
+                                       clock, candidates.table, best.cost)
         if cur.cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
             best = cur
             reporter.improved(best, best.cost)
@@ -682,20 +727,66 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
         trial_o, trial_i = cur_o.copy(), cur_i.copy()
         trial_cost = cur.cost
         stall = 0
+        passed_at = stats["rounds"]  # the round of the trial's last exact informer pass
+        choice = _OperatorChoice() if settings.lns_chunks else None
+        walk_o, walk_i = trial_o.copy(), trial_i.copy()  # the removal-insertion walk's state
+        walk_stale = False
+        max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
+        descended = choice is None  # the kicks expect a local optimum of the descent
         while True:
             if deadline.expired():
                 stats["stopped_by"] = "time"
                 return best
-            kicks = _call_budget(kicks_per_round, timing["sec_per_kick"], deadline)
-            t0 = time.perf_counter()
-            _, found, _, steps = ils_rounds(
-                arrays.points, cand, ncand, near, cur_o, cur_i, trial_o, trial_i, kicks,
-                int(settings.max_segment), 0.0, int(rng.integers(2**31 - 1)),
-                STEPS_PER_KICK_PER_INFORMEE * m)
-            round_s = time.perf_counter() - t0
-            timing["sec_per_kick"] = _learn(timing["sec_per_kick"], round_s / kicks)
+            before = trial_cost
+            lns = choice is not None and choice.next_is_lns()
+            r0 = time.perf_counter()
+            if lns:
+                stats["lns_chunk_rounds"] += 1
+                found = trial_cost
+                if walk_stale:  # the kicks moved the trial: walk on from there
+                    walk_o[:] = trial_o
+                    walk_i[:] = trial_i
+                    walk_stale = False
+                best_o, best_i = trial_o.copy(), trial_i.copy()
+                iterations = _call_budget(lns_per_round, timing["sec_per_lns"], deadline)
+                lns_iterations(arrays.points, cand, ncand, walk_o, walk_i, best_o, best_i,
+                               iterations, max_remove, BURST_THRESHOLD,
+                               int(rng.integers(2**31 - 1)))
+                timing["sec_per_lns"] = _learn(timing["sec_per_lns"],
+                                               (time.perf_counter() - r0) / iterations)
+                chunk_cost = sequence_cost(arrays, best_i, best_o)
+                if chunk_cost < trial_cost * (1 - IMPROVEMENT_TOL_REL):
+                    trial_o[:] = best_o
+                    trial_i[:] = best_i
+                    cur_o[:] = trial_o
+                    cur_i[:] = trial_i
+                    found = chunk_cost
+                    descended = False
+            else:
+                stats["kick_rounds"] += 1
+                if not descended:
+                    budget = _call_budget(DESCENT_STEPS_PER_INFORMEE * m,
+                                          timing["sec_per_list_step"], deadline)
+                    t0 = time.perf_counter()
+                    steps, _ = descend_all(arrays.points, cand, ncand, near, trial_o, trial_i,
+                                           budget)
+                    if steps >= 8:
+                        timing["sec_per_list_step"] = _learn(timing["sec_per_list_step"],
+                                                             (time.perf_counter() - t0) / steps)
+                    stats["evaluations"] += int(steps)
+                    cur_o[:] = trial_o
+                    cur_i[:] = trial_i
+                    descended = True
+                kicks = _call_budget(kicks_per_round, timing["sec_per_kick"], deadline)
+                t0 = time.perf_counter()
+                _, found, _, steps = ils_rounds(
+                    arrays.points, cand, ncand, near, cur_o, cur_i, trial_o, trial_i, kicks,
+                    int(settings.max_segment), 0.0, int(rng.integers(2**31 - 1)),
+                    STEPS_PER_KICK_PER_INFORMEE * m)
+                round_s = time.perf_counter() - t0
+                timing["sec_per_kick"] = _learn(timing["sec_per_kick"], round_s / kicks)
+                stats["evaluations"] += int(steps)
             stats["rounds"] += 1
-            stats["evaluations"] += int(steps)
             if found < trial_cost * (1 - IMPROVEMENT_TOL_REL):
                 trial_cost = found
                 stall = 0
@@ -711,14 +802,36 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
                 # ends by stalling stays reproducible from its seed).
                 trial = Sequence(trial_o, trial_i, trial_cost)
                 if stats["rounds"] - renewed_at >= RENEW_EVERY_ROUNDS:
-                    before = candidates.table
+                    before_table = candidates.table
                     candidates.renew(trial, deadline)
-                    if candidates.table is not before:
+                    if candidates.table is not before_table:
                         cand, ncand = candidates.table
                         renewed_at = stats["rounds"]
+                if (settings.informer_pass_rounds
+                        and stats["rounds"] - passed_at >= settings.informer_pass_rounds
+                        and clock.fits(deadline, KICK_SHARE)):
+                    # The moves change one informer at a time; the layered pass re-chooses
+                    # all of them for the trial's order (counted in rounds, not timed).
+                    passed_at = stats["rounds"]
+                    rescored = clock.best_informers(arrays, trial_o)
+                    if rescored is not None and rescored.cost < trial_cost * (1 - IMPROVEMENT_TOL_REL):
+                        trial_i[:] = rescored.informers
+                        cur_o[:] = trial_o
+                        cur_i[:] = trial_i
+                        trial_cost = rescored.cost
+                        stats["informer_pass_gains"] += 1
+                        walk_stale = True
+                        trial = Sequence(trial_o, trial_i, trial_cost)
+                        if trial_cost < best.cost * (1 - IMPROVEMENT_TOL_REL):
+                            best = Sequence(trial_o.copy(), trial_i.copy(),
+                                            sequence_cost(arrays, trial_i, trial_o))
+                            reporter.improved(best, best.cost)
                 near = neighbour_table(arrays, trial, cand, ncand)
             else:
                 stall += 1
+            if choice is not None:
+                choice.record(lns, (before - trial_cost) / before)
+                walk_stale = walk_stale or (not lns and trial_cost < before)
             if settings.lns_rounds and stats["rounds"] % 2 == 1:
                 kicked = _burst(arrays, Sequence(trial_o, trial_i, trial_cost), (cand, ncand), rng, deadline,
                                 settings, timing)
@@ -737,15 +850,47 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
         seq = restart_from
 
 
+class _OperatorChoice:
+    """Which operator the next round of the neighbour-list engine runs.
+
+    Removal-insertion rounds while each gains at least :data:`WALK_MIN_GAIN` (relative
+    length); afterwards the operator whose last round gained more, the other again once it
+    has not run for :data:`PROBE_EVERY` rounds (its gain may have changed).  Gains are
+    relative lengths, not rates in time, so a search that ends by stalling stays
+    reproducible from its seed.
+    """
+
+    def __init__(self) -> None:
+        self.gain = {True: math.inf, False: math.inf}
+        self.last = {True: -math.inf, False: -math.inf}
+        self.rounds = 0
+        self.walking = True
+
+    def next_is_lns(self) -> bool:
+        if self.walking and self.gain[True] >= WALK_MIN_GAIN:
+            return True
+        self.walking = False
+        for lns in (False, True):
+            if self.rounds - self.last[lns] > PROBE_EVERY:
+                return lns
+        return self.gain[True] > self.gain[False]
+
+    def record(self, lns: bool, gain: float) -> None:
+        self.gain[lns] = gain
+        self.last[lns] = self.rounds
+        self.rounds += 1
+
+
 def _burst(arrays, best: Sequence, cand, rng, deadline: Deadline, settings: SearchSettings,
-           timing: dict) -> Sequence:
-    """An :func:`lns_burst` of ``settings.lns_per_kick`` steps from the best (fewer near the
-    deadline), acceptance within :data:`BURST_THRESHOLD` of the burst's best.  Neither
-    depends on the clock while the burst fits easily, so a search that stops by stalling
-    stays reproducible from its seed."""
-    iterations = _call_budget(settings.lns_per_kick, timing["sec_per_lns"], deadline)
+           timing: dict, steps: int | None = None, threshold: float = BURST_THRESHOLD) -> Sequence:
+    """An :func:`lns_burst` of ``steps`` (default ``settings.lns_per_kick``) steps from the
+    best (fewer near the deadline), acceptance within ``threshold`` of the burst's best.
+    Neither depends on the clock while the burst fits easily, so a search that stops by
+    stalling stays reproducible from its seed."""
+    steps = settings.lns_per_kick if steps is None else steps
+    iterations = _call_budget(steps, timing["sec_per_lns"], deadline)
     t0 = time.perf_counter()
-    out = lns_burst(arrays, best, cand, rng, iterations, BURST_THRESHOLD)
+    out = lns_burst(arrays, best, cand, rng, iterations, threshold)
     timing["sec_per_lns"] = _learn(timing["sec_per_lns"], (time.perf_counter() - t0) / iterations)
     return out
 
@@ -864,11 +1009,22 @@ class PropagationLocalSearch(BaseSolver):
         (n > ``exact_scoring_max_n``), none on the exact-scoring engine.  Same seed, same
         answer when the search ends by stalling (a finite number of restarts, or n <=
         ``exact_scoring_max_n``).
+    lns_chunks : bool
+        From ``neighbour_lists_min_n`` on, rounds of removal-insertion steps (the shared
+        glns kernel) compete with the rounds of kicks, and a trial starts with them (see
+        :func:`_neighbour_search`).  At n = 500 with 10 s (four families, three seeds,
+        with ``informer_pass_rounds`` 5) the mean gap went from 10.5 % to 6.6 %
+        (``gtsp``: 6.1 %); false runs the kicks alone after a full-scan descent.
+    informer_pass_rounds : int
+        From ``neighbour_lists_min_n`` on, the trial's informers are re-chosen exactly (a
+        layered pass, 0.27 s at n = 500) at most every this many rounds after an
+        improvement; 0 never (alone it measured no gain, 10.1 % against 10.5 %).
     """
 
     name = "local-search"
     # 2: the neighbour-list engine (local double bridges + don't-look-bit descents) from n = 150.
-    version = "2"
+    # 3: removal-insertion rounds compete with the kicks there; exact informer passes.
+    version = "3"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
 
@@ -877,8 +1033,11 @@ class PropagationLocalSearch(BaseSolver):
                  reinsertion_candidates: int = 40, lns_per_kick: int = 30,
                  restarts: int | None = None,
                  neighbour_lists_min_n: int = NEIGHBOUR_LISTS_MIN_N,
-                 max_segment: int = MAX_SEGMENT, lns_rounds: bool = False) -> None:
+                 max_segment: int = MAX_SEGMENT, lns_rounds: bool = False,
+                 informer_pass_rounds: int = 5, lns_chunks: bool = True) -> None:
+        self.lns_chunks = lns_chunks
         self.lns_rounds = lns_rounds
+        self.informer_pass_rounds = informer_pass_rounds
         self.stall_rounds = stall_rounds
         self.window = window
         self.evals_per_call = evals_per_call
@@ -907,7 +1066,10 @@ class PropagationLocalSearch(BaseSolver):
             neighbour_lists_min_n=options.integer(self.name, "neighbour_lists_min_n",
                                                   self.neighbour_lists_min_n, minimum=0),
             max_segment=int(self.max_segment),
-            lns_rounds=options.flag(self.name, "lns_rounds", self.lns_rounds))
+            lns_rounds=options.flag(self.name, "lns_rounds", self.lns_rounds),
+            informer_pass_rounds=options.integer(self.name, "informer_pass_rounds",
+                                                 self.informer_pass_rounds, minimum=0),
+            lns_chunks=options.flag(self.name, "lns_chunks", self.lns_chunks))
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
         settings = self.settings()

@@ -123,3 +123,21 @@ def test_the_engine_is_reproducible_and_verified_through_the_solver():
     assert first.stats["stopped_by"] == "stall"
     assert first.meetings == again.meetings
     assert first.cost <= first.stats["start_cost"] * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("opts", [dict(lns_chunks=True, informer_pass_rounds=0),
+                                  dict(lns_chunks=False, informer_pass_rounds=1),
+                                  dict(lns_chunks=True, informer_pass_rounds=2)])
+def test_removal_insertion_rounds_and_informer_passes_are_reproducible(opts):
+    """The neighbour-list engine with removal-insertion rounds and/or exact informer passes
+    (forced at n = 40, a finite number of trials ending by stalling): verified, the same
+    for the same seed, never above the start; the rounds run the operators asked for."""
+    inst = generate("clustered", 40, 1)
+    base = dict(neighbour_lists_min_n=0, reinsertion_candidates=10, stall_rounds=4, restarts=1)
+    first = solve_b(inst, "local-search", time_limit_s=30.0, seed=2, **base, **opts)
+    again = solve_b(inst, "local-search", time_limit_s=30.0, seed=2, **base, **opts)
+    assert first.stats["stopped_by"] == "stall"
+    assert first.meetings == again.meetings
+    assert first.cost <= first.stats["start_cost"] * (1 + 1e-12)
+    assert (first.stats["lns_chunk_rounds"] > 0) == opts["lns_chunks"]
+    assert first.stats["kick_rounds"] > 0
