@@ -1012,9 +1012,11 @@ class PropagationLocalSearch(BaseSolver):
     lns_chunks : bool
         From ``neighbour_lists_min_n`` on, rounds of removal-insertion steps (the shared
         glns kernel) compete with the rounds of kicks, and a trial starts with them (see
-        :func:`_neighbour_search`).  At n = 500 with 10 s (four families, three seeds,
-        with ``informer_pass_rounds`` 5) the mean gap went from 10.5 % to 6.6 %
-        (``gtsp``: 6.1 %); false runs the kicks alone after a full-scan descent.
+        :func:`_neighbour_search`).  At n = 500 with 10 s (four families' seed-0
+        instances, with ``informer_pass_rounds`` 5, load 3-5) the mean gap went from
+        10.5 % to 6.6 % over solver seeds 0-2 (``gtsp``: 6.2 %), and from 9.97 % to
+        7.14 % over seeds 0-1 in ``results/benchmarks/gtsp_round4_10s.md`` (``gtsp``:
+        5.27 %); false runs the kicks alone after a full-scan descent.
     informer_pass_rounds : int
         From ``neighbour_lists_min_n`` on, the trial's informers are re-chosen exactly (a
         layered pass, 0.27 s at n = 500) at most every this many rounds after an
