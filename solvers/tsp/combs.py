@@ -40,6 +40,7 @@ R. E. Tarjan, "Depth-first search and linear graph algorithms", SIAM J. Comput. 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -58,6 +59,9 @@ FRACTIONAL_EPS = 1e-6
 #: 0.70 % to 0.20 % and kroA100's from 0.08 % to 0.05 %, the others within noise;
 #: (0.1, 0.2, 0.3, 0.4) did worse (kroA200 0.47 %): the heuristics are path-dependent.
 HANDLE_THRESHOLDS = (0.2, 0.35)
+#: Also offer every handle with the paths of edges at 1 between two of its nodes added
+#: (:func:`_one_path_closure`).
+CLOSE_HANDLES_BY_ONE_PATHS = True
 #: Least violation of a comb worth a row (Concorde uses a similar floor).
 MIN_VIOLATION = 1e-3
 #: Largest tooth grown from a cut node (original nodes).
@@ -339,7 +343,52 @@ def _handles(m: int, g: _Support) -> tuple[list[NDArray[np.bool_]], NDArray[np.b
             directed=False)
         for k in range(count):
             offer(np.nonzero(labels == k)[0])
+    if CLOSE_HANDLES_BY_ONE_PATHS:
+        close = _one_path_closure(g)
+        for mask in list(out):
+            closed = close(mask)
+            if closed is not None:
+                offer(np.nonzero(closed)[0])
     return out, cut
+
+
+def _one_path_closure(g: _Support) -> Callable[[NDArray[np.bool_]], NDArray[np.bool_] | None]:
+    """A function that adds to a handle every path of edges at 1 whose two ends lie in it
+    (None when there is none).
+
+    The nodes inside such a path have both their edges on it, so adding the path removes
+    from ``delta(H)`` the (an even number >= 2 of) path edges that crossed it and adds
+    nothing: ``x(delta(H))`` drops by at least 2, and two single-edge teeth that would
+    share an outside node of the path (not disjoint: no comb) become handle edges.
+    Measured on uniform n = 500 (problem A, seed 2): the handle of 1/2-edges
+    {421, 430, 221, 487, 273, 344} has the 1-edges 221-384 and 344-384; with 384 it is
+    a violated blossom with the three teeth left.
+    """
+    ones = g.x >= 1.0 - FRACTIONAL_EPS
+    m = g.m
+    one_degree = np.bincount(g.ei[ones], minlength=m) + np.bincount(g.ej[ones], minlength=m)
+    _count, label = connected_components(
+        coo_matrix((np.ones(int(ones.sum())), (g.ei[ones], g.ej[ones])), shape=(m, m)),
+        directed=False)
+    ends = np.nonzero(one_degree == 1)[0]
+    ends = ends[np.argsort(label[ends], kind="stable")]
+    # A component of edges at 1 without a cycle is a path: exactly two ends, adjacent here.
+    path_label = label[ends[0::2]]
+    end_a, end_b = ends[0::2], ends[1::2]
+    if end_a.size != end_b.size or np.any(label[end_b] != path_label):
+        return lambda mask: None  # not a path system (x not a 2-matching point): skip
+    counts = np.bincount(label)
+
+    def close(mask: NDArray[np.bool_]) -> NDArray[np.bool_] | None:
+        both = mask[end_a] & mask[end_b]
+        if not both.any():
+            return None
+        add = np.zeros(counts.size, dtype=bool)
+        add[path_label[both]] = True
+        closed = mask | add[label]
+        return closed if closed.sum() > mask.sum() else None
+
+    return close
 
 
 def _contracted(g: _Support, label: NDArray[np.int64], k: int) -> _Support:
@@ -358,6 +407,30 @@ def _groups_of_ones(g: _Support) -> tuple[NDArray[np.int64], int]:
     ones = g.x >= 1.0 - FRACTIONAL_EPS
     count, labels = connected_components(
         coo_matrix((np.ones(int(ones.sum())), (g.ei[ones], g.ej[ones])), shape=(g.m, g.m)),
+        directed=False)
+    return labels.astype(np.int64), int(count)
+
+
+def _groups_of_inner_ones(g: _Support) -> tuple[NDArray[np.int64], int]:
+    """Labels of the components of the edges at 1 whose two ends both meet fractional
+    edges (the 1-edges *inside* a fractional region; the other 1-edges stay as teeth).
+
+    Why a level of its own: when two nodes u, v joined at 1 both meet fractional edges,
+    their half-edges to a common neighbour w add up to 1 once {u, v} is one node, and a
+    blossom on the shrunk graph (a handle of 1/2-edges whose teeth are edges at 1) is a
+    comb of the original one whose tooth {u, v, w} holds *two* handle nodes -- a tooth
+    that growing teeth outside the handle from a single node never builds.  Shrinking
+    every edge at 1 (:func:`_groups_of_ones`) would swallow the single-edge teeth too.
+    Measured on uniform n = 500 (problem A, seed 2): the far node 482 (4,000 median edges
+    from its nearest neighbour) sits on such a handle, {482, 180, 370, 118} with the 1-edge
+    370-118 and the half-edges 370-403, 118-403.
+    """
+    ones = g.x >= 1.0 - FRACTIONAL_EPS
+    fractional_degree = np.bincount(g.ei[~ones], minlength=g.m) + np.bincount(
+        g.ej[~ones], minlength=g.m)
+    inner = ones & (fractional_degree[g.ei] > 0) & (fractional_degree[g.ej] > 0)
+    count, labels = connected_components(
+        coo_matrix((np.ones(int(inner.sum())), (g.ei[inner], g.ej[inner])), shape=(g.m, g.m)),
         directed=False)
     return labels.astype(np.int64), int(count)
 
@@ -418,9 +491,9 @@ def separate_combs(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
     candidates = _combs_on(g)
     # The same on coarser graphs (after Concorde's shrinking levels): handles then run
     # through whole paths of edges at 1 or tight triangles.
-    for grouping in (_groups_of_ones, _groups_of_tight_triangles) if coarse else ():
+    for grouping in COARSE_LEVELS if coarse else ():
         label, k = grouping(g)
-        if 5 <= k < 0.95 * m:
+        if 5 <= k < m and (grouping is _groups_of_inner_ones or k < 0.95 * m):
             for c in _combs_on(_contracted(g, label, k)):
                 candidates.append(Comb(c.handle[label], c.teeth[:, label]))
     found: dict[bytes, tuple[float, Comb]] = {}
@@ -430,3 +503,7 @@ def separate_combs(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
             found.setdefault(comb.key(), (viol, comb))
     ranked = sorted(found.values(), key=lambda t: -t[0])
     return [c for _v, c in ranked[:MAX_COMBS]]
+
+
+#: The shrunk graphs searched after the support graph itself (``coarse=True``).
+COARSE_LEVELS = (_groups_of_ones, _groups_of_tight_triangles, _groups_of_inner_ones)

@@ -301,3 +301,68 @@ def test_compiled_tooth_growing_matches_a_heap_reference(family):
                 finally:
                     combs.MAX_TOOTH_NODES = default_cap
                 assert got == _grow_tooth_with_a_heap(g, v, blocked, cap)
+
+
+def _two_handle_node_tooth_point() -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """A point (the far-node structure of uniform n = 500, seed 2, in 9 nodes) whose comb
+    H = {0, 1, 2, 3}, teeth {0, 5}, {1, 6}, {2, 3, 4} has a tooth with two handle nodes
+    (2 and 3, joined at 1, both on half-edges to 4)."""
+    edges = [(0, 5, 1.0), (1, 6, 1.0), (0, 1, 0.5), (0, 2, 0.5), (2, 3, 1.0), (1, 3, 0.5),
+             (2, 4, 0.5), (3, 4, 0.5), (4, 7, 0.5), (4, 8, 0.5), (7, 8, 0.5), (5, 7, 1.0),
+             (6, 8, 1.0)]
+    ei, ej, x = (np.array(c) for c in zip(*edges))
+    return 9, ei.astype(np.int64), ej.astype(np.int64), x.astype(np.float64)
+
+
+def test_inner_ones_level_finds_a_comb_whose_tooth_holds_two_handle_nodes(monkeypatch):
+    """Shrinking the 1-edges inside the fractional region (both ends on fractional edges)
+    turns the comb with tooth {2, 3, 4} into a blossom of the shrunk graph: it is found,
+    violated by 1/2, and all 20,160 tours satisfy every comb returned; without that level
+    no comb with a two-handle-node tooth is found."""
+    import orderbench.solvers.tsp.combs as combs_module
+
+    m, ei, ej, x = _two_handle_node_tooth_point()
+    assert not separate_subtours_exact(m, ei, ej, x)
+    g = combs_module._support(m, ei, ej, x)
+    label, k = combs_module._groups_of_inner_ones(g)
+    assert k == m - 1 and label[2] == label[3]  # only the edge 2-3 is shrunk
+
+    def two_node_teeth(combs):
+        return [c for c in combs if ((c.teeth & c.handle).sum(axis=1) >= 2).any()]
+
+    found = separate_combs(m, ei, ej, x)
+    wanted = two_node_teeth(found)
+    assert wanted and max(comb_violation(c, ei, ej, x) for c in wanted) == pytest.approx(0.5)
+    pool = CutPool(m, combs=found)
+    for perm in itertools.permutations(range(1, m)):
+        if perm[0] < perm[-1]:  # each cycle once
+            assert violated_cut(pool, np.array((0, *perm))) is None
+    monkeypatch.setattr(combs_module, "COARSE_LEVELS", (combs_module._groups_of_ones,
+                                                         combs_module._groups_of_tight_triangles))
+    assert not two_node_teeth(separate_combs(m, ei, ej, x))
+
+
+def test_one_path_closure_adds_the_paths_of_ones_between_two_handle_nodes():
+    """A handle of 1/2-edges whose 1-edges 2-6 and 5-6 meet at the outside node 6 (two
+    single-edge teeth that are not disjoint) is offered with 6 added; a handle no path of
+    1-edges returns to is left alone."""
+    from orderbench.solvers.tsp import combs as combs_module
+
+    # The second structure of seed 2: a 4-cycle of halves 0-1-2-3 and a triangle 3-4-5
+    # at the cut node 3; 1-edges 0-7, 1-8, 2-6, 5-6, 4-9; the triangle 7-8-9 closes it.
+    edges = [(0, 1, .5), (1, 2, .5), (2, 3, .5), (3, 0, .5), (3, 4, .5), (3, 5, .5),
+             (4, 5, .5), (0, 7, 1.), (1, 8, 1.), (2, 6, 1.), (5, 6, 1.), (4, 9, 1.),
+             (7, 8, .5), (8, 9, .5), (7, 9, .5)]
+    ei, ej, x = (np.array(c) for c in zip(*edges))
+    g = combs_module._support(10, ei.astype(np.int64), ej.astype(np.int64), x.astype(float))
+    close = combs_module._one_path_closure(g)
+    handle = np.zeros(10, dtype=bool)
+    handle[:6] = True
+    closed = close(handle)
+    assert closed is not None and np.flatnonzero(closed).tolist() == [0, 1, 2, 3, 4, 5, 6]
+    triangle = np.zeros(10, dtype=bool)
+    triangle[[3, 4, 5]] = True
+    assert close(triangle) is None
+    comb = Comb(closed, np.array([[i in (0, 7) for i in range(10)], [i in (1, 8) for i in range(10)],
+                                  [i in (4, 9) for i in range(10)]]))
+    assert comb_violation(comb, ei, ej, x) == pytest.approx(0.5)
