@@ -163,10 +163,14 @@ def separate_blossoms(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
     """
     from orderbench.solvers.tsp.separation import components
 
-    frac = (x > tol) & (x < 1 - tol)
+    # Only the support matters (edges at 0 add nothing to either side), and the tree
+    # passes tens of thousands of edges of which about 2 m are in it.
+    support = x > tol
+    ei, ej, x = ei[support], ej[support], x[support]
+    frac = x < 1 - tol
     if not frac.any():
         return []
-    ones = x >= 1 - tol
+    ones = ~frac
     out = []
     for comp in components(m, ei[frac], ej[frac]):
         if comp.sum() < 3:
