@@ -33,8 +33,8 @@ class BranchAndCutSolver(TspCoreSolver):
     Parameters
     ----------
     heuristic_time_s : float, optional
-        Time for the first incumbent (default 0.2 s + 10 ms per agent, at most 15 % of
-        the limit).
+        Time for the first incumbent (default 0.2 s + 10 ms per agent or 5 % of the
+        limit, whichever is more, at most 15 % of the limit).
     use_combs : bool
         Separate comb inequalities at the root and in the tree (default True).
 
@@ -45,7 +45,9 @@ class BranchAndCutSolver(TspCoreSolver):
 
     name = "branch-and-cut"
     # 2: reduced-cost fixing in the tree, compiled tooth growing, LKH's larger warm-start share.
-    version = "2"
+    # 3: combs from the inner-ones shrinking level and path-closed handles; warm start of
+    # at least 5 % of the limit.
+    version = "3"
     tags = SolverTags(problems=NO_PROPAGATION, exact=True, deterministic=False, anytime=True,
                       returns_bound=True)
 

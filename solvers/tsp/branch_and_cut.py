@@ -124,6 +124,15 @@ RESERVE_S = 0.1
 #: on uniform n = 500 (problem A, seeds 0-9, warm start 5.2 s): with a share of 0.4 LKH's
 #: tour was the shorter one (or tied) on all ten seeds, so it gets most of the time now.
 LKH_SHARE = 0.75
+#: Least share of the time limit given to the warm start.  At n = 1000 with 600 s the
+#: incumbent decides the proof, and LKH's 7.7 s of the old default (0.2 s + 10 ms per
+#: node) are wall-clock seconds: nice'd beside normal-priority work LKH returned no tour
+#: in them (uniform n = 1000, problem A, seed 0, load 3-4), the local search's path,
+#: 0.036 % above the best known one, became the incumbent, and the tree ended 600 s at a
+#: 0.004 % gap; on a quiet machine 7.7 s and 30 s both find the best known path.  With
+#: 30 s (5 %) LKH found it at load 3, and the solve was proven in 104 s.  5 % of the
+#: limit changes nothing at n = 500 with 60 s (5.2 s either way).
+WARM_START_LIMIT_SHARE = 0.05
 #: LKH runs only with this much time (its preprocessing cannot be interrupted: about
 #: 0.5 s at n = 500 on the shared machine) and from this many nodes.
 LKH_MIN_S = 1.0
@@ -305,6 +314,13 @@ def _warm_start(prob: _Problem, time_s: float, rng: np.random.Generator,
     return best
 
 
+def default_heuristic_time_s(n: int, time_limit_s: float) -> float:
+    """The warm start's default budget: 0.2 s + 10 ms per node, or
+    :data:`WARM_START_LIMIT_SHARE` of the limit when that is more, at most 15 % of it."""
+    return min(max(0.2 + 0.01 * n, WARM_START_LIMIT_SHARE * time_limit_s),
+               0.15 * time_limit_s)
+
+
 def _deadline(time_limit_s: float) -> Deadline:
     """The solve's deadline, keeping back ``RESERVE_SHARE`` of the limit plus ``RESERVE_S``
     (at most half the limit) for validation and returning."""
@@ -338,8 +354,8 @@ def solve_tsp_branch_and_cut(
     rng : numpy.random.Generator
         Seeds the heuristic that gives the first incumbent.
     heuristic_time_s : float, optional
-        Time for the first incumbent (default: 0.2 s + 10 ms per node, at most 15 % of the
-        limit).
+        Time for the first incumbent (default :func:`default_heuristic_time_s`: 0.2 s +
+        10 ms per node or 5 % of the limit, whichever is more, at most 15 % of the limit).
     inject_invalid_cut : bool
         Test hook: add :func:`invalid_blossom_for_testing` to the root pool.  The result must
         then carry ``stats["validation_error"]`` and no optimality claim.
@@ -388,8 +404,8 @@ def solve_tsp_branch_and_cut(
         tour = np.arange(m, dtype=np.int64)
         return finish(tour, tour_length(prob.cost, tour), True)
 
-    h_time = heuristic_time_s if heuristic_time_s is not None else min(
-        0.2 + 0.01 * prob.n, 0.15 * time_limit_s)
+    h_time = heuristic_time_s if heuristic_time_s is not None else default_heuristic_time_s(
+        prob.n, time_limit_s)
     incumbent = _warm_start(prob, min(h_time, deadline.remaining_s()), rng, stats, report)
     ub = tour_length(prob.cost, incumbent)
     stats["heuristic_s"] = round(time.perf_counter() - t_start, 4)
