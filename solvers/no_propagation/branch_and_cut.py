@@ -33,8 +33,8 @@ class BranchAndCutSolver(TspCoreSolver):
     Parameters
     ----------
     heuristic_time_s : float, optional
-        Time for the first incumbent (default 0.2 s + 10 ms per agent or 5 % of the
-        limit, whichever is more, at most 15 % of the limit).
+        Time for the first incumbent (default 0.2 s + 10 ms per agent, or 5 % of the
+        limit up to 30 s * (n / 1000) ** 2 when that is more, at most 15 % of the limit).
     use_combs : bool
         Separate comb inequalities at the root and in the tree (default True).
 

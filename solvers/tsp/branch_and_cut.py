@@ -133,6 +133,9 @@ LKH_SHARE = 0.75
 #: 30 s (5 %) LKH found it at load 3, and the solve was proven in 104 s.  5 % of the
 #: limit changes nothing at n = 500 with 60 s (5.2 s either way).
 WARM_START_LIMIT_SHARE = 0.05
+#: Most of that share at n = 1000, growing with n ** 2 (LKH's ascent, what fails first
+#: under load, grows faster).
+WARM_START_LARGE_S = 30.0
 #: LKH runs only with this much time (its preprocessing cannot be interrupted: about
 #: 0.5 s at n = 500 on the shared machine) and from this many nodes.
 LKH_MIN_S = 1.0
@@ -315,10 +318,14 @@ def _warm_start(prob: _Problem, time_s: float, rng: np.random.Generator,
 
 
 def default_heuristic_time_s(n: int, time_limit_s: float) -> float:
-    """The warm start's default budget: 0.2 s + 10 ms per node, or
-    :data:`WARM_START_LIMIT_SHARE` of the limit when that is more, at most 15 % of it."""
-    return min(max(0.2 + 0.01 * n, WARM_START_LIMIT_SHARE * time_limit_s),
-               0.15 * time_limit_s)
+    """The warm start's default budget: 0.2 s + 10 ms per node, or, when that is more,
+    :data:`WARM_START_LIMIT_SHARE` of the limit up to :data:`WARM_START_LARGE_S` times
+    ``(n / 1000) ** 2``; at most 15 % of the limit.
+
+    The second term only matters for large instances with long limits (30 s at n = 1000
+    with 600 s, 18 s for rat783): small ones are proven in seconds and would only wait."""
+    extra_s = min(WARM_START_LIMIT_SHARE * time_limit_s, WARM_START_LARGE_S * (n / 1000) ** 2)
+    return min(max(0.2 + 0.01 * n, extra_s), 0.15 * time_limit_s)
 
 
 def _deadline(time_limit_s: float) -> Deadline:
@@ -355,7 +362,8 @@ def solve_tsp_branch_and_cut(
         Seeds the heuristic that gives the first incumbent.
     heuristic_time_s : float, optional
         Time for the first incumbent (default :func:`default_heuristic_time_s`: 0.2 s +
-        10 ms per node or 5 % of the limit, whichever is more, at most 15 % of the limit).
+        10 ms per node, or 5 % of the limit up to 30 s * (n / 1000) ** 2 when that is more,
+        at most 15 % of the limit).
     inject_invalid_cut : bool
         Test hook: add :func:`invalid_blossom_for_testing` to the root pool.  The result must
         then carry ``stats["validation_error"]`` and no optimality claim.

@@ -225,3 +225,14 @@ def test_tree_with_reduced_cost_fixing_matches_held_karp_on_every_family():
             _check_proven(res, d, 0, held_karp(d, 0).length)
             nodes += int(res.stats["nodes"])
     assert nodes > 0  # the tree was used
+
+
+def test_default_warm_start_budget():
+    """0.2 s + 10 ms per node, or 5 % of a long limit at large n, at most 15 %."""
+    from orderbench.solvers.tsp.branch_and_cut import default_heuristic_time_s
+
+    assert default_heuristic_time_s(500, 60.0) == pytest.approx(5.2)
+    assert default_heuristic_time_s(1000, 600.0) == pytest.approx(30.0)
+    assert default_heuristic_time_s(1000, 5.0) == pytest.approx(0.75)
+    assert default_heuristic_time_s(30, 600.0) == pytest.approx(0.5)  # small: no waiting
+    assert default_heuristic_time_s(200, 600.0) == pytest.approx(2.2)
