@@ -62,7 +62,9 @@ and only the LP's end survives reduced-cost fixing among the dummy's 500 edges: 
 end is not what makes these LPs fractional.  Problem A's meeting points are heavy-tailed
 (a few lie tens to hundreds of times farther out than the median), and on the two seeds
 with the weakest roots (0.09 % and 0.16 % below the warm-start tour, against 0.002-0.03 %
-on the others) the costliest fractional edges are 1/2-edges at those far points.
+on the others) the costliest fractional edges are 1/2-edges at those far points; the
+combs that cut them off (a tooth with two handle nodes, a handle closed by a path of
+1-edges: :mod:`~orderbench.solvers.tsp.combs`) took seed 2's root LP gap to 0.002 %.
 
 Costs are divided by the mean incumbent edge for conditioning, except when they are all
 integers (TSPLIB), where the integral objective lets SCIP round its bound up.

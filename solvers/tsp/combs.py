@@ -16,7 +16,9 @@ after Applegate, Bixby, Chvátal and Cook (*The Traveling Salesman Problem*, 200
    blocks (2-connected components, Tarjan's depth-first search) and its cut nodes;
 2. every block with at least 3 nodes, every union of two blocks at a common cut node, and
    every connected component of ``G_f`` (Padberg and Hong's handles) and of its edges
-   above :data:`HANDLE_THRESHOLDS` (Grötschel and Holland's) is a handle;
+   above :data:`HANDLE_THRESHOLDS` (Grötschel and Holland's) is a handle, and so is each
+   of them with the paths of edges at 1 between two of its nodes added
+   (:func:`_one_path_closure`);
 3. from each cut node v of a handle, a tooth is grown greedily outside the handle: start
    at {v} and repeatedly add the outside neighbour most strongly joined to the tooth,
    keeping the prefix of smallest cut value (ideally 2: the part of the support graph
@@ -24,6 +26,10 @@ after Applegate, Bixby, Chvátal and Cook (*The Traveling Salesman Problem*, 200
 4. single-edge teeth from the handle's other nodes complete the candidate list; the
    disjoint teeth of largest ``c`` are chosen greedily and their number made odd (drop the
    weakest or add the next one, whichever keeps more violation).
+
+The same runs on shrunk support graphs (:data:`COARSE_LEVELS`: paths of edges at 1, tight
+triangles, and the edges at 1 inside the fractional region, :func:`_groups_of_inner_ones`),
+and the combs found there are expanded to the original nodes.
 
 Every comb returned is checked on ``x`` (violation above :data:`MIN_VIOLATION`) and is a
 valid inequality by construction (teeth disjoint, each with a node in H and one outside,
@@ -483,8 +489,8 @@ def separate_combs(m: int, ei: NDArray[np.int64], ej: NDArray[np.int64],
 
     ``x`` should satisfy the degree equations (the violation is computed in tooth form,
     and the ``<=`` row's violation is checked again before a comb is returned).  With
-    ``coarse=False`` only the support graph itself is searched, not its two shrunk
-    versions (about a third of the work).
+    ``coarse=False`` only the support graph itself is searched, not its shrunk versions
+    (:data:`COARSE_LEVELS`; about a quarter of the work).
     """
     g = _support(m, np.asarray(ei, np.int64), np.asarray(ej, np.int64),
                  np.asarray(x, np.float64))
