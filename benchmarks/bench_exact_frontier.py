@@ -11,8 +11,12 @@ within 10 min, at most 4 GiB).
 Usage::
 
     .venv/bin/python benchmarks/bench_exact_frontier.py [--sizes 20,22,24,26]
-        [--families uniform,clustered,near-parallel] [--seeds 1] [--time-limit 60]
-        [--keep-going] [--out PATH] [--replace]
+        [--families uniform,clustered,near-parallel] [--seeds 1] [--first-seed 0]
+        [--time-limit 60] [--keep-going] [--options JSON] [--out PATH] [--replace]
+
+``--first-seed 1 --seeds 2`` runs seeds 1 and 2 (the standard instances ``uniform-n30-s1``
+and ``-s2`` are ``generate("uniform", 30, seed)``); ``--options`` passes solver options
+(e.g. ``'{"splits": 3}'``).
 
 A family's ascent stops after an n none of whose seeds was proven (``--keep-going``
 tries the larger ones anyway).
@@ -24,6 +28,7 @@ Writes a Markdown table and a JSONL file of raw rows (same stem) under
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -77,12 +82,14 @@ class FrontierLog(RunLog):
               f"live={run.states_live} load={run.load_average:.1f}", file=sys.stderr, flush=True)
 
 
-def _one(family: str, n: int, seed: int, limit_s: float) -> Run:
+def _one(family: str, n: int, seed: int, limit_s: float,
+         solver_options: dict[str, object] | None = None) -> Run:
     import os
 
     inst = generate(family, n, seed=seed)
     start = time.perf_counter()
-    rec = solve(inst, "propagation", "exact-bounded", time_limit_s=limit_s, seed=0)
+    rec = solve(inst, "propagation", "exact-bounded", time_limit_s=limit_s, seed=0,
+                options=solver_options or {})
     took = time.perf_counter() - start
     if rec.status in ("invalid", "error"):
         raise SystemExit(f"exact-bounded gave {rec.status} on {family} n={n} seed={seed}: "
@@ -152,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default=",".join(map(str, SIZES)))
     parser.add_argument("--families", default=",".join(FAMILIES))
     parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--options", default="{}", help="solver options as a JSON object")
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--keep-going", action="store_true",
                         help="try larger n of a family even after an n none of whose seeds "
@@ -164,7 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [int(s) for s in args.sizes.split(",")]
     for family in args.families.split(","):
         for n in sizes:
-            runs = [log.add(_one(family, n, seed, args.time_limit)) for seed in range(args.seeds)]
+            seeds = range(args.first_seed, args.first_seed + args.seeds)
+            runs = [log.add(_one(family, n, seed, args.time_limit, json.loads(args.options)))
+                    for seed in seeds]
             if not args.keep_going and not any(r.status == "optimal" for r in runs):
                 break  # larger n would only time out too
     command = ".venv/bin/python benchmarks/bench_exact_frontier.py " + " ".join(

@@ -118,6 +118,8 @@ from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
+from orderbench.solvers.propagation.exact_bounded_halfleg import half_leg
+from orderbench.solvers.propagation.exact_bounded_splits import choose_splits
 from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
 from orderbench.solvers.propagation.exact_dp import PRUNE_TOL_REL
 from orderbench.solvers.propagation.local_search import PropagationLocalSearch
@@ -133,7 +135,7 @@ MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no cover - numba
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, hl):  # pragma: no cover - numba
     """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
     of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
@@ -149,6 +151,8 @@ def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no c
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
         h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm) if n > 2 else 0.0
+        if v + h <= ub and n > 2:
+            h = max(h, half_leg(H, k, mask, n, hl))
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
@@ -185,7 +189,7 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
-            targets):  # pragma: no cover
+            targets, hl):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
     V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
@@ -251,6 +255,9 @@ def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             if v == np.inf:
                 continue
             h = completion(H, P, b, T, n, ub - v, col, W, gm, F, fm) if c < n - 1 else 0.0
+            if v + h <= ub and c < n - 1:
+                # The half-leg term costs more than the table look-ups: only for survivors.
+                h = max(h, half_leg(H, b, T, n, hl))
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -420,8 +427,9 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     tab = tables or Tables.of(arrays)
     D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
                                   tab.free_masks)
+    hl = tab.half_leg_arrays
     masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub)
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, hl)
     pruned_fmin = float(pruned_fmin)
 
     def proven(layer_fmin: float) -> float:
@@ -448,7 +456,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             prev = layers[-1]
             res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
                           prev.offsets, prev.pts, prev.vals,
-                          targets[start:start + TARGETS_PER_CHUNK])
+                          targets[start:start + TARGETS_PER_CHUNK], hl)
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
@@ -503,7 +511,7 @@ def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
     """The least ``V + h`` of the first layer: every path starts there."""
     t = tables
     fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
-                        t.free_masks, math.inf)[4]
+                        t.free_masks, math.inf, t.half_leg_arrays)[4]
     return max(0.0, float(fmin))
 
 
@@ -568,6 +576,14 @@ class PropagationExactBounded(BaseSolver):
     thresholds : bool
         Run the exact sweeps with thresholds below the upper bound, raised after each
         sweep that finds nothing (false: one sweep at the upper bound).
+    split_candidates : int
+        Most k-means splits tried for the group term (the ``splits`` sized ones and
+        further ones of the same size while they fit a tenth of the limit), of which the
+        ``splits`` whose probe sweeps keep the fewest live states are used
+        (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
+    half_leg_neighbours : int
+        Nearest points kept per point for the half-leg completion term
+        (:mod:`.exact_bounded_halfleg`; 0 leaves it out).
     """
 
     name = "exact-bounded"
@@ -581,7 +597,8 @@ class PropagationExactBounded(BaseSolver):
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
-                 thresholds: bool = True) -> None:
+                 thresholds: bool = True, split_candidates: int = 8,
+                 half_leg_neighbours: int = 0) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -592,6 +609,8 @@ class PropagationExactBounded(BaseSolver):
         self.splits = splits
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
+        self.split_candidates = split_candidates
+        self.half_leg_neighbours = half_leg_neighbours
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -611,6 +630,10 @@ class PropagationExactBounded(BaseSolver):
         max_free = int(options.number(self.name, "max_free_groups", self.max_free_groups,
                                       minimum=0.0, maximum=24.0))
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
+        candidates = options.integer(self.name, "split_candidates", self.split_candidates,
+                                     minimum=1)
+        half_leg = options.integer(self.name, "half_leg_neighbours", self.half_leg_neighbours,
+                                   minimum=0)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -640,13 +663,28 @@ class PropagationExactBounded(BaseSolver):
         tables = Tables.within(arrays, problem.instance.positions, seed=seed,
                                time_s=group_share * limit_s, max_groups=max_groups,
                                max_free_groups=max_free, splits=splits,
-                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
+                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30),
+                               half_leg=half_leg)
+        tables_s = deadline.elapsed_s() - began
         max_bytes = max_gib * 2**30
-        stats.update(completion_groups=tables.groups, completion_splits=tables.splits,
-                     completion_free_groups=tables.free_groups,
-                     tables_s=deadline.elapsed_s() - began)
         res = _beams(arrays, tables, best, beam, beam_share * limit_s, deadline, max_bytes, stats)
         stats["upper_bound_beam"] = best.cost
+        probes: list = []
+        split_tries = tables.splits
+        if res is None:
+            # After the beams: their incumbent sets a better probe threshold, and the
+            # beams keep their time.  A build of one more split takes about the tables'
+            # time over the splits (the growth steps before the last cost a fifth more).
+            tables, probes, split_tries = choose_splits(
+                arrays, problem.instance.positions, tables, seed=seed, candidates=candidates,
+                upper_bound=best.cost, time_s=min(PROBE_TIME_SHARE * limit_s,
+                                                  deadline.remaining_s()),
+                build_s=tables_s / (1.2 * tables.splits))
+        stats.update(completion_groups=tables.groups, completion_splits=tables.splits,
+                     completion_split_probes=[p.states_live for p in probes],
+                     completion_split_candidates=split_tries,
+                     completion_free_groups=tables.free_groups,
+                     completion_half_leg=tables.half_leg, tables_s=tables_s)
         lower = root_bound(arrays, tables)
         if progress is not None:
             progress.bound(min(lower, best.cost))
@@ -692,6 +730,8 @@ class PropagationExactBounded(BaseSolver):
                             stats=stats)
 
 
+#: Share of the time limit for building and probing further group split candidates.
+PROBE_TIME_SHARE = 0.1
 #: Smallest n at which ``gtsp`` is run for a second upper bound (below, local search and
 #: the beams are optimal or close on every benchmark instance).
 GTSP_MIN_N = 20
