@@ -587,6 +587,8 @@ class PropagationExactBounded(BaseSolver):
     """
 
     name = "exact-bounded"
+    # 2: the group splits are chosen by probe sweeps (split_candidates).
+    version = "2"
     # max_n = 30: proofs at n = 28..30 take minutes (uniform n = 30 seed 0: 282 s), which
     # the references' 10-minute budget affords; beyond it the live states outgrow 4 GiB
     # before the sweep gets near the optimum, and a time-out still leaves a valid bound.
