@@ -135,11 +135,12 @@ def best_known(instance, n: int, ls_seeds: int, ls_time_s: float) -> tuple[float
     return min(costs), f"local-search best of {ls_seeds} seeds x {ls_time_s:g} s"
 
 
-def measure(family: str, n: int, seed: int, quick: bool) -> Row:
+def measure(family: str, n: int, seed: int, quick: bool,
+            time_limit_s: float | None = None) -> Row:
     inst = generate(family, n, seed)
     ls_time_s = 3.0 if quick else min(60.0, 5.0 + n / 10.0)
     known, how = best_known(inst, n, 1 if quick else 3, ls_time_s)
-    limit = bound_time_limit_s(n, quick)
+    limit = time_limit_s if time_limit_s is not None else bound_time_limit_s(n, quick)
     rec = run(inst, "lower-bound", limit, seed=seed)
     if rec.cost is not None and rec.cost < known:
         known, how = float(rec.cost), "lower-bound's local search"
@@ -349,6 +350,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out", default=None,
                     help=f"Markdown output (default {DEFAULT_OUT}, or {NO_PRECEDENCE_OUT})")
     ap.add_argument("--replace", action="store_true", help="overwrite --out if it exists")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="lower-bound's limit in s for every n (default: per n, 60 s at n = 50)")
     ap.add_argument("--no-precedence", action="store_true",
                     help="only the n = 10 comparison with the GTSP without precedence")
     ap.add_argument("--candidates", action="store_true",
@@ -407,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     for n in args.sizes:
         for family in args.families:
             for seed in range(args.seeds):
-                row = measure(family, n, seed, args.quick)
+                row = measure(family, n, seed, args.quick, args.time_limit)
                 rows.append(row)
                 # Flushed per row, like the report: a crash loses nothing measured.
                 with raw.open("a", encoding="utf-8") as fh:

@@ -37,7 +37,13 @@ The completion bound (admissible; :mod:`.exact_bounded_tables`)
     seed 0 below the threshold 1.1 keeps 527k, 116k and 383k live states with one
     14-group split of k-means seeds 0, 1, 2, 92k with two and 79k with three; 72k with
     one 16-group split and 9.5k with two; at n = 30 (threshold 1.1) 2.8M with one
-    16-group split and 75k with two.
+    16-group split and 75k with two.  Which k-means start a split comes from matters
+    as much, so after the beams up to ``split_candidates`` (8) starts of the same size
+    are built while a tenth of the limit allows, and the ``splits`` whose probe sweeps
+    keep the fewest states are kept (:mod:`.exact_bounded_splits`; uniform n = 28 seed 1,
+    threshold 1.33, 16 groups: 335k live states with starts 0 and 1, 16k with the chosen
+    two of eight).  The optional half-leg term (:mod:`.exact_bounded_halfleg`,
+    ``half_leg_neighbours``, off) is admissible but measured useless.
 
 Pull sweep and early stop
     Layer c + 1 is built from layer c: every candidate set T (a live set plus one agent)

@@ -8,11 +8,13 @@ A completion of a state (informed set S, current point ``x_0 = u_p``) is a path
     L = d_1 + ... + d_m = d_1 / 2 + c_1 + ... + c_m          (each leg is half of two c's)
 
 What the neighbours of ``x_t`` can be
-    ``x_{t+1}`` informs ``j_{t+1}``, which is in U, is not ``j_t``; ``x_{t-1}`` (t > 1)
+    ``x_{t+1}`` informs ``j_{t+1}``, which is in U and not ``j_t``; ``x_{t-1}`` (t > 1)
     informs ``j_{t-1}``, also in U and not ``j_t``; for t = 1 the neighbour is ``u_p``.
-    Both are other meetings than ``x_t``'s pair (their informee differs from ``j_t`` and
-    is uninformed when ``x_t`` happens or is ``j_{t-1}``, never ``i_t``'s pair partner in
-    the same role): so the two neighbours of ``x_t`` lie in the candidate set
+    Neither is ``x_t``'s own pair: ``j_{t+1}`` is uninformed at step t, so it is not
+    ``i_t``; ``x_{t-1}`` would have to be the meeting of ``j_t`` informing ``i_t``, but
+    ``j_t`` is not informed before step t.  And the two are different pairs (one pair met
+    twice would inform an agent already informed).  So the two neighbours of
+    ``x_t`` are two different members of the candidate set
 
         C(i, j) = {u_ab : {a, b} != {i, j}, b in U - {j}, a can inform b} + {u_p}
 
@@ -34,6 +36,16 @@ The term
     quantity is a minimum over a superset of what a completion realises, so the term is
     admissible.  ``b_j`` is static (the nearest point of any pair), so only ``a_j``
     depends on the state.
+
+Measured (why it is off by default)
+    Valid, and useless next to the group term: along the optimal paths of uniform n = 20,
+    clustered and near-parallel n = 18 (seed 0, 12 groups x 2 splits) it is 0.09 to 0.83
+    (mostly 0.3 to 0.5) of the cost to go and never above the group and pair terms, which
+    are 0.63 to 1.0 of it; one exact sweep at the optimum of uniform n = 20 keeps 41,731
+    live states without it and 41,695 with it.  The candidate points are too dense: every
+    one of the ``n(n-1)/2`` meeting points is a candidate neighbour, the path uses
+    ``n - 1`` of them, so nearest-neighbour distances are about ``sqrt(n / 2)`` times
+    shorter than the path's legs.
 
 Cost
     Each point keeps its ``K`` nearest other points (unordered codes) with distances and
