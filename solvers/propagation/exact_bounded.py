@@ -687,7 +687,8 @@ class PropagationExactBounded(BaseSolver):
                 arrays, problem.instance.positions, tables, seed=seed, candidates=candidates,
                 upper_bound=best.cost, time_s=min(PROBE_TIME_SHARE * limit_s,
                                                   deadline.remaining_s()),
-                build_s=tables_s / (1.2 * tables.splits))
+                build_s=tables_s / (1.2 * tables.splits),
+                max_bytes=1.5 * min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
         stats.update(completion_groups=tables.groups, completion_splits=tables.splits,
                      completion_split_probes=[p.states_live for p in probes],
                      completion_split_candidates=split_tries,

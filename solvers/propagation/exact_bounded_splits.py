@@ -91,7 +91,8 @@ def _probe(arrays: MeetingArrays, tables: Tables, q: int, threshold: float,
 
 def choose_splits(arrays: MeetingArrays, positions: NDArray[np.float64], tables: Tables, *,
                   seed: int, candidates: int, upper_bound: float, time_s: float,
-                  build_s: float = 0.0) -> tuple[Tables, list[Probe], int]:
+                  build_s: float = 0.0,
+                  max_bytes: float = math.inf) -> tuple[Tables, list[Probe], int]:
     """The tables with the group terms of the ``tables.splits`` best of ``candidates``
     k-means splits (module docstring), the probes of the kept ones (best first) and the
     number of candidates tried.
@@ -101,11 +102,14 @@ def choose_splits(arrays: MeetingArrays, positions: NDArray[np.float64], tables:
     probed one at a time while the last build and probe, repeated, fit in ``time_s``
     (``build_s``: the predicted time of the first build, e.g. from the tables'); a
     candidate replaces the worst kept split when its probe kept fewer states.  So at most
-    one table more than the kept ones is held at a time."""
+    one table more than the kept ones is held at a time, and none is built when that
+    would exceed ``max_bytes`` (all group tables together)."""
     from orderbench.solvers.propagation.exact_bounded import root_bound
 
     keep = tables.splits
     if candidates <= keep or tables.groups < 2 or not math.isfinite(upper_bound):
+        return tables, [], tables.splits
+    if (keep + 1) * tables.W[0].nbytes > max_bytes:
         return tables, [], tables.splits
     began = time.perf_counter()
     roots = [root_bound(arrays, one_split(tables, q)) for q in range(keep)]

@@ -55,13 +55,17 @@ def test_keeps_the_splits_whose_probes_keep_fewest_states(family, monkeypatch):
 
 
 def test_nothing_to_choose_returns_the_tables():
-    """Keeping at least as many splits as there are, or without an upper bound: unchanged."""
+    """Keeping at least as many splits as there are, without an upper bound, or without
+    the memory for one more table: unchanged."""
     inst = generate("uniform", 10, 0)
     arrays = _arrays(inst)
     tab = Tables.of(arrays, inst.positions, groups=4, splits=2)
     for candidates, upper in ((2, 1.0), (5, math.inf)):
         assert choose_splits(arrays, inst.positions, tab, seed=0, candidates=candidates,
                              upper_bound=upper, time_s=5.0)[0] is tab
+    # A third table would not fit the memory given: nothing is built.
+    assert choose_splits(arrays, inst.positions, tab, seed=0, candidates=5, upper_bound=1.0,
+                         time_s=5.0, max_bytes=2.5 * tab.W[0].nbytes)[0] is tab
 
 
 @pytest.mark.parametrize("family", GENERATED)

@@ -219,8 +219,7 @@ class PropagationLowerBound(BaseSolver):
 
     name = "lower-bound"
     # 2: the threshold sweep past n = 60 (wide sweep with the far-pair term).
-    # 3: the narrow sweep's group splits chosen by probe sweeps.
-    version = "3"
+    version = "2"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True, returns_bound=True)
 

@@ -61,8 +61,10 @@ WIDE_FIRST_GROUPS = 6
 WIDE_SPLITS = 1
 #: k-means splits tried for the narrow sweep's group term (the best ``splits`` kept, see
 #: :mod:`~orderbench.solvers.propagation.exact_bounded_splits`), in at most this share of
-#: the budget.
-SPLIT_CANDIDATES = 8
+#: the budget.  Off (= ``splits``): at n = 50 with 120 s (9 groups, load 3) choosing among
+#: 8 left uniform seed 0 at a 44.2 % gap against 39.2 % without; the probes and builds
+#: cost more of the short budget than the better splits save.
+SPLIT_CANDIDATES = 2
 SPLIT_TIME_SHARE = 0.1
 #: Memory the sweep may hold.
 MAX_BYTES = 1.5 * 2**30
@@ -185,7 +187,8 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
         tables = choose_splits(arrays, positions, tables, seed=seed,
                                candidates=split_candidates, upper_bound=upper_bound,
                                time_s=SPLIT_TIME_SHARE * budget_s,
-                               build_s=(time.perf_counter() - began) / (1.2 * tables.splits))[0]
+                               build_s=(time.perf_counter() - began) / (1.2 * tables.splits),
+                               max_bytes=0.375 * MAX_BYTES)[0]
 
         def sweep(target: float, deadline: Deadline):
             return sparse_dp(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
