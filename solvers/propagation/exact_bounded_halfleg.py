@@ -231,5 +231,5 @@ class HalfLeg:
     @property
     def arrays(self) -> tuple:
         """The tuple :func:`half_leg` takes."""
-        return (self.D, self.codes, self.nb_dist, self.nb_inf, self.inf_col, self.inf_lb, self.inf_cnt,
-                self.b_half)
+        return (self.D, self.codes, self.nb_dist, self.nb_inf, self.inf_col, self.inf_lb,
+                self.inf_cnt, self.b_half)

@@ -18,14 +18,20 @@ What
     + 1, ...``) as before; then each is probed: one exact sweep with that split's group
     term alone, at a common threshold ``PROBE_SHARE`` of the way from the best of their
     root bounds to the upper bound (half-way further while the probes keep fewer than
-    ``PROBE_MIN_STATES``: a probe that dies early ranks nothing).  Further candidates (the next k-means starts, the same
-    number of groups) are built and probed one at a time while that fits the time given,
-    and each replaces the worst kept split if its probe kept fewer live states (a probe
+    ``PROBE_MIN_STATES``: a probe that dies early ranks nothing).  Further candidates
+    (the next k-means starts, the same number of groups) are built and probed one at a
+    time while that fits the time given (a tenth of the limit in the solver, after the
+    beams, so that they keep their time), and each replaces the worst kept split if its probe kept fewer live states (a probe
     stopped by its time or memory cap ranks after every finished one, by the layers it
     finished).  So the groups are as many as before and only one table more than the
-    kept ones is held at a time.  Measured on the same instance with seed 1 (threshold
-    1.30, 16 groups): singles of starts 0..5 keep 1.19M, 1.61M, 0.98M, 1.21M, 0.67M and
-    0.39M states; the default pair (0, 1) 979k, the two best singles (5, 4) 193k.
+    kept ones is held at a time (none is built past ``max_bytes``).  Measured on the same
+    instance with seed 1 (threshold 1.30, 16 groups): singles of starts 0..5 keep 1.19M,
+    1.61M, 0.98M, 1.21M, 0.67M and 0.39M states; the default pair (0, 1) 979k, the two
+    best singles (5, 4) 193k; uniform n = 28 seed 1 (threshold 1.33, 16 groups): 335k
+    with starts 0 and 1, 16k with the two kept of eight.  A first version that built
+    every candidate inside the group tables' time share lost two groups to them (14
+    instead of 16 at n = 26 in 60 s) and gained nothing in time.  At n = 50 in
+    ``lower-bound`` (9 groups, 120 s) the probes cost more than they save; it is off there.
 
 Validity
     Every split gives an admissible term, so any subset of them (and their maximum) is
