@@ -65,30 +65,17 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from orderbench.solvers.propagation.exact_bounded_tables import unordered_columns
+
 
 #: Nearest other points kept per point (0 turns the term off).
 NEIGHBOURS = 24
 
 
 @numba.njit(cache=True)
-def _unordered(n):  # pragma: no cover - numba
-    """The column of each unordered code ``i * n + j`` (i < j) and the code of each column
-    (the same numbering as the group tables')."""
-    col = np.full(n * n, -1, dtype=np.int64)
-    codes = np.empty(n * (n - 1) // 2, dtype=np.int64)
-    c = 0
-    for i in range(n):
-        for j in range(i + 1, n):
-            col[i * n + j] = c
-            codes[c] = i * n + j
-            c += 1
-    return col, codes
-
-
-@numba.njit(cache=True)
 def _build(D, can_meet, K):  # pragma: no cover - numba
     n = can_meet.shape[0]
-    col, codes = _unordered(n)
+    col, codes = unordered_columns(n)
     m = codes.shape[0]
     K = min(K, m - 1)
     informs = np.zeros(m, dtype=np.int64)
@@ -211,12 +198,12 @@ class HalfLeg:
         n = can_meet.shape[0]
         if neighbours < 2 or n < 3:
             return cls.off(n)
-        return cls(D, _unordered(n)[1], *_build(D, can_meet, int(neighbours)))
+        return cls(D, unordered_columns(n)[1], *_build(D, can_meet, int(neighbours)))
 
     @classmethod
     def off(cls, n: int) -> HalfLeg:
         """Empty lists: :func:`half_leg` returns 0."""
-        return cls(np.zeros((1, 1)), _unordered(n)[1], np.zeros((1, 0)), np.zeros((1, 0), np.int64),
+        return cls(np.zeros((1, 1)), unordered_columns(n)[1], np.zeros((1, 0)), np.zeros((1, 0), np.int64),
                    np.zeros((n, 1), np.int64), np.zeros((n, 1)), np.zeros(n, np.int64),
                    np.zeros(n))
 

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -60,8 +61,10 @@ from numpy.typing import NDArray
 from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.propagation.bounds.groups import kmeans_groups
 from orderbench.solvers.propagation.common import MeetingArrays
-from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
 from orderbench.solvers.propagation.exact_dp import _cluster_reach, _pair_distances
+
+if TYPE_CHECKING:  # the half-leg module builds on this one's unordered_columns
+    from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
 
 #: Scale applied before the float32 cast so that the stored value is below the exact one.
 ROUND_DOWN = 1.0 - 2.5e-7
@@ -320,6 +323,8 @@ class Tables:
     @property
     def half_leg_arrays(self) -> tuple:
         """What the sweep kernels pass to :func:`.exact_bounded_halfleg.half_leg`."""
+        from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
+
         return (self.half or HalfLeg.off(self.H.shape[1])).arrays
 
     @classmethod
@@ -340,6 +345,8 @@ class Tables:
             D, H, P = base.D, base.H, base.P
         half = None
         if int(half_leg) >= 2 and n > 2:
+            from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
+
             half = (base.half if base is not None and base.half is not None
                     and base.half.neighbours == min(int(half_leg), n * (n - 1) // 2 - 1)
                     else HalfLeg.of(D, arrays.can_meet, int(half_leg)))
