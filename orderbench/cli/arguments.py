@@ -24,6 +24,11 @@ MAX_SEEDS_PER_RUN = 10_000
 MAX_GENERATE_COUNT = 100_000
 #: Resolution of a PNG figure (at 1200 dpi a figure is already ~100 megapixels).
 MAX_DPI = 1200
+#: Worker processes of one local run: each is a Python interpreter with numpy loaded, so
+#: more than this is a typo (a cluster is what ``--executor dask`` is for).
+MAX_WORKERS = 1024
+#: Timed repetitions per calibration kernel (each takes about 0.1 s).
+MAX_CALIBRATION_REPEATS = 1000
 
 
 class ArgumentRangeError(OrderbenchError):

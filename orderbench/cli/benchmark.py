@@ -204,6 +204,8 @@ def _run(args: argparse.Namespace) -> int:
     arg.check_seconds(args.grace_s, "--grace", allow_zero=True)
     arg.check_int(args.schedule_seed, "--schedule-seed", minimum=0, maximum=arg.MAX_SEED)
     arg.check_int(args.threads, "--threads", minimum=1, maximum=1024)
+    if args.workers is not None and args.workers > arg.MAX_WORKERS:  # below 1: the harness says
+        arg.check_int(args.workers, "--workers", minimum=1, maximum=arg.MAX_WORKERS)
     arg.check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
     arg.check_patterns(args.instances, "--instances")
     arg.check_seconds(args.stop_no_improvement, "--stop-no-improvement")
@@ -274,10 +276,17 @@ def _mixed_store_note(results_dir: str, run_id: int) -> None:
     the whole store then mixes sets, which a user who just ran one set does not expect."""
     from orderbench.report import load_results
 
-    jobs = load_results(results_dir).jobs
+    results = load_results(results_dir)
+    jobs = results.jobs
     if not len(jobs):
         return
-    mine = set(jobs.loc[jobs["run_id"] == run_id, "instance_sha256"])
+    # The run's instances are those it was given (its metadata), not those its jobs touched:
+    # a --resume runs only the missing jobs, which may leave whole instances out.
+    run = results.runs.loc[results.runs["run_id"].astype(int) == run_id]
+    settings = (run.iloc[0]["metadata"] or {}).get("settings", {}) if len(run) else {}
+    paths = set(settings.get("instances") or ())
+    mine = set(results.instances.loc[results.instances["path"].isin(paths), "sha256"])
+    mine |= set(jobs.loc[jobs["run_id"] == run_id, "instance_sha256"])
     others = sorted({int(r) for r, sha in zip(jobs["run_id"], jobs["instance_sha256"])
                      if sha not in mine})
     if mine and others:

@@ -301,9 +301,12 @@ class LocalExecutor:
             self._tmp.cleanup()
             self._tmp = None
 
-    def prestart(self) -> None:
-        """Start every worker now, so their start-up overlaps with the caller's set-up."""
-        while len(self._pool) < self.workers:
+    def prestart(self, jobs: int | None = None) -> None:
+        """Start the workers now, so their start-up overlaps with the caller's set-up: all
+        of them, or as many as ``jobs`` can keep busy (a run of 3 jobs with ``--workers
+        1000`` starts 3 processes, not a thousand)."""
+        wanted = self.workers if jobs is None else min(self.workers, max(0, int(jobs)))
+        while len(self._pool) < wanted:
             self._spawn()
 
     def _spawn(self) -> _WorkerProcess:

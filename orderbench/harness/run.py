@@ -215,13 +215,13 @@ def _check_executor(config: RunConfig) -> None:
                                     f"got {grace}")
 
 
-def _make_executor(config: RunConfig):
+def _make_executor(config: RunConfig, jobs: int):
     if config.executor == "local":
         executor = LocalExecutor(config.workers, config.settings,
                                  log_dir=Path(config.results_dir) / "logs")
         # Workers import numpy & co. (~0.5 s); start them now, while the parent opens the
-        # store and writes the run's metadata.
-        executor.prestart()
+        # store and writes the run's metadata: no more than the run's jobs can keep busy.
+        executor.prestart(jobs)
         return executor
     from orderbench.harness.dask_executor import DaskExecutor
 
@@ -287,7 +287,7 @@ def run_benchmark(config: RunConfig, command_line: Sequence[str] | None = None) 
     with contextlib.ExitStack() as stack:
         # Before any worker starts: a second live run on this store is refused, not merged.
         stack.enter_context(run_lock(config.results_dir))
-        executor = stack.enter_context(_make_executor(config))
+        executor = stack.enter_context(_make_executor(config, len(plan.matrix.jobs)))
         schedule_seed = (secrets.randbelow(2**31) if config.schedule_seed is None
                          else int(config.schedule_seed))
         store = stack.enter_context(ResultStore(config.results_dir))

@@ -248,6 +248,21 @@ def test_run_into_a_store_with_another_set_says_how_to_keep_them_apart(tmp_path,
     assert "also holds other instances (from run 1)" in err and "--run 2" in err
 
 
+def test_a_resume_that_skips_whole_instances_is_not_called_another_set(tmp_path, capsys):
+    """--resume on a superset: run 2 runs only the new instance's jobs, but run 1's instance
+    is one of run 2's too, so the store holds no other set and no note is printed."""
+    one = write_instance(generate("uniform", 4, seed=0), tmp_path / "set" / "a.json")
+    write_instance(generate("uniform", 4, seed=1), tmp_path / "set" / "b.json")
+    common = ["--solver", "greedy", "--problem", "A", "--results", str(tmp_path / "r"),
+              "--no-progress", "--no-warmup", "--workers", "1", "--no-report"]
+    assert main(["run", "--instances", str(one), *common]) == 0
+    capsys.readouterr()
+    assert main(["run", "--instances", str(tmp_path / "set"), "--resume", *common]) == 0
+    captured = capsys.readouterr()
+    assert "ran 1 jobs" in captured.out and "1 already stored" in captured.out
+    assert "note:" not in captured.err
+
+
 def test_documented_choices_are_enforced_and_shown(instance_file, capsys):
     """A numpydoc set type ({"cbc", "highs", "auto"}) lists the values an option takes."""
     infos = {o.name: o for o in describe_options(Documented)}
