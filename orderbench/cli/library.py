@@ -10,6 +10,7 @@ from pathlib import Path
 
 def register(sub: argparse._SubParsersAction) -> None:
     from orderbench.cli.conventions import add_problem_argument
+    from orderbench.generate import FAMILIES
     from orderbench.library import SUITES
 
     p = sub.add_parser(
@@ -23,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", default=None, metavar="RANGE",
                    help="sizes: 50, 50..200, ..30 or 500..")
     p.add_argument("--family", action="append", default=None, metavar="NAME",
-                   help="family (repeatable)")
+                   choices=tuple(FAMILIES), help=f"family (repeatable): {', '.join(FAMILIES)}")
     add_problem_argument(p, default=None,
                          help="with --status: the problem whose reference status counts (A/B)")
     p.add_argument("--status", default=None, choices=["optimal", "best-known", "infeasible", "none"],
@@ -44,14 +45,31 @@ def cmd_instances(args: argparse.Namespace) -> int:
         print(f"manifest written to {path}", file=sys.stderr)
         return 0
     if args.suite is None:
+        given = [flag for flag, value in (("--n", args.n), ("--family", args.family),
+                                          ("--problem", args.problem), ("--status", args.status),
+                                          ("--files", args.files)) if value]
+        if given:  # they select rows of a suite; silently listing the suites would mislead
+            raise library.LibraryError(f"{', '.join(given)} select(s) instances of a suite: "
+                                       "give --suite NAME (orderbench instances lists them)")
+        if args.json:
+            from dataclasses import asdict
+
+            print(json.dumps([asdict(suite) for suite in library.SUITES.values()], indent=1))
+            return 0
         for suite in library.SUITES.values():
             tiers = ", ".join(f"n {t.n_min}..{t.n_max if t.n_max < 10**9 else ''}: "
                               f"{t.time_limit_s:g} s" for t in suite.tiers)
             print(f"{suite.name:<9} {suite.description}\n{'':<9} instances/{suite.folder}/; {tiers}")
         return 0
+    if args.problem and not args.status:
+        raise library.LibraryError("--problem only says whose reference --status counts: "
+                                   "give --status too (the table shows both problems)")
     problem = str(ProblemKind(args.problem)) if args.problem else None
     suite = library.get_suite(args.suite)
-    sizes = library.SizeRange.parse(args.n) if args.n else None
+    try:
+        sizes = library.SizeRange.parse(args.n) if args.n is not None else None
+    except library.LibraryError as exc:  # the library says "n:"; the user typed --n
+        raise library.LibraryError(f"--{exc}") from None
     rows = library.select(suite.rows(), sizes=sizes, families=args.family or (),
                           status=args.status, problem=problem)
     folder = suite.folder_path()

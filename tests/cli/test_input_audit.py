@@ -58,3 +58,28 @@ def test_more_workers_than_jobs_starts_one_process_per_job(monkeypatch):
     executor.prestart()  # without a job count: every worker, as before
     assert len(spawned) == 2 + 1000
     executor._pool.clear()
+
+
+# --- instances ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, words", [
+    (["--suite", "quick", "--family", "unifrom"], "invalid choice: 'unifrom'"),
+    (["--suite", "quick", "--n", "200..50"], "--n: the range '200..50' is empty"),
+    (["--suite", "quick", "--n", ""], "--n: '' is not a size"),
+    (["--n", "50..200"], "--n select(s) instances of a suite: give --suite NAME"),
+    (["--family", "ring", "--files"], "--family, --files select(s) instances of a suite"),
+    (["--suite", "quick", "--problem", "A"], "--problem only says whose reference --status"),
+])
+def test_instances_selections_that_select_nothing_are_errors(argv, words, capsys):
+    """An unknown family, an empty or blank range, filters without a suite and --problem
+    without --status used to list everything (or nothing) without a word."""
+    assert _status(["instances", *argv]) == 2
+    assert words in _error_line(capsys)
+
+
+def test_instances_json_without_a_suite_lists_the_suites(capsys):
+    """--json without --suite: the suites with their tiers, as JSON (it printed text)."""
+    assert main(["instances", "--json"]) == 0
+    suites = {s["name"]: s for s in json.loads(capsys.readouterr().out)}
+    assert {"quick", "small", "main", "standard", "large"} <= set(suites)
+    assert [t["time_limit_s"] for t in suites["main"]["tiers"]] == [5.0, 10.0, 10.0]
