@@ -84,8 +84,21 @@ class Provenance:
         options = doc.get("options", {})
         if not isinstance(options, dict):
             raise ValueError(f"{where}.options: must be an object")
-        return cls(solver=doc["solver"], options=options, time_limit_s=doc.get("time_limit_s"),
-                   seed=doc.get("seed"), date=doc.get("date"), orderbench=doc.get("orderbench"))
+        # The fields are hand-written when a result found elsewhere is contributed
+        # (docs/contributing-results.md): check their types here, where the message can
+        # name the field, not when a table formats them.
+        limit, seed = doc.get("time_limit_s"), doc.get("seed")
+        if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float))
+                                  or not math.isfinite(limit) or limit <= 0):
+            raise ValueError(f"{where}.time_limit_s: must be a positive number of seconds, "
+                             f"got {limit!r}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise ValueError(f"{where}.seed: must be an integer, got {seed!r}")
+        for key in ("date", "orderbench"):
+            if doc.get(key) is not None and not isinstance(doc[key], str):
+                raise ValueError(f"{where}.{key}: must be a string, got {doc[key]!r}")
+        return cls(solver=doc["solver"], options=options, time_limit_s=limit,
+                   seed=seed, date=doc.get("date"), orderbench=doc.get("orderbench"))
 
     def label(self) -> str:
         """Readable one-liner, e.g. ``local-search (seed 3, 60 s, orderbench 0.2.0)``."""
@@ -180,6 +193,8 @@ class ReferenceEntry:
             raise ValueError(f"{where}.meetings: must be a list of [informer, informee] pairs")
         found_by = doc.get("found_by")
         bound_by = doc.get("bound_by")
+        if doc.get("source") is not None and not isinstance(doc["source"], str):
+            raise ValueError(f"{where}.source: must be a string, got {doc['source']!r}")
         try:
             return cls(status=status, value=doc.get("value"), bound=doc.get("bound"),
                        meetings=meetings,

@@ -77,6 +77,12 @@ def exact_solvers(problem: str | ProblemKind) -> list[ExactSolver]:
     return sorted(found, key=lambda s: (s.max_n is None, -(s.max_n or 0)))
 
 
+#: Limits of a ``--heuristic`` spec: more seeds, or a longer limit per run, is a typo that
+#: would keep ``orderbench reference`` busy for years (as ``run --seeds`` is capped).
+MAX_HEURISTIC_SEEDS = 10_000
+MAX_HEURISTIC_TIME_LIMIT_S = 7 * 24 * 3600.0
+
+
 @dataclass(frozen=True)
 class HeuristicRun:
     """Runs of one solver for references: ``seeds`` seeds of ``time_limit_s`` each."""
@@ -106,6 +112,9 @@ class HeuristicRun:
                 raise ValueError(f"heuristic {text!r}: {item!r} is not seeds=K or time=S") from None
         if seeds < 1 or not (math.isfinite(limit) and limit > 0):
             raise ValueError(f"heuristic {text!r}: seeds must be >= 1 and time a positive number")
+        if seeds > MAX_HEURISTIC_SEEDS or limit > MAX_HEURISTIC_TIME_LIMIT_S:
+            raise ValueError(f"heuristic {text!r}: at most seeds={MAX_HEURISTIC_SEEDS} and "
+                             f"time={MAX_HEURISTIC_TIME_LIMIT_S:g} (one week)")
         return cls(name, seeds, limit)
 
 

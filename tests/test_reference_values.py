@@ -50,6 +50,14 @@ def test_legacy_blocks_read_as_they_are():
     ({"status": "best-known", "value": 1.0, "meetings": [[0, 1.5]]}, "meetings"),
     ({"status": "best-known", "value": 1.0, "found_by": {"options": {}}}, "found_by"),
     ({"status": "infeasible", "value": 2.0}, "no value"),
+    # Hand-written provenance (a contributed result): caught here, not when a table prints it.
+    ({"status": "best-known", "value": 1.0, "found_by": {"solver": "me", "time_limit_s": "x"}},
+     r"found_by\.time_limit_s: must be a positive number"),
+    ({"status": "best-known", "value": 1.0, "found_by": {"solver": "me", "seed": 1.5}},
+     r"found_by\.seed: must be an integer"),
+    ({"status": "best-known", "value": 1.0, "bound_by": {"solver": "me", "date": 20261218}},
+     r"bound_by\.date: must be a string"),
+    ({"status": "best-known", "value": 1.0, "source": 5}, r"source: must be a string"),
 ])
 def test_malformed_blocks_name_the_field(doc, words):
     """Each malformed block is a ValueError whose message names the field."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from orderbench.cli.conventions import add_problem_argument
 from orderbench.errors import OrderbenchError
@@ -44,8 +45,11 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from orderbench.reference_values import ReferenceConflict
     from orderbench.references import HeuristicRun, ReferenceAction, update_reference_file
 
+    from orderbench.cli.arguments import check_seconds
+
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
+    check_seconds(args.time_limit_s, "--time-limit")
     try:
         heuristics = tuple(HeuristicRun.parse(h, default_time_limit_s=args.time_limit_s)
                            for h in args.heuristic)
@@ -64,7 +68,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
             outcomes = update_reference_file(path, problems, time_limit_s=args.time_limit_s,
                                              recompute=args.recompute, heuristics=heuristics)
         except ReferenceConflict as exc:
-            print(f"orderbench: BUG: {path}: {exc} (nothing stored for it)")
+            print(f"orderbench: BUG: {path}: {exc} (nothing stored for it)", file=sys.stderr)
             return BUG_EXIT_STATUS
         except ValueError as exc:  # a malformed stored block
             raise OrderbenchError(str(exc)) from None
@@ -99,8 +103,13 @@ def _check(files: list[str], problems: tuple[str, ...]) -> int:
 
     worst = 0
     for path in files:
-        for c in check_reference_file(path):
-            if c.problem not in problems:
+        checks = check_reference_file(path)
+        for problem in problems:  # say so, rather than print nothing for the file
+            if not any(c.problem == problem for c in checks):
+                print(f"{path}  {problem:<15} {'none':<6} no reference stored")
+        for c in checks:
+            # An entry under an unknown problem name is wrong whatever --problem asks for.
+            if c.problem not in problems and c.problem in PROBLEM_KINDS:
                 continue
             print(f"{c.path}  {c.problem:<15} {c.verdict.value:<6} {c.message}")
             if c.verdict is CheckVerdict.BUG:

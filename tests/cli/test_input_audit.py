@@ -83,3 +83,62 @@ def test_instances_json_without_a_suite_lists_the_suites(capsys):
     suites = {s["name"]: s for s in json.loads(capsys.readouterr().out)}
     assert {"quick", "small", "main", "standard", "large"} <= set(suites)
     assert [t["time_limit_s"] for t in suites["main"]["tiers"]] == [5.0, 10.0, 10.0]
+
+
+# --- reference ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, words", [
+    (["--time-limit", "1e300"], "--time-limit must be a positive number of seconds in (0, 604800]"),
+    (["--heuristic", "local-search:seeds=100000000000"], "at most seeds=10000"),
+    (["--heuristic", "local-search:time=1e300"], "at most seeds=10000 and time=604800"),
+])
+def test_reference_refuses_runs_that_would_never_end(argv, words, instance_file, capsys):
+    """A limit of 1e300 s or 1e11 seeds per heuristic is a typo, refused before any solve."""
+    before = instance_file.read_bytes()
+    assert main(["reference", str(instance_file), "--problem", "B", *argv]) == 2
+    assert words in _error_line(capsys)
+    assert instance_file.read_bytes() == before
+
+
+def test_reference_check_says_when_nothing_is_stored(instance_file, tmp_path, capsys):
+    """--check on a file without references printed nothing at all (and exited 0); an entry
+    under an unknown problem name is shown as wrong whatever --problem asks."""
+    assert main(["reference", "--check", str(instance_file)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2 and all(" none " in line and "no reference stored" in line for line in out)
+    doc = json.loads(instance_file.read_text())
+    doc["reference"] = {"no-such-problem": {"status": "optimal", "value": 1.0}}
+    odd = tmp_path / "odd.json"
+    odd.write_text(json.dumps(doc))
+    assert main(["reference", "--check", str(odd), "--problem", "A"]) == 1
+    out = capsys.readouterr().out
+    assert "no-such-problem" in out and " wrong " in out
+
+
+def test_a_reference_bug_is_reported_on_stderr(tmp_path, capsys):
+    """The BUG line of `reference` (exit 3) is a message: stderr, as `report` prints its own."""
+    doc = {"positions": [[0, 0], [1, 0], [0, 1]], "orientations": [0.0, 1.0, 2.0],
+           # A best-known value below the optimum: the exact solver's bound exceeds it.
+           "reference": {"no-propagation": {"status": "best-known", "value": 0.5,
+                                            "meetings": [[0, 1], [0, 2]]}}}
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps(doc))
+    before = path.read_bytes()
+    assert main(["reference", str(path), "--problem", "A", "--time-limit", "5"]) == 3
+    captured = capsys.readouterr()
+    assert "BUG" not in captured.out and "orderbench: BUG: " in captured.err
+    assert path.read_bytes() == before
+
+
+def test_write_manifest_with_a_malformed_provenance_is_one_line(tmp_path, capsys):
+    """A hand-edited found_by.time_limit_s that is not a number was a traceback when the
+    manifest formatted it (ValueError: Unknown format code 'g')."""
+    doc = {"positions": [[0, 0], [1, 0], [0, 1]], "orientations": [0.0, 1.0, 2.0],
+           "reference": {"no-propagation": {"status": "best-known", "value": 2.0,
+                                            "meetings": [[0, 1], [0, 2]],
+                                            "found_by": {"solver": "mine", "time_limit_s": "x"}}}}
+    (tmp_path / "a.json").write_text(json.dumps(doc))
+    assert main(["instances", "--write-manifest", str(tmp_path)]) == 2
+    assert "reference.no-propagation.found_by.time_limit_s: must be a positive number" in \
+        _error_line(capsys)
+    assert not (tmp_path / "manifest.csv").exists()
