@@ -6,6 +6,7 @@ the file and the field, so the CLI can print one line and exit with status 2.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import math
@@ -67,6 +68,8 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     A symlink at the target is replaced, not followed.
     """
     target = Path(path)
+    if target.is_dir():  # else the rename's error names the temporary file, not the target
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
     try:

@@ -30,8 +30,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from orderbench import calibration
     from orderbench.errors import OrderbenchError
 
+    from orderbench.cli.arguments import MAX_CALIBRATION_REPEATS, check_int
+
     if args.repeats < 1:
         raise OrderbenchError(f"--repeats must be at least 1, got {args.repeats}")
+    check_int(args.repeats, "--repeats", minimum=1, maximum=MAX_CALIBRATION_REPEATS)
+    if Path(args.output).is_dir():  # found before the workload runs, not after
+        raise OrderbenchError(f"{args.output}: is a directory; -o names the file to store "
+                              "the calibration in")
     cal = calibration.calibrate(repeats=args.repeats)
     path = calibration.save(cal, args.output)
     if args.json:

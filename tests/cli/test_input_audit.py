@@ -142,3 +142,29 @@ def test_write_manifest_with_a_malformed_provenance_is_one_line(tmp_path, capsys
     assert "reference.no-propagation.found_by.time_limit_s: must be a positive number" in \
         _error_line(capsys)
     assert not (tmp_path / "manifest.csv").exists()
+
+
+# --- calibrate ----------------------------------------------------------------------------
+
+def test_calibrate_refuses_endless_repeats_and_a_directory_before_measuring(tmp_path, capsys,
+                                                                            monkeypatch):
+    """--repeats 10**9 ran for years; -o DIR failed only after the workload, naming the
+    temporary file."""
+    from orderbench import calibration
+
+    monkeypatch.setattr(calibration, "calibrate", lambda **kw: pytest.fail("measured"))
+    assert main(["calibrate", "--repeats", "1000000000", "-o", str(tmp_path / "c.json")]) == 2
+    assert "--repeats must be an integer in [1, 1000]" in _error_line(capsys)
+    assert main(["calibrate", "-o", str(tmp_path)]) == 2
+    assert _error_line(capsys) == f"orderbench: error: {tmp_path}: is a directory; -o names " \
+                                  "the file to store the calibration in"
+
+
+def test_an_atomic_write_onto_a_directory_names_the_directory(tmp_path):
+    """Not the temporary file it would have been renamed from."""
+    from orderbench.instance_io import atomic_write_text
+
+    with pytest.raises(IsADirectoryError) as caught:
+        atomic_write_text(tmp_path, "x")
+    assert caught.value.filename == str(tmp_path) and caught.value.filename2 is None
+    assert not list(tmp_path.iterdir())
