@@ -58,8 +58,12 @@ def cmd_tsplib(args: argparse.Namespace) -> int:
     from orderbench.solvers.tsp.tours import is_permutation, tour_length
     from orderbench.solvers.tsp.tsplib import read_tsplib
 
+    from orderbench.cli import arguments as arg
+
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise OrderbenchError(f"--time-limit must be a positive number of seconds, got {args.time_limit_s}")
+    arg.check_seconds(args.time_limit_s, "--time-limit")
+    arg.check_int(args.seed, "--seed", minimum=0, maximum=arg.MAX_SEED)  # as solve does
     path = Path(args.file)
     inst = read_tsplib(path)
     optimum = _published_optimum(path, inst.name, args.optima)

@@ -168,3 +168,19 @@ def test_an_atomic_write_onto_a_directory_names_the_directory(tmp_path):
         atomic_write_text(tmp_path, "x")
     assert caught.value.filename == str(tmp_path) and caught.value.filename2 is None
     assert not list(tmp_path.iterdir())
+
+
+# --- tsplib -------------------------------------------------------------------------------
+
+TSPLIB = Path(__file__).resolve().parents[2] / "instances" / "tsplib" / "berlin52.tsp"
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["--seed", "-1"], "--seed"),
+    (["--seed", str(2**70)], "--seed"),
+    (["--time-limit", "1e300"], "--time-limit"),
+])
+def test_tsplib_checks_seed_and_limit_as_solve_does(argv, flag, capsys):
+    """A negative or 71-bit seed was accepted, a 1e300 s limit handed to the solver."""
+    assert main(["tsplib", str(TSPLIB), "--solver", "greedy", "--no-warmup", *argv]) == 2
+    assert flag in _error_line(capsys)
