@@ -54,7 +54,7 @@ def _expected(items: list[str]) -> dict[str, str]:
 
 
 def cmd_check_solver(args: argparse.Namespace) -> int:
-    from orderbench.cli.solving import parse_options
+    from orderbench.cli.solving import parse_options, typed_options
     from orderbench.errors import OrderbenchError
     from orderbench.registry import SolverSource, find_solver_classes
 
@@ -66,7 +66,8 @@ def cmd_check_solver(args: argparse.Namespace) -> int:
     if check_limit_s is None:
         check_limit_s = QUICK_CHECK_TIME_LIMIT_S if args.quick else DEFAULT_CHECK_TIME_LIMIT_S
     check_int(args.memory_limit_mb, "--memory-limit", minimum=0, maximum=2**40)
-    options = parse_options(args.option)
+    # As solve and run read them: typed, and an option the solver lacks named as such.
+    options = typed_options(args.solver, args.problem, parse_options(args.option))
     expected = _expected(args.expect_fail)
     # The index in find_solver_classes' list is how the child process finds the same class.
     targets = list(enumerate(find_solver_classes(args.solver)))

@@ -184,3 +184,14 @@ def test_tsplib_checks_seed_and_limit_as_solve_does(argv, flag, capsys):
     """A negative or 71-bit seed was accepted, a 1e300 s limit handed to the solver."""
     assert main(["tsplib", str(TSPLIB), "--solver", "greedy", "--no-warmup", *argv]) == 2
     assert flag in _error_line(capsys)
+
+
+# --- check-solver -------------------------------------------------------------------------
+
+def test_check_solver_names_an_unknown_option_as_solve_does(capsys):
+    """It said "bad option (PropagationGreedy.__init__() got an unexpected keyword ...)"."""
+    assert main(["check-solver", "greedy", "--problem", "B", "--quick", "--check", "protocol",
+                 "--option", "nosuch=1"]) == 2
+    line = _error_line(capsys)
+    assert "--option greedy:nosuch: solver 'greedy' has no option 'nosuch'" in line
+    assert "__init__" not in line
