@@ -189,8 +189,12 @@ def generate(family: str, n: int | None = None, seed: int = 0, **options: Any) -
                             "generator": f"orderbench.generate/{GENERATOR_VERSION}"}
     if options:
         meta["options"] = {k: options[k] for k in sorted(options)}
-    return Instance.from_arrays(positions, orientations, name=instance_name(family, n, seed, options),
-                                meta=meta)
+    try:
+        return Instance.from_arrays(positions, orientations,
+                                    name=instance_name(family, n, seed, options), meta=meta)
+    except ValueError as exc:  # an option that puts the agents beyond the model's range
+        shown = ", ".join(f"{k}={v!r}" for k, v in sorted(options.items()))
+        raise ValueError(f"{family} with {shown or f'n = {n}'}: {exc}") from None
 
 
 def family_options(family: str) -> tuple[str, ...]:
@@ -212,6 +216,10 @@ def _check_options(fam: Family, options: dict[str, Any]) -> None:
         raise ValueError(f"{fam.name}: bad option: unknown {', '.join(map(repr, unknown))} "
                          f"(this family takes {takes})")
     for key, value in options.items():
+        # Every family option is a number; a string or a list would fail deep inside the
+        # family's arithmetic with a message about operators, not about the option.
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{fam.name}: option {key} must be a number, got {value!r}")
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f"{fam.name}: option {key} must be a finite number, got {value}")
 

@@ -195,3 +195,19 @@ def test_check_solver_names_an_unknown_option_as_solve_does(capsys):
     line = _error_line(capsys)
     assert "--option greedy:nosuch: solver 'greedy' has no option 'nosuch'" in line
     assert "__init__" not in line
+
+
+# --- generate -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("option, words", [
+    ('radius="x"', "ring: option radius must be a number, got 'x'"),
+    ("radius=[1]", "ring: option radius must be a number, got [1]"),
+    ("radius=1e308", "ring with radius=1e+308: positions"),
+])
+def test_generate_option_values_are_named(option, words, tmp_path, capsys):
+    """A string option failed inside the family ("'>' not supported between 'str' and
+    'int'"); an option that puts agents out of range did not say which option."""
+    assert main(["generate", "--family", "ring", "--n", "5", "--option", option,
+                 "-o", str(tmp_path / "r.json")]) == 2
+    assert words in _error_line(capsys)
+    assert not (tmp_path / "r.json").exists()
