@@ -18,8 +18,11 @@ repetitions (the minimum is the least disturbed by other work on a shared machin
   like the LP and matrix code).
 
 The factor is the geometric mean of the two kernels' ratios.  Reference times are those of
-the machine the shipped leaderboard was measured on (:data:`REFERENCE_SECONDS`), so the
+the machine the first leaderboard was measured on (:data:`REFERENCE_SECONDS`), so the
 factor there is 1 on a quiet machine and drops below 1 when other work slows the kernels.
+They stay fixed when the leaderboard is regenerated elsewhere: its ``machine.json`` records
+the machine and the factor it was measured with (so normalised times of every leaderboard
+are seconds on this one reference machine).
 """
 
 from __future__ import annotations
@@ -40,8 +43,10 @@ import numpy as np
 WORKLOAD_VERSION = 1
 
 #: Seconds each kernel takes on the reference machine: the 2-core x86_64 Intel Xeon VM
-#: (Linux, Python 3.11.7, numpy 2.4, numba 0.68) the shipped leaderboard was measured on,
+#: (Linux, Python 3.11.7, numpy 2.4, numba 0.68) the first leaderboard was measured on,
 #: minimum of 7 repetitions, measured at load average 1.8 (one other single-threaded job).
+#: The shipped leaderboard was regenerated on another machine (an AMD EPYC VM, factor 0.92:
+#: ``results/leaderboard/machine.json``).
 REFERENCE_SECONDS = {"scalar": 0.0731, "vector": 0.0773}
 
 #: Where ``orderbench calibrate`` stores its result for later runs (per user and machine).
