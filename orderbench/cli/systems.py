@@ -169,13 +169,19 @@ def cmd_unicycle(args: argparse.Namespace) -> int:
     from orderbench.instance_io import read_instance
     from orderbench.systems.unicycle import order_without_propagation
 
+    from orderbench.instance import MAX_ABS_COORDINATE
+
     rho = _positive(args.turning_radius, "--turning-radius")
+    if rho > MAX_ABS_COORDINATE:
+        raise OrderbenchError(f"--turning-radius must be at most {MAX_ABS_COORDINATE:g} (the "
+                              f"model's range of coordinates), got {rho:g}")
     out = _check_figure_path(args.output)
     instance = read_instance(args.instance)
     try:
         tour = order_without_propagation(instance, rho, args.method)
     except ValueError as exc:
         raise OrderbenchError(f"{args.instance}: {exc}") from None
+    _check_simulation(tour, instance, rho)
     if out is not None:
         from orderbench.plots.unicycle import plot_unicycle
 
@@ -192,6 +198,28 @@ def cmd_unicycle(args: argparse.Namespace) -> int:
         if out is not None:
             print(f"wrote {out}")
     return 0
+
+
+#: Largest simulated meeting error accepted, relative to the instance's scale (the largest
+#: coordinate among the positions and the meeting points u_0j, at least 1).  A sound tour
+#: simulates to ~1e-12 of it; a turning radius ~1e8 times the instance's scale and beyond
+#: leaves float64 too few digits for the turns, and the "tour" no longer meets the agents.
+MAX_MEETING_ERROR_REL = 1e-4
+
+
+def _check_simulation(tour: Any, instance: Any, rho: float) -> None:
+    """Refuse a tour whose simulation shows that the agents do not meet (docs/spec.md §6.3)."""
+    import numpy as np
+
+    points = [np.abs(instance.positions).max(initial=0.0)]
+    if instance.n > 1:
+        points.append(np.abs(instance.meeting_points[0, 1:]).max(initial=0.0))
+    scale = max(1.0, *(float(p) for p in points if np.isfinite(p)))
+    if not (math.isfinite(tour.length) and tour.meeting_error <= MAX_MEETING_ERROR_REL * scale):
+        raise OrderbenchError(
+            f"--turning-radius {rho:g}: the simulated agents miss their meetings by "
+            f"{tour.meeting_error:.3g} (instance scale {scale:.3g}): float64 cannot follow "
+            "turns that wide; use a turning radius nearer the instance's scale")
 
 
 def cmd_paper(args: argparse.Namespace) -> int:

@@ -211,3 +211,24 @@ def test_generate_option_values_are_named(option, words, tmp_path, capsys):
                  "-o", str(tmp_path / "r.json")]) == 2
     assert words in _error_line(capsys)
     assert not (tmp_path / "r.json").exists()
+
+
+# --- unicycle -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("radius, words", [
+    ("1e300", "--turning-radius must be at most 1e+100"),
+    ("1e20", "the simulated agents miss their meetings"),
+    ("1e9", "the simulated agents miss their meetings"),
+])
+def test_unicycle_refuses_radii_float64_cannot_follow(radius, words, instance_file, capsys):
+    """1e300 was "cannot convert float NaN to integer"; 1e20 printed a tour of length 0 whose
+    agents missed their meetings by 4.6 on a unit-square instance."""
+    assert main(["unicycle", str(instance_file), "--turning-radius", radius]) == 2
+    assert words in _error_line(capsys)
+
+
+def test_unicycle_keeps_large_but_sound_radii(instance_file, capsys):
+    """A radius 10^6 times the instance's size still simulates to ~1e-6: accepted."""
+    assert main(["unicycle", str(instance_file), "--turning-radius", "1e6", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["meeting_error"] < 1e-4 and doc["length"] > 1e6
