@@ -12,10 +12,12 @@ from orderbench.cli import main
 from orderbench.generate import generate
 from orderbench.instance import Instance
 from orderbench.instance_io import read_instance, write_instance
-from orderbench.references import compute_reference, update_reference_file
+from orderbench.reference_values import BOUND_TOLERANCE_REL
+from orderbench.references import CheckVerdict, check_reference_file, compute_reference, update_reference_file
 from orderbench.verify import verify
 
 QUICK = Path(__file__).resolve().parents[1] / "instances" / "quick"
+STANDARD = QUICK.parent / "standard"
 
 
 @pytest.mark.parametrize("problem", ["no-propagation", "propagation"])
@@ -89,14 +91,18 @@ def test_shipped_quick_references_match_brute_force(path):
 
 
 def test_every_quick_instance_has_both_references():
-    """The main job's instances all carry proven values for both problems."""
+    """The quick set (`orderbench run`'s default) carries proven values for both problems."""
     files = sorted(QUICK.glob("*.json"))
     assert len(files) >= 20
     for path in files:
         ref = json.loads(path.read_text())["reference"]
         for problem in ("no-propagation", "propagation"):
             assert ref[problem]["status"] == "optimal", (path.name, problem)
-            assert ref[problem]["value"] <= ref[problem]["bound"] * (1 + 1e-6) + 1e-12
+            # Proven: the bound is the value, to the library's rounding tolerance, from
+            # both sides (a bound above the value would be a bug, one below no proof).
+            value, bound = ref[problem]["value"], ref[problem]["bound"]
+            assert abs(value - bound) <= BOUND_TOLERANCE_REL * max(1.0, abs(value)), (
+                path.name, problem, value, bound)
 
 
 def test_exact_solvers_come_from_the_tags_in_the_order_used_so_far():
@@ -244,3 +250,39 @@ def test_exact_restricts_the_exact_solvers_tried(tmp_path):
                            tmp_path / "u6b.json")
     (none,) = update_reference_file(other, ("no-propagation",), time_limit_s=10, exact=("no-such",))
     assert none.entry is None and "no-propagation" not in read_instance(other).reference
+
+
+def _standard_files(max_n: int | None = None) -> list[Path]:
+    from orderbench.library import load_manifest
+
+    return [STANDARD / r.file for r in load_manifest(STANDARD) if max_n is None or r.n <= max_n]
+
+
+@pytest.mark.parametrize("path", _standard_files(max_n=30), ids=lambda p: p.stem)
+def test_small_tier_references_reverify_from_their_meetings(path):
+    """The library's small tiers (n <= 30, the suites `small` and `main`'s exact tier):
+    every stored value is the verified cost of its stored meetings, no bound exceeds its
+    value, and up to n = 20 both problems are proven (the library's target)."""
+    checks = check_reference_file(path)
+    assert {c.problem for c in checks} == {"no-propagation", "propagation"}
+    assert all(c.verdict is CheckVerdict.OK for c in checks), [c.message for c in checks]
+    if read_instance(path).n <= 20:
+        ref = json.loads(path.read_text())["reference"]
+        assert {p: ref[p]["status"] for p in ref} == {"no-propagation": "optimal",
+                                                        "propagation": "optimal"}
+
+
+def test_every_standard_bound_is_at_most_its_value():
+    """In every library file (all sizes), a stored bound never exceeds the stored value,
+    and every entry with a value has the meetings that achieve it (read as stored: the
+    large files are checked without building their meeting points)."""
+    files = _standard_files()
+    assert len(files) == 123
+    for path in files:
+        for problem, entry in json.loads(path.read_text())["reference"].items():
+            if entry["status"] == "infeasible":
+                continue
+            value, bound = entry["value"], entry.get("bound")
+            assert entry.get("meetings"), (path.name, problem)
+            assert bound is None or bound <= value + BOUND_TOLERANCE_REL * max(1.0, abs(value)), (
+                path.name, problem, bound, value)
