@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import time
 
-import pytest
-
 from orderbench.generate import generate
 from orderbench.solution import Solution, SolverResult, Status
 from orderbench.solve import solve
@@ -77,8 +75,9 @@ def test_new_compilations_lists_what_grew():
     assert new_compilations({"a": 1}, {"a": 1}) == {}
 
 
-@pytest.mark.parametrize("n", [5])
-def test_compiled_signatures_sees_a_new_kernel(n):
+def test_compiled_signatures_counts_each_new_signature():
+    """A new kernel shows up with one signature per argument type it was compiled for, and
+    calling it again with a type it has already seen compiles nothing."""
     import numba
 
     from orderbench.testing.jit import compiled_signatures
@@ -87,7 +86,15 @@ def test_compiled_signatures_sees_a_new_kernel(n):
     def kernel_for_this_test(x):
         return x + 1
 
+    def grown_here(before):
+        grown = new_compilations(before, compiled_signatures())
+        return {k: v for k, v in grown.items() if k.endswith("kernel_for_this_test")}
+
     before = compiled_signatures()
-    assert kernel_for_this_test(n) == n + 1
-    grown = new_compilations(before, compiled_signatures())
-    assert any(name.endswith("kernel_for_this_test") for name in grown)
+    assert kernel_for_this_test(5) == 6
+    assert list(grown_here(before).values()) == [1]
+    assert kernel_for_this_test(0.5) == 1.5  # a float signature besides the int one
+    assert list(grown_here(before).values()) == [2]
+    again = compiled_signatures()
+    assert kernel_for_this_test(7) == 8
+    assert grown_here(again) == {}
