@@ -411,3 +411,252 @@ def test_documented_option_values_have_the_options_type(parser, command):
         return
     problem = "no-propagation" if command.argv[0] == "tsplib" else args.problem
     typed_options(args.solver, problem, parse_options(given))
+
+
+# --- commands of the repository's scripts and Python examples ------------------------
+
+#: A documented command that runs a script of the repository: an optional environment
+#: prefix (``OMP_NUM_THREADS=1 nice -n 10``), an optional interpreter, then the script.
+_SCRIPT_WORD = re.compile(r"^(?:[\w./-]+/)?[\w-]+\.py$")
+
+
+@dataclass(frozen=True)
+class ScriptCommand:
+    """One documented run of a repository script (``benchmarks/*.py``, ``instances/*.py``)."""
+
+    page: str
+    line: int
+    text: str
+    script: Path
+    argv: tuple[str, ...]
+    synopsis: bool
+
+    def __str__(self) -> str:
+        return f"{self.page}:{self.line}: {self.text}"
+
+
+def _script_path(word: str) -> Path | None:
+    """The repository script a word names (``benchmarks/x.py``, or a bare ``x.py`` of
+    benchmarks/), or None when the word is no script of the repository."""
+    if not _SCRIPT_WORD.match(word):
+        return None
+    for candidate in (REPO / word, REPO / "benchmarks" / word):
+        if candidate.is_file() and candidate.parent.name in ("benchmarks", "instances"):
+            return candidate
+    return None
+
+
+def _script_argv(words: list[str]) -> tuple[Path, list[str]] | None:
+    """(script, its arguments) when the words run a repository script, else None."""
+    for k, word in enumerate(words):
+        script = _script_path(word)
+        if script is not None:
+            before = words[:k]
+            # Only environment settings, nice and an interpreter may come before it.
+            if all("=" in w or w in ("nice", "-n") or w.lstrip("-").isdigit()
+                   or w.endswith(("python", "python3")) for w in before):
+                return script, words[k + 1:]
+    return None
+
+
+def documented_script_commands() -> list[ScriptCommand]:
+    """Every run of a repository script in the pages: fenced shell lines and inline code."""
+    found = []
+    for page in PAGES:
+        rel = str(page.relative_to(REPO))
+        blocks, prose = _code_blocks(page)
+        text = "\n".join(line for _, line in prose)
+        starts = [0]
+        for _, line in prose:
+            starts.append(starts[-1] + len(line) + 1)
+        for m in re.finditer(r"`([^`]+)`", text):
+            span = " ".join(m.group(1).split())
+            hit = _script_argv(span.split())
+            # A bare mention of a script (`benchmarks/x.py`) names it; it is no command.
+            if hit is None or (not hit[1] and span.split()[0].endswith(".py")):
+                continue
+            row = max(k for k, start in enumerate(starts) if start <= m.start())
+            synopsis = any(ch in span for ch in "[]|") or "..." in span
+            found.append(ScriptCommand(rel, prose[row][0], span, hit[0], tuple(hit[1]), synopsis))
+        for info, body in blocks:
+            if info in ("python", "toml", "json", "math", "text", "console", ""):
+                continue
+            for number, line in _logical_lines(body):
+                for words in _simple_commands(line.strip()):
+                    hit = _script_argv(words)
+                    if hit is not None:
+                        found.append(ScriptCommand(rel, number, line.strip(), hit[0],
+                                                   tuple(hit[1]), False))
+    return found
+
+
+SCRIPT_COMMANDS = documented_script_commands()
+
+
+class _Captured(Exception):
+    def __init__(self, parser: argparse.ArgumentParser) -> None:
+        super().__init__("parser captured")
+        self.parser = parser
+
+
+_SCRIPT_PARSERS: dict[Path, argparse.ArgumentParser] = {}
+
+
+def _script_parser(script: Path) -> argparse.ArgumentParser:
+    """The argument parser a script's ``main`` builds (caught at its ``parse_args``; the
+    script does no work): the script is imported as a module, never run."""
+    if script in _SCRIPT_PARSERS:
+        return _SCRIPT_PARSERS[script]
+    import importlib.util
+    import inspect
+    import sys
+
+    spec = importlib.util.spec_from_file_location(f"_documented_{script.stem}", script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    sys.path.insert(0, str(script.parent))  # the scripts import their folder's helpers
+    original = argparse.ArgumentParser.parse_args
+
+    def capture(self, *args, **kwargs):
+        raise _Captured(self)
+
+    argparse.ArgumentParser.parse_args = capture  # type: ignore[method-assign]
+    saved_argv = sys.argv
+    try:
+        spec.loader.exec_module(module)
+        takes_argv = bool(inspect.signature(module.main).parameters)
+        sys.argv = [str(script)]
+        try:
+            module.main([]) if takes_argv else module.main()
+        except _Captured as caught:
+            parser = caught.parser
+        else:
+            raise AssertionError(f"{script.name}: main() never parsed its arguments")
+    finally:
+        argparse.ArgumentParser.parse_args = original  # type: ignore[method-assign]
+        sys.argv = saved_argv
+        sys.path.remove(str(script.parent))
+    _SCRIPT_PARSERS[script] = _quiet(parser)
+    return _SCRIPT_PARSERS[script]
+
+
+def test_the_pages_show_script_commands():
+    """The extraction finds the documented script runs (a broken one would let the next
+    test pass on nothing): fenced and inline, of benchmarks/ and of instances/."""
+    scripts = {c.script.parent.name for c in SCRIPT_COMMANDS}
+    assert scripts == {"benchmarks", "instances"}
+    assert len(SCRIPT_COMMANDS) >= 20 and any(c.synopsis for c in SCRIPT_COMMANDS)
+    assert _script_argv(["OMP_NUM_THREADS=1", "nice", "-n", "10", ".venv/bin/python",
+                         "benchmarks/bench_gtsp.py", "--quick"]) == (
+        REPO / "benchmarks" / "bench_gtsp.py", ["--quick"])
+    assert _script_argv(["cat", "benchmarks/bench_gtsp.py"]) is None
+    parser = _script_parser(REPO / "instances" / "make_references.py")
+    assert parser.parse_args(["--n", "..30"]).n == "..30"
+    with pytest.raises(_ParseFailed):  # the captured parser refuses what the script would
+        parser.parse_args(["--no-such-flag"])
+
+
+@pytest.mark.parametrize("command", SCRIPT_COMMANDS, ids=str)
+def test_documented_script_command_parses(command):
+    """A documented run of a benchmark or instance script parses with that script's own
+    argument parser (a synopsis: names only options the script has)."""
+    parser = _script_parser(command.script)
+    if command.synopsis:
+        flags = {s for a in parser._actions for s in a.option_strings}
+        unknown = [w for w in _synopsis_argv(" ".join(command.argv))
+                   if w.startswith("-") and w.split("=")[0] not in flags]
+        assert not unknown, f"{command}\n  unknown options {unknown}"
+        return
+    try:
+        parser.parse_args(list(command.argv))
+    except _ParseFailed as exc:
+        pytest.fail(f"{command}\n  does not parse: {exc}")
+
+
+def _python_blocks() -> list[tuple[str, int, str]]:
+    out = []
+    for page in PAGES:
+        blocks, _ = _code_blocks(page)
+        for info, body in blocks:
+            if info == "python" and body:
+                out.append((str(page.relative_to(REPO)), body[0][0],
+                            "\n".join(line for _, line in body)))
+    return out
+
+
+PYTHON_BLOCKS = _python_blocks()
+
+
+@pytest.mark.parametrize("page, line, source", PYTHON_BLOCKS,
+                         ids=[f"{p}:{n}" for p, n, _ in PYTHON_BLOCKS])
+def test_documented_python_compiles_and_its_imports_exist(page, line, source):
+    """Every Python example is valid Python, and every name it imports exists (the
+    example is not run: some need a results store or the reader's own solver)."""
+    import ast
+    import importlib
+
+    tree = ast.parse(source, filename=f"{page}:{line}")
+    missing = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            module = importlib.import_module(node.module)
+            missing += [f"{node.module}.{a.name}" for a in node.names
+                        if not hasattr(module, a.name)
+                        and importlib.util.find_spec(f"{node.module}.{a.name}") is None]
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                importlib.import_module(alias.name)
+    assert not missing, f"{page}:{line}: imports names that do not exist: {missing}"
+
+
+#: Commands whose output a page may show after a ``$`` prompt: they only read files, so the
+#: test runs them and compares.
+_SHOWN_OUTPUT_COMMANDS = ("info", "verify", "instances")
+
+
+def _shown_outputs() -> list[tuple[str, int, list[str], list[str]]]:
+    """(page, line, argv, the output lines shown) for each prompted read-only command that
+    a page follows with its output."""
+    out = []
+    for page in PAGES:
+        blocks, _ = _code_blocks(page)
+        for _, body in blocks:
+            for k, (number, line) in enumerate(body):
+                text = line.strip()
+                if not text.startswith("$ "):
+                    continue
+                words = _simple_commands(text[2:])[0]
+                if not _is_orderbench(words[0]) or words[1] not in _SHOWN_OUTPUT_COMMANDS:
+                    continue
+                shown = []
+                for _, after in body[k + 1:]:
+                    if after.strip().startswith("$ "):
+                        break
+                    shown.append(after)
+                if shown:
+                    out.append((str(page.relative_to(REPO)), number, words[1:], shown))
+    return out
+
+
+SHOWN_OUTPUTS = _shown_outputs()
+
+
+def test_the_pages_show_outputs():
+    """At least foundation.md's `orderbench info` example is found (else the next test
+    would check nothing)."""
+    assert any(page == "docs/foundation.md" and argv[0] == "info"
+               for page, _, argv, _ in SHOWN_OUTPUTS)
+
+
+@pytest.mark.parametrize("page, line, argv, shown", SHOWN_OUTPUTS,
+                         ids=[f"{p}:{n}" for p, n, _, _ in SHOWN_OUTPUTS])
+def test_shown_output_is_what_the_command_prints(page, line, argv, shown, capsys, monkeypatch):
+    """A page that shows a command's output shows what the command prints today (run from
+    the repository's root, as the page's paths are)."""
+    from orderbench.cli import main
+
+    monkeypatch.chdir(REPO)
+    main(list(argv))
+    printed = capsys.readouterr().out.rstrip("\n").split("\n")
+    assert printed == [s.rstrip() for s in shown], f"{page}:{line}: the page shows other output"
