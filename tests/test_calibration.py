@@ -19,10 +19,18 @@ def test_calibration_gives_a_positive_factor_and_normalises():
     assert cal.normalised(2.0) == pytest.approx(2.0 * cal.speed_factor)
 
 
+#: The workload's answers (WORKLOAD_VERSION 1): the 2-opt tour length after one pass and
+#: the Held-Karp optimum.  A change of the workload changes them, and then needs a new
+#: WORKLOAD_VERSION and new REFERENCE_SECONDS (the old factors would no longer compare).
+WORKLOAD_ANSWERS = {1: (56.568125301166546, 3.8291394873486206)}
+
+
 def test_kernels_compute_fixed_answers():
-    """The workload is fixed: the same tour length and DP optimum on every machine."""
-    assert calibration._scalar_kernel() == calibration._scalar_kernel()
-    assert calibration._vector_kernel() == pytest.approx(calibration._vector_kernel(), abs=0)
+    """The workload is fixed: the same tour length and DP optimum on every machine and
+    every run (it compared each kernel with itself, which no change of the workload fails)."""
+    scalar, vector = WORKLOAD_ANSWERS[calibration.WORKLOAD_VERSION]
+    assert calibration._scalar_kernel() == pytest.approx(scalar, rel=1e-12)
+    assert calibration._vector_kernel() == pytest.approx(vector, rel=1e-12)
 
 
 def test_stored_calibration_is_loaded_only_for_this_machine_and_workload(tmp_path):
