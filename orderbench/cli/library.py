@@ -59,7 +59,12 @@ def cmd_instances(args: argparse.Namespace) -> int:
         for suite in library.SUITES.values():
             tiers = ", ".join(f"n {t.n_min}..{t.n_max if t.n_max < 10**9 else ''}: "
                               f"{t.time_limit_s:g} s" for t in suite.tiers)
-            print(f"{suite.name:<9} {suite.description}\n{'':<9} instances/{suite.folder}/; {tiers}")
+            # A suite that keeps only some sizes, seeds or families says which.
+            kept = "".join(f"; {label} {', '.join(map(str, values))}" for label, values in
+                           (("n =", suite.sizes), ("seeds", suite.seeds),
+                            ("families", suite.families)) if values)
+            print(f"{suite.name:<9} {suite.description}\n{'':<9} instances/{suite.folder}/; "
+                  f"{tiers}{kept}")
         return 0
     if args.problem and not args.status:
         raise library.LibraryError("--problem only says whose reference --status counts: "

@@ -85,6 +85,16 @@ def test_instances_json_without_a_suite_lists_the_suites(capsys):
     assert [t["time_limit_s"] for t in suites["main"]["tiers"]] == [5.0, 10.0, 10.0]
 
 
+def test_the_suite_listing_shows_what_a_suite_keeps(capsys):
+    """main keeps five sizes, seed 0 and four families; the listing showed only its tiers
+    (n 1..30, 100..200, 500..500), which read as every size in them."""
+    assert main(["instances"]) == 0
+    out = capsys.readouterr().out
+    main_lines = out.split("\nmain ", 1)[1].split("\nstandard ", 1)[0]
+    assert "n = 10, 20, 30, 100, 500; seeds 0; families uniform, clustered, near-parallel, ring" \
+        in main_lines
+
+
 # --- reference ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("argv, words", [
