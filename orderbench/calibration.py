@@ -33,8 +33,9 @@ import os
 import platform
 import time
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -203,7 +204,21 @@ REUSE_ENV = "ORDERBENCH_REUSE_CALIBRATION"
 RUN_REPEATS = 3
 
 
-def for_run(path: Path | None = None) -> tuple[Calibration, str]:
+class CalibrationSource(StrEnum):
+    """Where a run's calibration came from (stored with it as ``calibration.source``)."""
+
+    MEASURED = "measured"  # timed when the run started
+    CACHE = "cache"        # this machine's stored calibration (ORDERBENCH_REUSE_CALIBRATION=1)
+
+
+class RunCalibration(NamedTuple):
+    """A run's calibration and its source (a named pair: ``cal, source = for_run()``)."""
+
+    calibration: Calibration
+    source: CalibrationSource
+
+
+def for_run(path: Path | None = None) -> RunCalibration:
     """The calibration stored with a benchmark run, and where it came from.
 
     Measured at the start of the run (``"measured"``, about a second): the factor then
@@ -218,11 +233,11 @@ def for_run(path: Path | None = None) -> tuple[Calibration, str]:
     if reuse:
         cached = load(path)
         if cached is not None:
-            return cached, "cache"
+            return RunCalibration(cached, CalibrationSource.CACHE)
     cal = calibrate(repeats=RUN_REPEATS)
     if reuse:
         try:
             save(cal, path)
         except OSError:
             pass  # a read-only home: the next run measures again
-    return cal, "measured"
+    return RunCalibration(cal, CalibrationSource.MEASURED)

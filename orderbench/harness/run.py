@@ -268,7 +268,7 @@ def _metadata(config: RunConfig, plan: _Plan, argv: list[str], schedule_seed: in
 
     cal, source = calibration.for_run()
     return run_metadata(solvers=solvers, settings=settings, command_line=argv,
-                        calibration={**cal.to_dict(), "source": source},
+                        calibration={**cal.to_dict(), "source": source.value},
                         schedule_seed=schedule_seed)
 
 
