@@ -127,8 +127,9 @@ def test_returned_paths_keep_agents_apart(seed):
     """Dense sampling of every returned path: no two agents closer than 2 x radius."""
     inst, rho, goal = _random_case(seed)
     res = plan_collision_free_input(inst, rho, [0.0, 0.0], goal)
-    if not res.found:
-        pytest.skip("goal not reachable in this case")
+    # Every one of these fixed cases has a path (a skip here hid a planner that stopped
+    # finding them: the test then passed on nothing).
+    assert res.found, res.reason
     assert min_pair_distance_along(inst, res.pieces, samples=20000) >= 2 * rho * (1 - 1e-7)
     poly = res.polyline()
     np.testing.assert_allclose(poly[0], [0.0, 0.0])
