@@ -48,7 +48,7 @@ def test_good_file_solver_passes_for_one_problem(capsys):
     (["check-solver", "nowhere/missing.py:Cls"], "no such solver file"),
     (["check-solver", BROKEN, "--check", "no_such_check"], "unknown checks"),
     (["check-solver", BROKEN, "--expect-fail", "small_n"], "must be CHECK=REASON"),
-    (["check-solver", BROKEN, "--option", "nope=1"], "bad option"),
+    (["check-solver", BROKEN, "--option", "nope=1"], "has no option 'nope' (its options: passes"),
     (["check-solver", BROKEN, "--problem", "propagation"], "does not solve propagation"),
 ])
 def test_bad_input_is_one_line_error(capsys, argv, needle):
