@@ -105,7 +105,10 @@ def _figures(analysis, out: Path) -> None:
                                      title=f"{problem}: {measure} profile")
         fig.tight_layout()
         tmp = out / f".profile-{problem}.svg.tmp"
-        fig.savefig(tmp, format="svg")
+        # No date in the file: a regenerated leaderboard with the same numbers is the same
+        # bytes, so its diff shows only what changed.
+        with matplotlib.rc_context({"svg.hashsalt": "orderbench"}):  # and no random ids
+            fig.savefig(tmp, format="svg", metadata={"Date": None})
         plt.close(fig)
         tmp.replace(out / f"profile-{problem}.svg")
 

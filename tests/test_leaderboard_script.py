@@ -33,6 +33,17 @@ def test_a_resumed_store_keeps_jobs_of_other_instances_out_of_the_tables(tmp_pat
     first = pd.read_csv(out / "leaderboard.csv")
     assert {"profile-no-propagation.svg", "profile-propagation.svg"} <= {
         p.name for p in out.iterdir()}
+    # Reproducible figures (no date, no random clip-path ids): the same store draws the
+    # same bytes, so a regenerated leaderboard's diff shows only what changed.
+    from orderbench.report import analyse, load_results
+
+    analysis = analyse(load_results(out / "store"))
+    for again in (tmp_path / "a", tmp_path / "b"):
+        again.mkdir()
+        leaderboard._figures(analysis, again)
+    for name in ("profile-no-propagation.svg", "profile-propagation.svg"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    assert "<dc:date>" not in (out / "profile-propagation.svg").read_text()
     monkeypatch.setattr(leaderboard, "_figures", lambda analysis, out: None)  # drawn above
     monkeypatch.setitem(library.SUITES, "tiny", _tiny_suite("uniform", 5))
     assert leaderboard.main(["--suite", "tiny", "--out", str(out), "--workers", "1"]) == 0
