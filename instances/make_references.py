@@ -78,7 +78,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="try only these exact solvers (repeatable; default every built-in "
                              "exact solver that applies, capped ones first)")
     args = parser.parse_args(argv)
-    sizes = library.SizeRange.parse(args.n) if args.n else None
+    # Bad arguments are refused before any file is touched, with one line naming the option.
+    try:
+        sizes = library.SizeRange.parse(args.n) if args.n else None
+    except library.LibraryError as exc:
+        parser.error(f"--{exc}")  # the message starts "n: ..."; the option is --n
+    try:
+        for text in args.heuristic or ():
+            HeuristicRun.parse(text, default_time_limit_s=args.heuristic_time_limit)
+    except ValueError as exc:
+        parser.error(f"--heuristic: {exc}")
+    known_families = {row.family for row in library.build_manifest(FOLDER)}
+    for family in args.family or ():
+        if family not in known_families:
+            parser.error(f"--family: no family {family!r} in {FOLDER}; "
+                         f"known: {', '.join(sorted(known_families))}")
     rows = library.select(library.build_manifest(FOLDER), sizes=sizes, families=args.family or ())
     problems = tuple(args.problem or PROBLEM_KINDS)
     spent: dict[str, float] = defaultdict(float)

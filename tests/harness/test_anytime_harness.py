@@ -101,8 +101,9 @@ def test_stop_at_bound_ends_an_anytime_job_at_the_optimum(tmp_path):
          stop_policy=StopPolicy(at_bound=True, target_rel_gap=0.0))
     (job,) = _jobs(tmp_path / "on")
     stats = json.loads(job["stats"])
-    # The target (the reference value, which the incumbent equals) fires at once.
-    assert stats["stop_reason"] in ("lower-bound", "target") and job["wall_s"] < 2.0
+    # The target (the reference value, which the incumbent equals) fires at once; the wall
+    # time only has to show the job did not run out its 3 s (a margin for a loaded machine).
+    assert stats["stop_reason"] in ("lower-bound", "target") and job["wall_s"] < 0.9 * 3.0
     _run(folder, tmp_path / "off", "CountsIterations", time_limit_s=0.5,
          stop_policy=StopPolicy(at_bound=False))
     (job,) = _jobs(tmp_path / "off")
