@@ -64,7 +64,6 @@ from orderbench.solvers.propagation.common import (
 from orderbench.solvers.propagation.gtsp_glns import candidate_table
 from orderbench.solvers.propagation.gtsp_polish import polish, restore
 from orderbench.solvers.propagation.gtsp_reduction import GtspReduction, build_reduction
-from orderbench.solvers.propagation.layered import best_informers
 from orderbench.solvers.propagation.local_search import (
     LayeredClock,
     PropagationLocalSearch,
@@ -171,16 +170,6 @@ class PropagationGTSP(BaseSolver):
         At n = 100 with 10 s the rule made the mean gap 11.6 % instead of 9.2 % (12
         instances, load 6; ``results/benchmarks/gtsp_round3_ablations_n100_10s.md``),
         at n = 500 9.2 % instead of 9.4 % (8 instances): not a gain, so it is off.
-    engine_reoptimise : bool
-        The ``glns`` engine re-chooses the informers of its best path exactly among the
-        reduction's nodes (the layered shortest path over
-        :meth:`~.gtsp_reduction.GtspReduction.informer_mask`; GLNS's re-opt of the node
-        choice) after an improving kernel call, when the pass takes at most
-        :data:`~.gtsp_glns.REOPT_SHARE` of the engine's time since the previous one.
-        Measured with 10 s on the four families' seed-0 instances (load 3-5; single
-        runs vary by several points): n = 100, solver seeds 0-3, mean gap 8.3 % on
-        against 6.3 % off (without the ring instance 4.3 % against 3.8 %); n = 500,
-        seeds 0-2, 6.1 % against 6.2 %.  Not a gain, so it is off (default false).
     """
 
     name = "gtsp"
@@ -200,10 +189,8 @@ class PropagationGTSP(BaseSolver):
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,
                  candidates_per_cluster: int | None = None,
-                 stall_rounds: int = 100, engine_stops_when_stalled: bool = False,
-                 engine_reoptimise: bool = False) -> None:
+                 stall_rounds: int = 100, engine_stops_when_stalled: bool = False) -> None:
         self.engine = engine
-        self.engine_reoptimise = engine_reoptimise
         self.engine_stops_when_stalled = engine_stops_when_stalled
         self.engine_time_share = engine_time_share
         self.full_candidates_max_n = full_candidates_max_n
@@ -222,7 +209,6 @@ class PropagationGTSP(BaseSolver):
             options.optional_integer(self.name, opt, getattr(self, opt), minimum=1)
         options.integer(self.name, "stall_rounds", self.stall_rounds, minimum=1)
         options.flag(self.name, "engine_stops_when_stalled", self.engine_stops_when_stalled)
-        options.flag(self.name, "engine_reoptimise", self.engine_reoptimise)
         return engine
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
@@ -251,9 +237,6 @@ class PropagationGTSP(BaseSolver):
         if engine is GtspEngine.GLNS:
             hook["on_progress"] = _glns_reporter(arrays, reporter)
             hook["stop_when_stalled"] = bool(self.engine_stops_when_stalled)
-            if self.engine_reoptimise:
-                hook["reoptimise"] = _reoptimiser(arrays, reduction)
-                hook["reoptimise_s"] = clock.seconds
         path = None
         if not reporter.should_stop(0):  # a rule may be met by the start already
             path = solve_engine(reduction, time_limit_s=engine_s, seed=int(seed),
@@ -291,18 +274,6 @@ class PropagationGTSP(BaseSolver):
         assert is_valid_sequence(arrays, best.informers, best.order)
         stats["runtime_s"] = deadline.elapsed_s()
         return SolverResult(Status.FEASIBLE, best.to_solution(), objective=best.cost, stats=stats)
-
-
-def _reoptimiser(arrays: MeetingArrays, reduction: GtspReduction):
-    """The glns engine's re-opt hook: the cheapest informers among the reduction's nodes
-    for an informee order (the layered shortest path over the reduction's mask)."""
-    mask = reduction.informer_mask(arrays.n)
-
-    def hook(order):
-        seq = best_informers(arrays, order, mask)
-        assert seq is not None  # the engine's order is valid with its own informers
-        return seq.informers, seq.cost
-    return hook
 
 
 def _glns_reporter(arrays: MeetingArrays, reporter: AnytimeReporter):

@@ -36,9 +36,6 @@ from orderbench.solvers.propagation.gtsp_reduction import GtspReduction
 
 #: ``on_progress(informers, order, best_length, iterations) -> stop?`` (see solve_gtsp_glns).
 ProgressHook = Callable[[NDArray[np.int64], NDArray[np.int64], float, int], bool]
-#: ``reoptimise(order) -> (informers, length)``: the cheapest informers among the
-#: reduction's nodes for a valid informee order (see solve_gtsp_glns).
-ReoptimiseHook = Callable[[NDArray[np.int64]], tuple[NDArray[np.int64], float]]
 
 #: Threshold of record-to-record acceptance at the start (relative to the best length).
 START_THRESHOLD = 0.01
@@ -62,9 +59,6 @@ CALL_SLICE_S = 0.2
 #: finds 1.48: the rest of its time is worth more to the polish).
 STALL_MIN_SHARE = 0.2
 STALL_REL = 0.005
-#: Largest share of the engine's time the exact informer re-choice of its best path (GLNS's
-#: "re-opt" of the node choice for a fixed cluster order) may take.
-REOPT_SHARE = 0.1
 
 
 @numba.njit(cache=True)
@@ -260,9 +254,7 @@ def stalled(history: list[tuple[float, float]], elapsed_s: float, limit_s: float
 def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
                     initial_path: list[int] | None = None,
                     on_progress: ProgressHook | None = None,
-                    stop_when_stalled: bool = False,
-                    reoptimise: ReoptimiseHook | None = None,
-                    reoptimise_s: float = 0.0) -> list[int] | None:
+                    stop_when_stalled: bool = False) -> list[int] | None:
     """A precedence-feasible GTSP path (node numbers, origin left out) from ``initial_path``.
 
     ``initial_path`` must respect the precedence (the search only keeps it); without one
@@ -271,15 +263,6 @@ def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
     ``(informers, order)``, its length and the iterations of that call; the search ends
     when it returns True.  ``stop_when_stalled`` ends it early when it stalls (see
     :data:`STALL_MIN_SHARE`); :func:`stalled` states the rule.
-
-    ``reoptimise`` (optional) re-chooses the informers of the best path's informee order
-    exactly (GLNS re-optimises the node choice of a cluster order the same way; here the
-    layered shortest path, which keeps the precedence): after a kernel call that improved
-    the best, when the pass's measured time fits :data:`REOPT_SHARE` of the time since the
-    previous one.  A shorter result becomes the current and the best path.  A removal and
-    re-insertion changes one informer at a time; the pass changes them jointly.
-    ``reoptimise_s`` is the caller's estimate of one pass's seconds (the first pass waits
-    until it fits the share; later ones use the measured time).
     """
     if initial_path is None:
         return None
@@ -296,9 +279,6 @@ def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
     max_remove = int(min(m, max(3, min(MAX_REMOVE, round(MAX_REMOVE_SHARE * m)))))
     iterations = FIRST_CALL_ITERATIONS
     history: list[tuple[float, float]] = []  # (elapsed seconds, best length) per call
-    reopt_s = float(reoptimise_s)  # one re-choice's seconds (estimated, then measured)
-    reopt_at = 0.0  # when it ended (engine clock)
-    reopt_length = math.inf  # the best length it last looked at
     while True:
         elapsed = time.perf_counter() - started
         left = time_limit_s - elapsed
@@ -311,19 +291,6 @@ def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
         _, best_length, _ = lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order,
                                            best_inf, iterations, max_remove, threshold,
                                            int(rng.integers(2**31 - 1)))
-        if (reoptimise is not None and best_length < reopt_length
-                and reopt_s <= REOPT_SHARE * (time.perf_counter() - started - reopt_at)
-                and time.perf_counter() - started + reopt_s < time_limit_s):
-            r0 = time.perf_counter()
-            informers, length = reoptimise(best_order)
-            if length < best_length * (1 - 1e-12):
-                best_inf[:] = informers
-                cur_order[:] = best_order
-                cur_inf[:] = informers
-                best_length = length
-            reopt_length = best_length
-            reopt_at = time.perf_counter() - started
-            reopt_s = time.perf_counter() - r0
         history.append((time.perf_counter() - started, best_length))
         if on_progress is not None and on_progress(best_inf, best_order, best_length, iterations):
             break

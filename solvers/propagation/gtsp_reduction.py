@@ -105,16 +105,6 @@ class GtspReduction:
         order.extend(j for j in np.unique(self.informees).tolist() if j not in seen)
         return np.array(order, dtype=np.int64)
 
-    def informer_mask(self, n: int) -> NDArray[np.bool_]:
-        """The reduction's meetings as a mask in the layered kernel's reading of
-        ``can_meet``: ``mask[j, i]`` (and ``mask[0, j]`` for agent 0) is true when the meeting
-        ``(i, j)`` is a node, so an exact informer choice over it stays in the reduction."""
-        mask = np.zeros((n, n), dtype=np.bool_)
-        mask[self.informees, self.informers] = True
-        from_origin = self.informers == 0
-        mask[0, self.informees[from_origin]] = True
-        return mask
-
     def path_length(self, path: list[int]) -> float:
         """Length of the open path ``origin -> path[0] -> ...``."""
         pts = self.points[[0, *path]]

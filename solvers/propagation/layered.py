@@ -133,20 +133,14 @@ def new_table(n: int) -> NDArray[np.float64]:
     return np.full((max(n - 1, 1), n), np.inf)
 
 
-def best_informers(arrays: MeetingArrays, order: NDArray[np.int64],
-                   allowed: NDArray[np.bool_] | None = None) -> Sequence | None:
+def best_informers(arrays: MeetingArrays, order: NDArray[np.int64]) -> Sequence | None:
     """The cheapest informers for ``order`` and their cost; None if the order is infeasible.
 
     An order is infeasible when some informee comes before every agent it can meet.
-    ``allowed`` (optional) restricts the informers: ``allowed[j, a]`` for informee ``j >= 1``
-    and ``allowed[0, j]`` for agent 0 (the kernel's reading of ``can_meet``, which is
-    symmetric; a mask built by :meth:`~.gtsp_reduction.GtspReduction.informer_mask` has
-    this form), each entry a subset of ``can_meet``.
     """
     order = np.ascontiguousarray(order, dtype=np.int64)
     table = new_table(arrays.n)
-    mask = arrays.can_meet if allowed is None else allowed
-    cost = layered_suffix(arrays.points, mask, order, table, table, 0, np.inf)
+    cost = layered_suffix(arrays.points, arrays.can_meet, order, table, table, 0, np.inf)
     if not math.isfinite(cost):
         return None
     informers = backtrack(arrays.points, arrays.can_meet, order, table)

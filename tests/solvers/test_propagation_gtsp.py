@@ -25,7 +25,6 @@ from orderbench.solvers.propagation.gtsp_lkh import arc_scale, noon_bean_matrix
 from orderbench.solvers.propagation.gtsp_polish import restore
 from orderbench.solvers.kit.integer_costs import scale_to_integers
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
-from orderbench.solvers.propagation.layered import best_informers
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import (
     only_via_relay_instance,
@@ -287,54 +286,3 @@ def test_large_instances_get_the_engines_reduced_clusters():
     assert 199 * 40 <= rec.stats["nodes"] <= 199 * 41
     assert rec.cost <= rec.stats["start_cost"]
     assert rec.runtime_s < 20.0  # loose: numba loading and a shared machine add overhead
-
-
-@pytest.mark.parametrize("family", FAMILY_NAMES)
-def test_informer_mask_keeps_the_exact_choice_inside_the_reduction(family):
-    """Over the full reduction the masked layered pass is the unmasked one; over reduced
-    clusters its informers are nodes of the reduction, it is never below the unmasked
-    optimum for the order, and never above the start (whose meetings are all nodes)."""
-    n = 4 if family == "paper" else 14
-    arrays = _arrays(generate(family, n, 1))
-    start = _start(arrays)
-    full = build_reduction(arrays, start, None)
-    exact = best_informers(arrays, start.order)
-    masked = best_informers(arrays, start.order, full.informer_mask(arrays.n))
-    assert masked.cost == pytest.approx(exact.cost, rel=1e-12)
-    reduced = build_reduction(arrays, start, 2)
-    kept = best_informers(arrays, start.order, reduced.informer_mask(arrays.n))
-    reduced.nodes_of(kept.informers, kept.order)  # raises KeyError for a meeting outside it
-    assert is_valid_sequence(arrays, kept.informers, kept.order)
-    assert exact.cost * (1 - 1e-12) <= kept.cost <= start.cost * (1 + 1e-12)
-
-
-def test_glns_reoptimise_hook_is_used_and_keeps_the_path_valid():
-    """The engine's re-opt hook is called on the best order and a valid path comes back,
-    no longer than the start."""
-    arrays = _arrays(generate("ring", 25, 0))
-    start = _start(arrays)
-    red = build_reduction(arrays, start, None)
-    mask = red.informer_mask(arrays.n)
-    calls = []
-
-    def reopt(order):
-        calls.append(order.copy())
-        seq = best_informers(arrays, order, mask)
-        return seq.informers, seq.cost
-
-    path = solve_gtsp_glns(red, time_limit_s=0.5, seed=3, initial_path=red.path_of(start),
-                           reoptimise=reopt)
-    nodes = np.asarray(path) - 1
-    order, informers = red.informees[nodes], red.informers[nodes]
-    assert calls and all(sorted(o.tolist()) == list(range(1, arrays.n)) for o in calls)
-    assert is_valid_sequence(arrays, informers, order)
-    assert red.path_length(path) <= start.cost * (1 + 1e-12)
-
-
-@pytest.mark.parametrize("reoptimise", [True, False])
-def test_solver_with_and_without_the_engine_reopt(reoptimise):
-    """``engine_reoptimise`` on and off: verified answers, never above the greedy start."""
-    rec = solve_b(generate("uniform", 12, 4), "gtsp", time_limit_s=1.0,
-                  engine_reoptimise=reoptimise)
-    assert rec.status == "feasible"
-    assert rec.cost <= rec.stats["start_cost"] * (1 + 1e-12)
