@@ -80,10 +80,23 @@ def _path_length(points, order, informers, length):  # pragma: no cover - numba
     return total
 
 
+@numba.njit(cache=True, inline="always")
+def _dist(ax, ay, bx, by):  # pragma: no cover - numba
+    dx = ax - bx
+    dy = ay - by
+    return math.sqrt(dx * dx + dy * dy)
+
+
 @numba.njit(cache=True)
-def _insert_best(points, cand, ncand, p_order, p_inf, pos_of, length, j):  # pragma: no cover
+def _insert_best(points, cand, ncand, p_inf, pos_of, xs, ys, legs, length, j):  # pragma: no cover
     """Cheapest precedence-keeping insertion of informee ``j`` into the partial path.
 
+    ``xs[s], ys[s]`` are the partial path's points (index 0 the origin, index s + 1 step
+    s) and ``legs[s]`` the leg from point s to point s + 1 (see :func:`_path_points`):
+    contiguous copies, so that the scan over positions, repeated for every candidate
+    informer, reads two arrays instead of gathering each point through the path from the
+    n x n point table; distances are plain square roots (``hypot``'s guard against
+    overflow is not needed at these magnitudes and took most of the scan's time).
     Returns (position, informer), or (-1, -1) if no position keeps the precedence.
     """
     last = length  # j must stay before every remaining node it informs
@@ -101,22 +114,48 @@ def _insert_best(points, cand, ncand, p_order, p_inf, pos_of, length, j):  # pra
             continue  # informer not on the path yet
         x = points[a, j, 0]
         y = points[a, j, 1]
-        for t in range(first, last + 1):
-            lx = 0.0
-            ly = 0.0
-            if t > 0:
-                lx = points[p_inf[t - 1], p_order[t - 1], 0]
-                ly = points[p_inf[t - 1], p_order[t - 1], 1]
-            delta = math.hypot(x - lx, y - ly)
-            if t < length:
-                rx = points[p_inf[t], p_order[t], 0]
-                ry = points[p_inf[t], p_order[t], 1]
-                delta += math.hypot(rx - x, ry - y) - math.hypot(rx - lx, ry - ly)
+        inner = min(last, length - 1)  # positions with a right neighbour
+        for t in range(first, inner + 1):
+            delta = _dist(x, y, xs[t], ys[t])
+            delta += _dist(xs[t + 1], ys[t + 1], x, y) - legs[t]
             if delta < best:
                 best = delta
                 best_t = t
                 best_a = a
+        if last == length and first <= length:  # appending: no right neighbour
+            delta = _dist(x, y, xs[length], ys[length])
+            if delta < best:
+                best = delta
+                best_t = length
+                best_a = a
     return best_t, best_a
+
+
+@numba.njit(cache=True)
+def _path_points(points, p_order, p_inf, length, xs, ys, legs):  # pragma: no cover - numba
+    """Fill ``xs, ys`` (origin, then the steps' points) and ``legs`` of a partial path."""
+    xs[0] = 0.0
+    ys[0] = 0.0
+    for s in range(length):
+        xs[s + 1] = points[p_inf[s], p_order[s], 0]
+        ys[s + 1] = points[p_inf[s], p_order[s], 1]
+    for s in range(length):
+        legs[s] = _dist(xs[s + 1], ys[s + 1], xs[s], ys[s])
+
+
+@numba.njit(cache=True)
+def _insert_point(xs, ys, legs, length, t, x, y):  # pragma: no cover - numba
+    """Insert the point (x, y) as step t of a partial path of ``length`` steps."""
+    for s in range(length + 1, t + 1, -1):
+        xs[s] = xs[s - 1]
+        ys[s] = ys[s - 1]
+    for s in range(length, t + 1, -1):
+        legs[s] = legs[s - 1]
+    xs[t + 1] = x
+    ys[t + 1] = y
+    legs[t] = _dist(xs[t + 1], ys[t + 1], xs[t], ys[t])
+    if t + 1 <= length:
+        legs[t + 1] = _dist(xs[t + 2], ys[t + 2], xs[t + 1], ys[t + 1])
 
 
 @numba.njit(cache=True)
@@ -137,6 +176,9 @@ def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf
     removed = np.zeros(m, dtype=np.bool_)
     waiting = np.empty(m, dtype=np.int64)
     near = np.empty(m)
+    xs = np.empty(m + 1)
+    ys = np.empty(m + 1)
+    legs = np.empty(m + 1)
     accepted = 0
     for _ in range(iterations):
         q = 1 + np.random.randint(max_remove)
@@ -179,16 +221,18 @@ def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf
         pos_of[:] = -1
         for s in range(length):
             pos_of[p_order[s]] = s
+        _path_points(points, p_order, p_inf, length, xs, ys, legs)
         ok = True
         while nw > 0:
             progressed = False
             w = 0
             while w < nw:
                 j = waiting[w]
-                t, a = _insert_best(points, cand, ncand, p_order, p_inf, pos_of, length, j)
+                t, a = _insert_best(points, cand, ncand, p_inf, pos_of, xs, ys, legs, length, j)
                 if t < 0:
                     w += 1
                     continue
+                _insert_point(xs, ys, legs, length, t, points[a, j, 0], points[a, j, 1])
                 for s in range(length, t, -1):
                     p_order[s] = p_order[s - 1]
                     p_inf[s] = p_inf[s - 1]
