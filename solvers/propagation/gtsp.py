@@ -166,15 +166,21 @@ class PropagationGTSP(BaseSolver):
         ``local-search``: with 20 the polish ended half-way through a 60 s limit at n = 100).
     engine_stops_when_stalled : bool
         The ``glns`` engine hands its time over to the polish once it stalls (see
-        :data:`~.gtsp_glns.STALL_MIN_SHARE`); false (the default) runs its whole share.
-        At n = 100 with 10 s the rule made the mean gap 11.6 % instead of 9.2 % (12
-        instances, load 6; ``results/benchmarks/gtsp_round3_ablations_n100_10s.md``),
-        at n = 500 9.2 % instead of 9.4 % (8 instances): not a gain, so it is off.
+        :data:`~.gtsp_glns.STALL_MIN_SHARE`); true (the default since version 3) lets
+        the polish's trials from the greedy start have that time; false runs the whole
+        share.  On ring-n100-s0 (60 s) the engine reached +35.7 % over the best known
+        after 4 s and stayed there for the rest of its 28 s share (a local optimum its
+        removals and 1 % threshold cannot leave); with the rule it ended after 5.9 s and
+        the run ended at +1.2 % instead of +2.7 % (and +14.7 % in round 4).  Round 3 had
+        measured it as no gain with the kernel then five times slower (n = 100, 10 s:
+        11.6 % against 9.2 %), when the engine rarely stalled within its share.
     """
 
     name = "gtsp"
     # 2: the polish runs the neighbour-list kick rounds from n = 150.
-    version = "2"
+    # 3: the glns kernel five times faster (contiguous path points, sqrt); the engine hands
+    # its time to the polish once it stalls (engine_stops_when_stalled on).
+    version = "3"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True)
 
@@ -189,7 +195,7 @@ class PropagationGTSP(BaseSolver):
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,
                  candidates_per_cluster: int | None = None,
-                 stall_rounds: int = 100, engine_stops_when_stalled: bool = False) -> None:
+                 stall_rounds: int = 100, engine_stops_when_stalled: bool = True) -> None:
         self.engine = engine
         self.engine_stops_when_stalled = engine_stops_when_stalled
         self.engine_time_share = engine_time_share

@@ -1027,7 +1027,8 @@ class PropagationLocalSearch(BaseSolver):
     name = "local-search"
     # 2: the neighbour-list engine (local double bridges + don't-look-bit descents) from n = 150.
     # 3: removal-insertion rounds compete with the kicks there; exact informer passes.
-    version = "3"
+    # 4: those rounds run the glns kernel, now five times faster (sqrt, contiguous points).
+    version = "4"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
 
