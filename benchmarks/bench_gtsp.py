@@ -105,9 +105,11 @@ def references() -> dict[str, float]:
                 if row["propagation_value"]}
 
 
-#: ``--ablations``: the round-4 changes switched off, measured next to the defaults.
-ABLATIONS = [("local-search[kicks only]", "local-search",
-              {"lns_chunks": False, "informer_pass_rounds": 0})]
+#: ``--ablations``: the round-5 change switched off, measured next to the defaults (the
+#: round-4 one, ``local-search`` with ``lns_chunks`` false and ``informer_pass_rounds`` 0,
+#: is in ``results/benchmarks/gtsp_round4_10s.md``).
+ABLATIONS = [("gtsp[no stall hand-over]", "gtsp",
+              {"engine": "glns", "engine_stops_when_stalled": False})]
 
 #: Solver seeds of every measurement (``--seeds``; part 2 reports the mean over them).
 SEEDS: tuple[int, ...] = (0,)
@@ -240,8 +242,8 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
     ap.add_argument("--ablations", action="store_true",
-                    help="also measure local-search with kicks only (its round-3 "
-                         "neighbour-list engine)")
+                    help="also measure gtsp with its engine running its whole share "
+                         "(engine_stops_when_stalled false, the round-4 default)")
     ap.add_argument("--seeds", default="0",
                     help="comma-separated solver seeds of every part-2 measurement "
                          "(default 0; cells show the mean)")

@@ -17,7 +17,9 @@ Engine (option ``engine``)
     OR-Tools routing with one disjunction per cluster and the informer precedence as
     routing dimensions (:mod:`.gtsp_ortools`; nothing relaxed).  The engine gets
     ``engine_time_share`` of the time limit and the greedy start's path as a warm start
-    where it takes one.  The start is the propagation local search's
+    where it takes one; ``glns`` hands the rest of its share to the polish once it stalls
+    (``engine_stops_when_stalled``: on ring instances at n = 100 it sits in a poor basin
+    for most of its share, while the polish's restarts find far better ones).  The start is the propagation local search's
     (:func:`~.local_search.start_sequence`: the better of the plain and the look-ahead
     greedy, informers re-chosen exactly when that fits the limit).
 Restoration and polish (:mod:`.gtsp_polish`)
