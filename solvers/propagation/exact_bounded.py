@@ -42,8 +42,7 @@ The completion bound (admissible; :mod:`.exact_bounded_tables`)
     are built while a tenth of the limit allows, and the ``splits`` whose probe sweeps
     keep the fewest states are kept (:mod:`.exact_bounded_splits`; uniform n = 28 seed 1,
     threshold 1.33, 16 groups: 335k live states with starts 0 and 1, 16k with the chosen
-    two of eight).  The optional half-leg term (:mod:`.exact_bounded_halfleg`,
-    ``half_leg_neighbours``, off) is admissible but measured useless.
+    two of eight).
 
 Pull sweep and early stop
     Layer c + 1 is built from layer c: every candidate set T (a live set plus one agent)
@@ -124,7 +123,6 @@ from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
-from orderbench.solvers.propagation.exact_bounded_halfleg import half_leg
 from orderbench.solvers.propagation.exact_bounded_splits import choose_splits
 from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
 from orderbench.solvers.propagation.exact_dp import PRUNE_TOL_REL
@@ -141,7 +139,7 @@ MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, hl):  # pragma: no cover - numba
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no cover - numba
     """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
     of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
@@ -157,8 +155,6 @@ def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, hl):  # pragma: 
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
         h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm) if n > 2 else 0.0
-        if v + h <= ub and n > 2:
-            h = max(h, half_leg(H, k, mask, n, hl))
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
@@ -195,7 +191,7 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
-            targets, hl):  # pragma: no cover
+            targets):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
     V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
@@ -261,9 +257,6 @@ def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             if v == np.inf:
                 continue
             h = completion(H, P, b, T, n, ub - v, col, W, gm, F, fm) if c < n - 1 else 0.0
-            if v + h <= ub and c < n - 1:
-                # The half-leg term costs more than the table look-ups: only for survivors.
-                h = max(h, half_leg(H, b, T, n, hl))
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -337,14 +330,18 @@ def _concat(parts: list[tuple]) -> Layer:
 
 
 def _backtrack(layers: list[Layer], D: NDArray[np.float64], can_meet: NDArray[np.bool_],
-               n: int) -> list[tuple[int, int]]:
-    """Meetings of a cheapest full state: each step finds a predecessor state whose value
-    plus the leg equals the stored value (the minimum the sweep took), then the informer
-    of the leg: of the pair {l, k} reached from ``T - k``, k is the new agent."""
+               n: int, start: tuple[int, int, float] | None = None) -> list[tuple[int, int]]:
+    """Meetings of a cheapest state of the last layer (or of the state ``start`` = (set,
+    point code, value) there): each step finds a predecessor state whose value plus the
+    leg equals the stored value (the minimum the sweep took), then the informer of the
+    leg: of the pair {l, k} reached from ``T - k``, k is the new agent."""
     last = layers[-1]
-    q = int(np.argmin(last.vals))
-    T = int(last.masks[np.searchsorted(last.offsets, q, side="right") - 1])
-    b, v = int(last.pts[q]), float(last.vals[q])
+    if start is None:
+        q = int(np.argmin(last.vals))
+        T = int(last.masks[np.searchsorted(last.offsets, q, side="right") - 1])
+        b, v = int(last.pts[q]), float(last.vals[q])
+    else:
+        T, b, v = start
     meetings: list[tuple[int, int]] = []
     for c in range(len(layers) - 1, 0, -1):
         prev = layers[c - 1]
@@ -433,9 +430,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     tab = tables or Tables.of(arrays)
     D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
                                   tab.free_masks)
-    hl = tab.half_leg_arrays
     masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, hl)
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub)
     pruned_fmin = float(pruned_fmin)
 
     def proven(layer_fmin: float) -> float:
@@ -462,7 +458,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             prev = layers[-1]
             res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
                           prev.offsets, prev.pts, prev.vals,
-                          targets[start:start + TARGETS_PER_CHUNK], hl)
+                          targets[start:start + TARGETS_PER_CHUNK])
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
@@ -517,7 +513,7 @@ def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
     """The least ``V + h`` of the first layer: every path starts there."""
     t = tables
     fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
-                        t.free_masks, math.inf, t.half_leg_arrays)[4]
+                        t.free_masks, math.inf)[4]
     return max(0.0, float(fmin))
 
 
@@ -587,9 +583,6 @@ class PropagationExactBounded(BaseSolver):
         further ones of the same size while they fit a tenth of the limit), of which the
         ``splits`` whose probe sweeps keep the fewest live states are used
         (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
-    half_leg_neighbours : int
-        Nearest points kept per point for the half-leg completion term
-        (:mod:`.exact_bounded_halfleg`; 0 leaves it out).
     """
 
     name = "exact-bounded"
@@ -605,8 +598,7 @@ class PropagationExactBounded(BaseSolver):
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
-                 thresholds: bool = True, split_candidates: int = 8,
-                 half_leg_neighbours: int = 0) -> None:
+                 thresholds: bool = True, split_candidates: int = 8) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -618,7 +610,6 @@ class PropagationExactBounded(BaseSolver):
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
         self.split_candidates = split_candidates
-        self.half_leg_neighbours = half_leg_neighbours
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -640,8 +631,6 @@ class PropagationExactBounded(BaseSolver):
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
         candidates = options.integer(self.name, "split_candidates", self.split_candidates,
                                      minimum=1)
-        half_leg = options.integer(self.name, "half_leg_neighbours", self.half_leg_neighbours,
-                                   minimum=0)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -671,8 +660,7 @@ class PropagationExactBounded(BaseSolver):
         tables = Tables.within(arrays, problem.instance.positions, seed=seed,
                                time_s=group_share * limit_s, max_groups=max_groups,
                                max_free_groups=max_free, splits=splits,
-                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30),
-                               half_leg=half_leg)
+                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
         tables_s = deadline.elapsed_s() - began
         max_bytes = max_gib * 2**30
         res = _beams(arrays, tables, best, beam, beam_share * limit_s, deadline, max_bytes, stats)
@@ -693,7 +681,7 @@ class PropagationExactBounded(BaseSolver):
                      completion_split_probes=[p.states_live for p in probes],
                      completion_split_candidates=split_tries,
                      completion_free_groups=tables.free_groups,
-                     completion_half_leg=tables.half_leg, tables_s=tables_s)
+                     tables_s=tables_s)
         lower = root_bound(arrays, tables)
         if progress is not None:
             progress.bound(min(lower, best.cost))

@@ -30,8 +30,8 @@ What
     best singles (5, 4) 193k; uniform n = 28 seed 1 (threshold 1.33, 16 groups): 335k
     with starts 0 and 1, 16k with the two kept of eight.  A first version that built
     every candidate inside the group tables' time share lost two groups to them (14
-    instead of 16 at n = 26 in 60 s) and gained nothing in time.  At n = 50 in
-    ``lower-bound`` (9 groups, 120 s) the probes cost more than they save; it is off there.
+    instead of 16 at n = 26 in 60 s) and gained nothing in time.  ``lower-bound`` does not
+    use it: at n = 50 (9 groups, 120 s) the probes cost more than they save.
 
 Validity
     Every split gives an admissible term, so any subset of them (and their maximum) is

@@ -52,8 +52,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -62,9 +60,6 @@ from orderbench.solvers.kit.seeding import rng_from_seed
 from orderbench.solvers.propagation.bounds.groups import kmeans_groups
 from orderbench.solvers.propagation.common import MeetingArrays
 from orderbench.solvers.propagation.exact_dp import _cluster_reach, _pair_distances
-
-if TYPE_CHECKING:  # the half-leg module builds on this one's unordered_columns
-    from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
 
 #: Scale applied before the float32 cast so that the stored value is below the exact one.
 ROUND_DOWN = 1.0 - 2.5e-7
@@ -317,25 +312,15 @@ class Tables:
     group_masks: NDArray[np.int64]
     F: NDArray[np.float32]
     free_masks: NDArray[np.int64]
-    #: The half-leg term's neighbour lists (:mod:`.exact_bounded_halfleg`); None = off.
-    half: HalfLeg | None = None
-
-    @property
-    def half_leg_arrays(self) -> tuple:
-        """What the sweep kernels pass to :func:`.exact_bounded_halfleg.half_leg`."""
-        from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
-
-        return (self.half or HalfLeg.off(self.H.shape[1])).arrays
 
     @classmethod
     def of(cls, arrays: MeetingArrays, positions: NDArray[np.float64] | None = None, *,
            seed: int = 0, groups: int = 0, splits: int = 1, free_groups: int = 0,
-           half_leg: int = 0, base: Tables | None = None) -> Tables:
+           base: Tables | None = None) -> Tables:
         """The tables; with ``positions`` and ``groups`` = r >= 2 the informees are split
         ``splits`` times into r k-means groups (at most n - 1) for the group term, and
         into ``free_groups`` for the free group term.  ``base`` reuses the
-        group-independent tables (and tables of equal group counts) of an earlier call.
-        ``half_leg`` >= 2 adds the half-leg term with that many neighbours per point."""
+        group-independent tables (and tables of equal group counts) of an earlier call."""
         n = arrays.n
         if base is None:
             D = _pair_distances(arrays.points)
@@ -343,18 +328,11 @@ class Tables:
             P = _pair_reach(D, H, arrays.can_meet) if n > 2 else np.zeros((n * n, n, n))
         else:
             D, H, P = base.D, base.H, base.P
-        half = None
-        if int(half_leg) >= 2 and n > 2:
-            from orderbench.solvers.propagation.exact_bounded_halfleg import HalfLeg
-
-            half = (base.half if base is not None and base.half is not None
-                    and base.half.neighbours == min(int(half_leg), n * (n - 1) // 2 - 1)
-                    else HalfLeg.of(D, arrays.can_meet, int(half_leg)))
         col = unordered_columns(n)[0]
         W, gm = _no_groups(n)
         F, fm = _no_groups(n)
         if positions is None:
-            return cls(D, H, P, col, W, gm, F, fm, half)
+            return cls(D, H, P, col, W, gm, F, fm)
         r = min(int(groups), n - 1)
         if r >= 2:
             if base is not None and base.groups == r and base.splits == splits:
@@ -367,12 +345,12 @@ class Tables:
                 F, fm = base.F, base.free_masks
             else:
                 F, fm = _grouped(_free_group_completion, D, arrays, positions, rf, 1, seed)
-        return cls(D, H, P, col, W, gm, F, fm, half)
+        return cls(D, H, P, col, W, gm, F, fm)
 
     @classmethod
     def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
                time_s: float, max_groups: int, max_free_groups: int, splits: int,
-               max_bytes: float, half_leg: int = 0) -> Tables:
+               max_bytes: float) -> Tables:
         """The tables with the most groups predicted to be built in ``time_s`` in all: each
         kind is built with :data:`PROBE_GROUPS` groups, then with more while the last
         build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.
@@ -380,7 +358,7 @@ class Tables:
         free group term gets what is left, and each kind fits in half of ``max_bytes``
         (all of it when the other is left out)."""
         n = arrays.n
-        tab = cls.of(arrays, half_leg=half_leg)
+        tab = cls.of(arrays)
         m = n * (n - 1) // 2
         began = time.perf_counter()
         both = min(int(max_groups), int(max_free_groups)) >= 2
@@ -427,20 +405,13 @@ class Tables:
         return int(self.free_masks.shape[1])
 
     @property
-    def half_leg(self) -> int:
-        """Neighbours per point of the half-leg term (0 = off)."""
-        return 0 if self.half is None else self.half.neighbours
-
-    @property
     def nbytes(self) -> int:
         return int(self.D.nbytes + self.H.nbytes + self.P.nbytes + self.W.nbytes
-                   + self.F.nbytes + (0 if self.half is None else self.half.nbytes))
+                   + self.F.nbytes)
 
 
 def _counts(tab: Tables, which: str, r: int, splits: int) -> dict[str, int]:
     """Group counts for :meth:`Tables.of` that keep the other kind of table of ``tab``."""
     if which == "groups":
-        return {"groups": r, "splits": splits, "free_groups": tab.free_groups,
-                "half_leg": tab.half_leg}
-    return {"groups": tab.groups, "splits": tab.splits, "free_groups": r,
-            "half_leg": tab.half_leg}
+        return {"groups": r, "splits": splits, "free_groups": tab.free_groups}
+    return {"groups": tab.groups, "splits": tab.splits, "free_groups": r}

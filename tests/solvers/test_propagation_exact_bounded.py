@@ -186,7 +186,6 @@ def test_progress_trace_ends_with_the_returned_solution():
                                           ("beam_time_share", 2.0), ("max_groups", 30),
                                           ("max_free_groups", -1), ("gtsp_time_share", 1.5),
                                           ("splits", 0), ("split_candidates", 0),
-                                          ("half_leg_neighbours", -1),
                                           ("group_time_share", -0.1), ("thresholds", "yes"),
                                           ("upper_bound_time_share", "x")])
 def test_bad_option_is_named(option, value):

@@ -39,7 +39,6 @@ from orderbench.solvers.propagation.bounds.wide_sweep import FAR_CLUSTERS
 from orderbench.solvers.propagation.bounds.wide_sweep import MAX_N as WIDE_MAX_N
 from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.propagation.exact_bounded import Tables, sparse_dp
-from orderbench.solvers.propagation.exact_bounded_splits import choose_splits
 
 #: Largest n of the sweep of ``exact-bounded`` (63-bit masks; its pair table is 8 n^4
 #: bytes); above it the wide sweep runs (:mod:`.wide_sweep`).
@@ -59,13 +58,6 @@ WIDE_FIRST_STEP = 0.05
 #: without groups; uniform seed 0: 0.266, 0.241 (60 s), -, 0.262).
 WIDE_FIRST_GROUPS = 6
 WIDE_SPLITS = 1
-#: k-means splits tried for the narrow sweep's group term (the best ``splits`` kept, see
-#: :mod:`~orderbench.solvers.propagation.exact_bounded_splits`), in at most this share of
-#: the budget.  Off (= ``splits``): at n = 50 with 120 s (9 groups, load 3) choosing among
-#: 8 left uniform seed 0 at a 44.2 % gap against 39.2 % without; the probes and builds
-#: cost more of the short budget than the better splits save.
-SPLIT_CANDIDATES = 2
-SPLIT_TIME_SHARE = 0.1
 #: Memory the sweep may hold.
 MAX_BYTES = 1.5 * 2**30
 #: Relative rounding applied to every threshold reported as a bound.
@@ -144,8 +136,7 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
                     group_time_share: float = 0.2, max_groups: int = 16,
                     splits: int = 2, max_free_groups: int = 0,
                     wide: bool | None = None,
-                    far_clusters: int = FAR_CLUSTERS,
-                    split_candidates: int = SPLIT_CANDIDATES) -> ThresholdOutcome:
+                    far_clusters: int = FAR_CLUSTERS) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
     Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
@@ -178,17 +169,14 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
             return wide_sweep(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
                               tables=tables)
     else:
-        began = time.perf_counter()
+        # The k-means splits as they come: exact-bounded's choice among more starts
+        # (:mod:`~orderbench.solvers.propagation.exact_bounded_splits`) did not pay here
+        # (n = 50, 120 s, 9 groups, load 3: uniform seed 0 left at a 44.2 % gap with a
+        # choice among 8 starts against 39.2 % without; the builds and probes cost more
+        # of the short budget than the better splits save), so it is not used.
         tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
                                max_groups=max_groups, max_free_groups=max_free_groups,
                                splits=splits, max_bytes=0.25 * MAX_BYTES)
-        # More k-means starts of the same size, the best kept by probe sweeps
-        # (exact-bounded's split choice; any split keeps the sweep's bound valid).
-        tables = choose_splits(arrays, positions, tables, seed=seed,
-                               candidates=split_candidates, upper_bound=upper_bound,
-                               time_s=SPLIT_TIME_SHARE * budget_s,
-                               build_s=(time.perf_counter() - began) / (1.2 * tables.splits),
-                               max_bytes=0.375 * MAX_BYTES)[0]
 
         def sweep(target: float, deadline: Deadline):
             return sparse_dp(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
