@@ -111,7 +111,7 @@ import logging
 import math
 import resource
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -401,6 +401,8 @@ class SweepResult:
     held_bytes: int = 0
     #: Whether a restricted sweep dropped states (if not, it was the exact sweep).
     truncated: bool = False
+    #: Live states of each finished layer (1, 2, ...): where the sweep spends its states.
+    layer_states: list[int] = field(default_factory=list)
 
 
 def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
@@ -439,7 +441,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
 
     layers = [Layer(masks, offs, pts, vals)]
     out = SweepResult("time", bound=proven(float(fmin)), states_live=layers[0].states,
-                      layers_done=1, peak_layer_states=layers[0].states)
+                      layers_done=1, peak_layer_states=layers[0].states,
+                      layer_states=[layers[0].states])
     if exact and progress is not None:
         progress.bound(out.bound)
     held = layers[0].nbytes + tab.nbytes
@@ -478,6 +481,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
         layers.append(layer)
         out.states_live += layer.states
         out.peak_layer_states = max(out.peak_layer_states, layer.states)
+        out.layer_states.append(layer.states)
         out.layers_done = c
         log.debug("layer %d: %d live states in %.2f s (threshold %.6g)", c, layer.states,
                   time.perf_counter() - began, threshold)
@@ -583,6 +587,11 @@ class PropagationExactBounded(BaseSolver):
         further ones of the same size while they fit a tenth of the limit), of which the
         ``splits`` whose probe sweeps keep the fewest live states are used
         (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
+    bidirectional : bool
+        Run the exact sweeps from both ends (:mod:`.exact_bounded_backward`); off: measured
+        to keep far more states than the forward sweep alone.
+    prefix_time_share : float
+        Share of the time limit the bidirectional sweep's prefix group tables may take.
     """
 
     name = "exact-bounded"
@@ -598,7 +607,8 @@ class PropagationExactBounded(BaseSolver):
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
-                 thresholds: bool = True, split_candidates: int = 8) -> None:
+                 thresholds: bool = True, split_candidates: int = 8,
+                 bidirectional: bool = False, prefix_time_share: float = 0.1) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -610,6 +620,8 @@ class PropagationExactBounded(BaseSolver):
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
         self.split_candidates = split_candidates
+        self.bidirectional = bidirectional
+        self.prefix_time_share = prefix_time_share
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -631,6 +643,9 @@ class PropagationExactBounded(BaseSolver):
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
         candidates = options.integer(self.name, "split_candidates", self.split_candidates,
                                      minimum=1)
+        bidirectional = options.flag(self.name, "bidirectional", self.bidirectional)
+        prefix_share = options.number(self.name, "prefix_time_share", self.prefix_time_share,
+                                      minimum=0.0, maximum=1.0)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -682,6 +697,18 @@ class PropagationExactBounded(BaseSolver):
                      completion_split_candidates=split_tries,
                      completion_free_groups=tables.free_groups,
                      tables_s=tables_s)
+        prefix = None
+        if bidirectional:
+            from orderbench.solvers.propagation.exact_bounded_backward import PrefixTables
+
+            began = deadline.elapsed_s()
+            prefix = PrefixTables.within(
+                arrays, tables, problem.instance.positions, seed=seed,
+                time_s=min(prefix_share * limit_s, deadline.remaining_s()),
+                max_groups=max_groups, splits=splits,
+                max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
+            stats.update(prefix_groups=prefix.groups, prefix_splits=prefix.splits,
+                         prefix_tables_s=deadline.elapsed_s() - began)
         lower = root_bound(arrays, tables)
         if progress is not None:
             progress.bound(min(lower, best.cost))
@@ -693,8 +720,18 @@ class PropagationExactBounded(BaseSolver):
                 if lower >= best.cost * (1 - PRUNE_TOL_REL):
                     break  # nothing cheaper than the incumbent exists
             t = next_threshold(lower, best.cost, tried) if thresholds else best.cost
-            res = sparse_dp(arrays, t, deadline=deadline, max_bytes=max_bytes, tables=tables,
-                            progress=progress, upper_bound=best.cost, lower_bound=lower)
+            if prefix is None:
+                res = sparse_dp(arrays, t, deadline=deadline, max_bytes=max_bytes,
+                                tables=tables, progress=progress, upper_bound=best.cost,
+                                lower_bound=lower)
+            else:
+                from orderbench.solvers.propagation.exact_bounded_backward import \
+                    bidirectional_dp
+
+                res = bidirectional_dp(arrays, t, deadline=deadline, max_bytes=max_bytes,
+                                       tables=tables, prefix=prefix, progress=progress,
+                                       upper_bound=best.cost, lower_bound=lower)
+                stats.setdefault("join_layers", []).append(res.join_layer)
             sweeps += 1
             log.info("threshold %.6g: %s, %d live states, bound %.6g", t, res.status,
                      res.states_live, res.bound)
