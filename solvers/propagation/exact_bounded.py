@@ -330,18 +330,14 @@ def _concat(parts: list[tuple]) -> Layer:
 
 
 def _backtrack(layers: list[Layer], D: NDArray[np.float64], can_meet: NDArray[np.bool_],
-               n: int, start: tuple[int, int, float] | None = None) -> list[tuple[int, int]]:
-    """Meetings of a cheapest state of the last layer (or of the state ``start`` = (set,
-    point code, value) there): each step finds a predecessor state whose value plus the
-    leg equals the stored value (the minimum the sweep took), then the informer of the
-    leg: of the pair {l, k} reached from ``T - k``, k is the new agent."""
+               n: int) -> list[tuple[int, int]]:
+    """Meetings of a cheapest full state: each step finds a predecessor state whose value
+    plus the leg equals the stored value (the minimum the sweep took), then the informer
+    of the leg: of the pair {l, k} reached from ``T - k``, k is the new agent."""
     last = layers[-1]
-    if start is None:
-        q = int(np.argmin(last.vals))
-        T = int(last.masks[np.searchsorted(last.offsets, q, side="right") - 1])
-        b, v = int(last.pts[q]), float(last.vals[q])
-    else:
-        T, b, v = start
+    q = int(np.argmin(last.vals))
+    T = int(last.masks[np.searchsorted(last.offsets, q, side="right") - 1])
+    b, v = int(last.pts[q]), float(last.vals[q])
     meetings: list[tuple[int, int]] = []
     for c in range(len(layers) - 1, 0, -1):
         prev = layers[c - 1]
@@ -587,11 +583,6 @@ class PropagationExactBounded(BaseSolver):
         further ones of the same size while they fit a tenth of the limit), of which the
         ``splits`` whose probe sweeps keep the fewest live states are used
         (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
-    bidirectional : bool
-        Run the exact sweeps from both ends (:mod:`.exact_bounded_backward`); off: measured
-        to keep far more states than the forward sweep alone.
-    prefix_time_share : float
-        Share of the time limit the bidirectional sweep's prefix group tables may take.
     """
 
     name = "exact-bounded"
@@ -607,8 +598,7 @@ class PropagationExactBounded(BaseSolver):
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
-                 thresholds: bool = True, split_candidates: int = 8,
-                 bidirectional: bool = False, prefix_time_share: float = 0.1) -> None:
+                 thresholds: bool = True, split_candidates: int = 8) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -620,8 +610,6 @@ class PropagationExactBounded(BaseSolver):
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
         self.split_candidates = split_candidates
-        self.bidirectional = bidirectional
-        self.prefix_time_share = prefix_time_share
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -643,9 +631,6 @@ class PropagationExactBounded(BaseSolver):
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
         candidates = options.integer(self.name, "split_candidates", self.split_candidates,
                                      minimum=1)
-        bidirectional = options.flag(self.name, "bidirectional", self.bidirectional)
-        prefix_share = options.number(self.name, "prefix_time_share", self.prefix_time_share,
-                                      minimum=0.0, maximum=1.0)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -697,18 +682,6 @@ class PropagationExactBounded(BaseSolver):
                      completion_split_candidates=split_tries,
                      completion_free_groups=tables.free_groups,
                      tables_s=tables_s)
-        prefix = None
-        if bidirectional:
-            from orderbench.solvers.propagation.exact_bounded_backward import PrefixTables
-
-            began = deadline.elapsed_s()
-            prefix = PrefixTables.within(
-                arrays, tables, problem.instance.positions, seed=seed,
-                time_s=min(prefix_share * limit_s, deadline.remaining_s()),
-                max_groups=max_groups, splits=splits,
-                max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
-            stats.update(prefix_groups=prefix.groups, prefix_splits=prefix.splits,
-                         prefix_tables_s=deadline.elapsed_s() - began)
         lower = root_bound(arrays, tables)
         if progress is not None:
             progress.bound(min(lower, best.cost))
@@ -720,18 +693,8 @@ class PropagationExactBounded(BaseSolver):
                 if lower >= best.cost * (1 - PRUNE_TOL_REL):
                     break  # nothing cheaper than the incumbent exists
             t = next_threshold(lower, best.cost, tried) if thresholds else best.cost
-            if prefix is None:
-                res = sparse_dp(arrays, t, deadline=deadline, max_bytes=max_bytes,
-                                tables=tables, progress=progress, upper_bound=best.cost,
-                                lower_bound=lower)
-            else:
-                from orderbench.solvers.propagation.exact_bounded_backward import \
-                    bidirectional_dp
-
-                res = bidirectional_dp(arrays, t, deadline=deadline, max_bytes=max_bytes,
-                                       tables=tables, prefix=prefix, progress=progress,
-                                       upper_bound=best.cost, lower_bound=lower)
-                stats.setdefault("join_layers", []).append(res.join_layer)
+            res = sparse_dp(arrays, t, deadline=deadline, max_bytes=max_bytes, tables=tables,
+                            progress=progress, upper_bound=best.cost, lower_bound=lower)
             sweeps += 1
             log.info("threshold %.6g: %s, %d live states, bound %.6g", t, res.status,
                      res.states_live, res.bound)
@@ -741,6 +704,7 @@ class PropagationExactBounded(BaseSolver):
         stats.update(states_live=res.states_live, states_pruned=res.states_pruned,
                      states_dominated=res.states_dominated, layers_done=res.layers_done,
                      peak_layer_states=res.peak_layer_states, held_bytes=res.held_bytes,
+                     layer_states=res.layer_states,
                      sweep=res.status, sweeps=sweeps, runtime_s=deadline.elapsed_s(),
                      peak_rss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
         if res.status in ("time", "memory"):

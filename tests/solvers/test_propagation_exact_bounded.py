@@ -143,6 +143,9 @@ def test_threshold_sweeps_bound_or_find_the_optimum(family):
                             tables=tab)
             assert res.status == "optimal", share
             assert res.best == pytest.approx(opt, rel=REL)
+            # The per-layer profile covers every layer and adds up to the live states.
+            assert len(res.layer_states) == res.layers_done == arrays.n - 1
+            assert sum(res.layer_states) == res.states_live
 
 
 def test_next_threshold_stays_between_the_bounds():
