@@ -139,7 +139,7 @@ MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no cover - numba
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, T3, tri):  # pragma: no cover - numba
     """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
     of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
@@ -154,7 +154,7 @@ def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub):  # pragma: no c
             continue
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
-        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm) if n > 2 else 0.0
+        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm, T3, tri) if n > 2 else 0.0
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
@@ -191,7 +191,7 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
-            targets):  # pragma: no cover
+            targets, T3, tri):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
     V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
@@ -256,7 +256,8 @@ def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             best[b] = np.inf
             if v == np.inf:
                 continue
-            h = completion(H, P, b, T, n, ub - v, col, W, gm, F, fm) if c < n - 1 else 0.0
+            h = (completion(H, P, b, T, n, ub - v, col, W, gm, F, fm, T3, tri) if c < n - 1
+                 else 0.0)
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -429,7 +430,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
                                   tab.free_masks)
     masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub)
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, tab.T3, tab.tri)
     pruned_fmin = float(pruned_fmin)
 
     def proven(layer_fmin: float) -> float:
@@ -457,7 +458,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             prev = layers[-1]
             res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
                           prev.offsets, prev.pts, prev.vals,
-                          targets[start:start + TARGETS_PER_CHUNK])
+                          targets[start:start + TARGETS_PER_CHUNK], tab.T3, tab.tri)
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
@@ -513,7 +514,7 @@ def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
     """The least ``V + h`` of the first layer: every path starts there."""
     t = tables
     fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
-                        t.free_masks, math.inf)[4]
+                        t.free_masks, math.inf, t.T3, t.tri)[4]
     return max(0.0, float(fmin))
 
 
@@ -583,11 +584,15 @@ class PropagationExactBounded(BaseSolver):
         further ones of the same size while they fit a tenth of the limit), of which the
         ``splits`` whose probe sweeps keep the fewest live states are used
         (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
+    triples : bool
+        Add the triple term to h (the shortest path from the current point through three
+        uninformed clusters, in the best order; a ``n(n-1)/2 x C(n-1, 3)`` float32 table).
     """
 
     name = "exact-bounded"
     # 2: the group splits are chosen by probe sweeps (split_candidates).
-    version = "2"
+    # 3: the triple term in h (triples).
+    version = "3"
     # max_n = 30: proofs at n = 28..30 take minutes (uniform n = 30 seed 0: 282 s), which
     # the references' 10-minute budget affords; beyond it the live states outgrow 4 GiB
     # before the sweep gets near the optimum, and a time-out still leaves a valid bound.
@@ -598,7 +603,8 @@ class PropagationExactBounded(BaseSolver):
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
-                 thresholds: bool = True, split_candidates: int = 8) -> None:
+                 thresholds: bool = True, split_candidates: int = 8,
+                 triples: bool = True) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -610,6 +616,7 @@ class PropagationExactBounded(BaseSolver):
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
         self.split_candidates = split_candidates
+        self.triples = triples
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -631,6 +638,7 @@ class PropagationExactBounded(BaseSolver):
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
         candidates = options.integer(self.name, "split_candidates", self.split_candidates,
                                      minimum=1)
+        triples = options.flag(self.name, "triples", self.triples)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -660,7 +668,8 @@ class PropagationExactBounded(BaseSolver):
         tables = Tables.within(arrays, problem.instance.positions, seed=seed,
                                time_s=group_share * limit_s, max_groups=max_groups,
                                max_free_groups=max_free, splits=splits,
-                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
+                               max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30),
+                               triples=triples)
         tables_s = deadline.elapsed_s() - began
         max_bytes = max_gib * 2**30
         res = _beams(arrays, tables, best, beam, beam_share * limit_s, deadline, max_bytes, stats)
@@ -673,8 +682,8 @@ class PropagationExactBounded(BaseSolver):
             # time over the splits (the growth steps before the last cost a fifth more).
             tables, probes, split_tries = choose_splits(
                 arrays, problem.instance.positions, tables, seed=seed, candidates=candidates,
-                upper_bound=best.cost, time_s=min(PROBE_TIME_SHARE * limit_s,
-                                                  deadline.remaining_s()),
+                upper_bound=best.cost, time_s=max(0.0, min(PROBE_TIME_SHARE * limit_s,
+                                                           deadline.remaining_s())),
                 build_s=tables_s / (1.2 * tables.splits),
                 max_bytes=1.5 * min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
         stats.update(completion_groups=tables.groups, completion_splits=tables.splits,

@@ -51,7 +51,7 @@ Storage
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +65,8 @@ from orderbench.solvers.propagation.exact_dp import _cluster_reach, _pair_distan
 ROUND_DOWN = 1.0 - 2.5e-7
 #: Groups of the timed first table (fast at every n this solver meets).
 PROBE_GROUPS = 8
+#: Seconds the triple table takes at n = 30 (measured 2.1 s at load 4; it grows as n^6).
+TRIPLE_S_AT_30 = 2.0
 #: Predicted growth of a table's build time per group (twice the sets, longer scans and
 #: more cache misses; measured 1.5 to 2.5 at n = 30, r = 8..16).
 GROWTH_PER_GROUP = 2.5
@@ -95,6 +97,50 @@ def _pair_reach(D, H, can_meet):  # pragma: no cover - numba
                 P[a, k1, k2] = v
                 P[a, k2, k1] = v
     return P
+
+
+@numba.njit(cache=True)
+def triple_index(n):  # pragma: no cover - numba
+    """``tri[k1, k2, k3]``: the column of the agent triple ``k1 < k2 < k3`` (agents 1..n-1)
+    in the triple table, -1 elsewhere; and the number of triples."""
+    tri = np.full((n, n, n), -1, dtype=np.int64)
+    c = 0
+    for k1 in range(1, n):
+        for k2 in range(k1 + 1, n):
+            for k3 in range(k2 + 1, n):
+                tri[k1, k2, k3] = c
+                c += 1
+    return tri, c
+
+
+@numba.njit(cache=True)
+def _triple_reach(D, P, can_meet):  # pragma: no cover - numba
+    """``T3[col(a), tri(k1, k2, k3)]``: shortest path from u_a (unordered code) through the
+    clusters of three agents in the best order: the first cluster's point b, then the pair
+    term from b (either order of the other two); float32 rounded down."""
+    n = can_meet.shape[0]
+    col, codes = unordered_columns(n)
+    tri, cnt = triple_index(n)
+    m = codes.shape[0]
+    T3 = np.empty((m, cnt), dtype=np.float32)
+    for ca in range(m):
+        a = codes[ca]
+        for k1 in range(1, n):
+            for k2 in range(k1 + 1, n):
+                for k3 in range(k2 + 1, n):
+                    best = np.inf
+                    for f in range(3):
+                        kf = k1 if f == 0 else (k2 if f == 1 else k3)
+                        o1 = k2 if f == 0 else k1
+                        o2 = k2 if f == 2 else k3
+                        for l in range(n):
+                            if can_meet[l, kf]:
+                                b = l * n + kf
+                                v = D[a, b] + P[b, o1, o2]
+                                if v < best:
+                                    best = v
+                    T3[ca, tri[k1, k2, k3]] = np.float32(best * ROUND_DOWN)
+    return T3
 
 
 @numba.njit(cache=True)
@@ -223,10 +269,12 @@ def _free_group_completion(D, can_meet, labels, r):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks):  # pragma: no cover
+def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks, T3,
+               tri):  # pragma: no cover
     """Admissible ``h`` at point a (unordered code) with informed ``mask`` (bit k-1 = agent
-    k): the max of the three terms; stops as soon as it exceeds ``need`` (the caller only
-    needs to know that the state is pruned), and what it returns is still a lower bound."""
+    k): the max of the terms (the triple term when ``T3`` has more than one row); stops as
+    soon as it exceeds ``need`` (the caller only needs to know that the state is pruned),
+    and what it returns is still a lower bound."""
     ca = col[a]
     best = 0.0
     for q in range(W.shape[0]):
@@ -267,6 +315,16 @@ def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks):  # p
                 best = v
                 if best > need:
                     return best
+    if T3.shape[0] > 1:
+        # Three uninformed clusters (after the cheaper terms failed to prune).
+        for x in range(c):
+            for y in range(x + 1, c):
+                for z in range(y + 1, c):
+                    v = np.float64(T3[ca, tri[out[x], out[y], out[z]]])
+                    if v > best:
+                        best = v
+                        if best > need:
+                            return best
     return best
 
 
@@ -312,15 +370,19 @@ class Tables:
     group_masks: NDArray[np.int64]
     F: NDArray[np.float32]
     free_masks: NDArray[np.int64]
+    #: The triple term (``_triple_reach``) and its triple index; one row (off) by default.
+    T3: NDArray[np.float32] = field(default_factory=lambda: np.zeros((1, 1), np.float32))
+    tri: NDArray[np.int64] = field(default_factory=lambda: np.zeros((1, 1, 1), np.int64))
 
     @classmethod
     def of(cls, arrays: MeetingArrays, positions: NDArray[np.float64] | None = None, *,
            seed: int = 0, groups: int = 0, splits: int = 1, free_groups: int = 0,
-           base: Tables | None = None) -> Tables:
+           triples: bool = False, base: Tables | None = None) -> Tables:
         """The tables; with ``positions`` and ``groups`` = r >= 2 the informees are split
         ``splits`` times into r k-means groups (at most n - 1) for the group term, and
         into ``free_groups`` for the free group term.  ``base`` reuses the
-        group-independent tables (and tables of equal group counts) of an earlier call."""
+        group-independent tables (and tables of equal group counts) of an earlier call.
+        ``triples`` adds the triple term (``m x C(n-1, 3)`` float32: 6.4 MB at n = 30)."""
         n = arrays.n
         if base is None:
             D = _pair_distances(arrays.points)
@@ -328,11 +390,17 @@ class Tables:
             P = _pair_reach(D, H, arrays.can_meet) if n > 2 else np.zeros((n * n, n, n))
         else:
             D, H, P = base.D, base.H, base.P
+        extra = {}
+        if triples and n > 3:
+            if base is not None and base.T3.shape[0] > 1:
+                extra = {"T3": base.T3, "tri": base.tri}
+            else:
+                extra = {"T3": _triple_reach(D, P, arrays.can_meet), "tri": triple_index(n)[0]}
         col = unordered_columns(n)[0]
         W, gm = _no_groups(n)
         F, fm = _no_groups(n)
         if positions is None:
-            return cls(D, H, P, col, W, gm, F, fm)
+            return cls(D, H, P, col, W, gm, F, fm, **extra)
         r = min(int(groups), n - 1)
         if r >= 2:
             if base is not None and base.groups == r and base.splits == splits:
@@ -345,12 +413,12 @@ class Tables:
                 F, fm = base.F, base.free_masks
             else:
                 F, fm = _grouped(_free_group_completion, D, arrays, positions, rf, 1, seed)
-        return cls(D, H, P, col, W, gm, F, fm)
+        return cls(D, H, P, col, W, gm, F, fm, **extra)
 
     @classmethod
     def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
                time_s: float, max_groups: int, max_free_groups: int, splits: int,
-               max_bytes: float) -> Tables:
+               max_bytes: float, triples: bool = False) -> Tables:
         """The tables with the most groups predicted to be built in ``time_s`` in all: each
         kind is built with :data:`PROBE_GROUPS` groups, then with more while the last
         build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.
@@ -358,7 +426,10 @@ class Tables:
         free group term gets what is left, and each kind fits in half of ``max_bytes``
         (all of it when the other is left out)."""
         n = arrays.n
-        tab = cls.of(arrays)
+        # The triple table costs about n^6 / 4 steps (2 s at n = 30, load 4): only when it
+        # is predicted to take at most half of the time given.
+        triples = bool(triples) and TRIPLE_S_AT_30 * (n / 30.0) ** 6 <= 0.5 * float(time_s)
+        tab = cls.of(arrays, triples=triples)
         m = n * (n - 1) // 2
         began = time.perf_counter()
         both = min(int(max_groups), int(max_free_groups)) >= 2
@@ -393,6 +464,11 @@ class Tables:
         return tab, max(time.perf_counter() - start, 1e-4)
 
     @property
+    def triples(self) -> bool:
+        """Whether the triple term is on."""
+        return bool(self.T3.shape[0] > 1)
+
+    @property
     def groups(self) -> int:
         return int(self.group_masks.shape[1])
 
@@ -407,11 +483,13 @@ class Tables:
     @property
     def nbytes(self) -> int:
         return int(self.D.nbytes + self.H.nbytes + self.P.nbytes + self.W.nbytes
-                   + self.F.nbytes)
+                   + self.F.nbytes + self.T3.nbytes)
 
 
-def _counts(tab: Tables, which: str, r: int, splits: int) -> dict[str, int]:
+def _counts(tab: Tables, which: str, r: int, splits: int) -> dict[str, int | bool]:
     """Group counts for :meth:`Tables.of` that keep the other kind of table of ``tab``."""
     if which == "groups":
-        return {"groups": r, "splits": splits, "free_groups": tab.free_groups}
-    return {"groups": tab.groups, "splits": tab.splits, "free_groups": r}
+        return {"groups": r, "splits": splits, "free_groups": tab.free_groups,
+                "triples": tab.triples}
+    return {"groups": tab.groups, "splits": tab.splits, "free_groups": r,
+            "triples": tab.triples}

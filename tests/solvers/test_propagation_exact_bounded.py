@@ -69,7 +69,8 @@ def test_matches_exact_dp(family, n, seed):
     for options in ({}, {"beam_width": 0}, {"beam_width": 3}, {"beam_width": 0, "max_groups": 0},
                     {"beam_width": 0, "max_groups": 3, "max_free_groups": 4, "splits": 3},
                     {"beam_width": 0, "thresholds": False, "max_free_groups": 0},
-                    {"beam_width": 0, "max_groups": 0, "max_free_groups": 5}):
+                    {"beam_width": 0, "max_groups": 0, "max_free_groups": 5},
+                    {"beam_width": 0, "triples": False}):
         rec = solve_b(inst, "exact-bounded", **options)
         assert rec.status == "optimal", options
         assert rec.cost == pytest.approx(opt.cost, rel=REL), options
@@ -77,15 +78,21 @@ def test_matches_exact_dp(family, n, seed):
 
 
 @pytest.mark.parametrize("family", GENERATED)
-@pytest.mark.parametrize("groups,free_groups", [(0, 0), (4, 0), (0, 4), (3, 5), (8, 0), (0, 8)])
-def test_completion_bound_is_admissible_along_the_optimal_path(family, groups, free_groups):
+@pytest.mark.parametrize("groups,free_groups,triples", [(0, 0, False), (0, 0, True),
+                                                        (4, 0, False), (0, 4, False),
+                                                        (3, 5, True), (8, 0, False),
+                                                        (8, 0, True), (0, 8, False)])
+def test_completion_bound_is_admissible_along_the_optimal_path(family, groups, free_groups,
+                                                               triples):
     """For every prefix of an optimal sequence, length so far + h <= the optimum, with the
-    pair bound alone, with a few groups, free groups or both, and with singleton groups
-    (then the group term is the exact cost to go)."""
+    pair bound alone, with the triple term, with a few groups, free groups or both, and
+    with singleton groups (then the group term is the exact cost to go)."""
     inst = generate(family, 9, 7)
     rec = solve_b(inst, "exact-dp")
     arrays = _arrays(inst)
-    tab = Tables.of(arrays, inst.positions, seed=3, groups=groups, free_groups=free_groups)
+    tab = Tables.of(arrays, inst.positions, seed=3, groups=groups, free_groups=free_groups,
+                    triples=triples)
+    assert tab.triples == triples
     assert tab.groups == groups and tab.free_groups == free_groups
     n = arrays.n
     pts = arrays.points
@@ -99,12 +106,46 @@ def test_completion_bound_is_admissible_along_the_optimal_path(family, groups, f
             break
         code = min(i, j) * n + max(i, j)
         h = completion(tab.H, tab.P, code, mask, n, math.inf, tab.col, tab.W, tab.group_masks,
-                       tab.F, tab.free_masks)
+                       tab.F, tab.free_masks, tab.T3, tab.tri)
         assert length + h <= rec.cost * (1 + 1e-12), (step, length, h, rec.cost)
         if groups == n - 1:
             # Singleton groups: W is the exact cost to go, so the bound is tight here (up
             # to the float32 storage, rounded down by a few 1e-7 per group entered).
             assert length + h == pytest.approx(rec.cost, rel=1e-5)
+
+
+@pytest.mark.parametrize("family", GENERATED)
+@pytest.mark.parametrize("n", [5, 8, 11])
+def test_triple_term_is_at_most_the_exact_cost_to_go(family, n):
+    """At random states the triple term (h with only it and the pair term) is at most the
+    exact cost to go (the group term with singleton groups), and at least the pair term."""
+    inst = generate(family, n, 2)
+    arrays = _arrays(inst)
+    plain = Tables.of(arrays)
+    tri = Tables.of(arrays, triples=True)
+    exact = Tables.of(arrays, inst.positions, groups=n - 1)
+    rng = np.random.default_rng(n)
+    higher = 0
+    for _ in range(300):
+        mask = int(rng.integers(1, 1 << (n - 1)))
+        informed = [0] + [k for k in range(1, n) if (mask >> (k - 1)) & 1]
+        i, j = sorted(rng.choice(informed, size=2, replace=False)) if len(informed) > 1 \
+            else (0, informed[0])
+        if i == j or mask == (1 << (n - 1)) - 1:
+            continue
+        code = int(i) * n + int(j)
+        args = (code, mask, n, math.inf)
+        h_pair = completion(plain.H, plain.P, *args, plain.col, plain.W, plain.group_masks,
+                            plain.F, plain.free_masks, plain.T3, plain.tri)
+        h_tri = completion(tri.H, tri.P, *args, tri.col, tri.W, tri.group_masks, tri.F,
+                           tri.free_masks, tri.T3, tri.tri)
+        R = sum(1 << g for g in range(n - 1) if not mask & int(exact.group_masks[0, g]))
+        to_go = float(exact.W[0, R, exact.col[code]])
+        assert h_pair <= h_tri * (1 + 1e-6)
+        assert h_tri <= to_go * (1 + 1e-6) + 1e-12, (mask, code, h_tri, to_go)
+        higher += h_tri > h_pair * (1 + 1e-9)
+    if n >= 8:
+        assert higher > 0  # the term adds something
 
 
 @pytest.mark.parametrize("family", GENERATED)
@@ -131,7 +172,8 @@ def test_threshold_sweeps_bound_or_find_the_optimum(family):
     inst = generate(family, 10, 6)
     opt = solve_b(inst, "exact-dp").cost
     arrays = _arrays(inst)
-    for tab in (Tables.of(arrays), Tables.of(arrays, inst.positions, groups=4, free_groups=3)):
+    for tab in (Tables.of(arrays), Tables.of(arrays, inst.positions, groups=4, free_groups=3),
+                Tables.of(arrays, inst.positions, groups=3, triples=True)):
         assert root_bound(arrays, tab) <= opt * (1 + 1e-12)
         for share in (0.3, 0.8, 0.95, 0.999):
             res = sparse_dp(arrays, share * opt, deadline=Deadline(60.0), max_bytes=math.inf,
