@@ -24,7 +24,9 @@ Why sparse
 The completion bound (admissible; :mod:`.exact_bounded_tables`)
     ``h(S, p)`` is the largest of: the pair term (the shortest path from ``u_p`` through
     the clusters ``C_k = {u_lk}`` of two uninformed agents, in either order; it dominates
-    the one-cluster bound of ``exact-dp``), the group terms ``W_q(R_q(S), p)`` (the
+    the one-cluster bound of ``exact-dp``), the triple term (the same through three
+    uninformed clusters, ``triples``: uniform n = 30 seed 1 below the threshold 1.45 keeps
+    1.06M live states with it and 4.48M without, 16 x 2 groups), the group terms ``W_q(R_q(S), p)`` (the
     informees split into r k-means groups, one table per split q; R_q the groups none of
     whose agents is informed; the cheapest path entering them one by one, each first
     entry's informer in a group entered before or outside R: precedence kept between

@@ -18,6 +18,17 @@ Pair term ``P``
     either order, maximised over the pairs of uninformed agents.  Informers unrestricted,
     so valid for every S.
 
+Triple term ``T3`` (optional, ``triples``)
+    The same with three uninformed clusters: the shortest path from ``u_p`` through
+    ``C_k1``, ``C_k2`` and ``C_k3`` in the best of the six orders (the first cluster's
+    point, then the pair term from it), maximised over the triples of uninformed agents;
+    valid for every S for the same reason.  It matters in the middle of the sweep, where
+    the group term has few groups left and the pair term is the largest term at about half
+    of the live states (uniform n = 30 seed 1, threshold 1.45, 16 x 2 groups: at layer 12 of
+    29 the pair term is the largest at 40 % of the live states, at layer 16 at 70 %).  A
+    table of ``n(n-1)/2 x C(n-1, 3)`` float32 values (6.4 MB at n = 30), looked up only when
+    the cheaper terms did not prune.
+
 Group term ``W`` (keeps precedence between groups)
     The informees are split into r groups (k-means of their start positions); R(S) are the
     groups none of whose agents is in S.  The first meeting of a completion into a group
