@@ -121,9 +121,10 @@ from numpy.typing import NDArray
 
 from orderbench.progress import Progress
 from orderbench.solution import Solution, SolverResult, Status
-from orderbench.solver_api import BaseSolver, SolverTags
+from orderbench.solver_api import BaseSolver, SolverTags, warm_up_once
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.kit.warm_up import warm_up_by_solving
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
 from orderbench.solvers.propagation.exact_bounded_splits import choose_splits
 from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
@@ -601,6 +602,17 @@ class PropagationExactBounded(BaseSolver):
     tags = SolverTags(problems=frozenset({"propagation"}), exact=True, deterministic=True,
                       anytime=True, returns_bound=True, max_n=30)
 
+    @classmethod
+    def warm_up(cls) -> None:
+        # The upper bounds are local-search's and gtsp's (their own large-n kernels); a
+        # solve at n = WARM_UP_N then passes the beams, the group tables, the triple term and the
+        # sweeps.  On an empty numba cache a 3 s solve at n = 30 took 16 s, compiling them.
+        from orderbench.solvers.propagation.gtsp import PropagationGTSP
+
+        warm_up_once(PropagationLocalSearch)
+        warm_up_once(PropagationGTSP)
+        warm_up_by_solving(cls(), "propagation", n=WARM_UP_N)
+
     def __init__(self, max_memory_gib: float = 4.0, upper_bound_time_share: float = 0.05,
                  gtsp_time_share: float = 0.05, beam_width: int = 2000,
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
@@ -744,6 +756,9 @@ PROBE_TIME_SHARE = 0.1
 #: Smallest n at which ``gtsp`` is run for a second upper bound (below, local search and
 #: the beams are optimal or close on every benchmark instance).
 GTSP_MIN_N = 20
+#: Size of the warm-up solve (:meth:`PropagationExactBounded.warm_up`): from GTSP_MIN_N on
+#: every phase runs, so every kernel a timed solve calls is compiled before its clock.
+WARM_UP_N = GTSP_MIN_N
 
 
 class _Incumbent:

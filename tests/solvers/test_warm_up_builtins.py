@@ -3,9 +3,9 @@
 The harness warms every worker up with untimed solves of n = 5 and 40 and the solver's
 ``warm_up`` hook.  Some code paths start only at larger n (propagation ``local-search``'s
 engines above n = 30 and from n = 150, ``gtsp``'s reduced clusters above n = 150, the
-threshold sweeps of ``lower-bound``); a kernel first compiled inside a timed solve spends
-its time on the compiler (on an empty numba cache a 5 s ``lower-bound`` solve ran 3 sweeps
-instead of 16).  Each case checks, after the hook, that a solve which does take those paths
+threshold sweeps of ``lower-bound`` and ``exact-bounded``); a kernel first compiled inside
+a timed solve spends its time on the compiler (on an empty numba cache a 5 s ``lower-bound``
+solve ran 3 sweeps instead of 16, and a 3 s ``exact-bounded`` solve at n = 30 took 16 s).  Each case checks, after the hook, that a solve which does take those paths
 (its stats say so) compiles no orderbench kernel.
 """
 
@@ -38,6 +38,8 @@ CASES = [
     ("local-search", 60, 1.0, lambda stats: stats.get("engine") == "reinsertion"),
     ("gtsp", 160, 3.0, _polished),
     ("lower-bound", 20, 3.0, _swept),
+    # the upper bounds (local search, gtsp), the group and triple tables, the sweeps
+    ("exact-bounded", 30, 3.0, lambda stats: stats.get("sweeps", 0) > 0 and "tables_s" in stats),
 ]
 
 
