@@ -18,8 +18,11 @@ repetitions (the minimum is the least disturbed by other work on a shared machin
   like the LP and matrix code).
 
 The factor is the geometric mean of the two kernels' ratios.  Reference times are those of
-the machine the shipped leaderboard was measured on (:data:`REFERENCE_SECONDS`), so the
+the machine the first leaderboard was measured on (:data:`REFERENCE_SECONDS`), so the
 factor there is 1 on a quiet machine and drops below 1 when other work slows the kernels.
+They stay fixed when the leaderboard is regenerated elsewhere: its ``machine.json`` records
+the machine and the factor it was measured with (so normalised times of every leaderboard
+are seconds on this one reference machine).
 """
 
 from __future__ import annotations
@@ -30,8 +33,9 @@ import os
 import platform
 import time
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -40,8 +44,10 @@ import numpy as np
 WORKLOAD_VERSION = 1
 
 #: Seconds each kernel takes on the reference machine: the 2-core x86_64 Intel Xeon VM
-#: (Linux, Python 3.11.7, numpy 2.4, numba 0.68) the shipped leaderboard was measured on,
+#: (Linux, Python 3.11.7, numpy 2.4, numba 0.68) the first leaderboard was measured on,
 #: minimum of 7 repetitions, measured at load average 1.8 (one other single-threaded job).
+#: The shipped leaderboard was regenerated on another machine (an AMD EPYC VM, factor 0.92:
+#: ``results/leaderboard/machine.json``).
 REFERENCE_SECONDS = {"scalar": 0.0731, "vector": 0.0773}
 
 #: Where ``orderbench calibrate`` stores its result for later runs (per user and machine).
@@ -198,7 +204,21 @@ REUSE_ENV = "ORDERBENCH_REUSE_CALIBRATION"
 RUN_REPEATS = 3
 
 
-def for_run(path: Path | None = None) -> tuple[Calibration, str]:
+class CalibrationSource(StrEnum):
+    """Where a run's calibration came from (stored with it as ``calibration.source``)."""
+
+    MEASURED = "measured"  # timed when the run started
+    CACHE = "cache"        # this machine's stored calibration (ORDERBENCH_REUSE_CALIBRATION=1)
+
+
+class RunCalibration(NamedTuple):
+    """A run's calibration and its source (a named pair: ``cal, source = for_run()``)."""
+
+    calibration: Calibration
+    source: CalibrationSource
+
+
+def for_run(path: Path | None = None) -> RunCalibration:
     """The calibration stored with a benchmark run, and where it came from.
 
     Measured at the start of the run (``"measured"``, about a second): the factor then
@@ -213,11 +233,11 @@ def for_run(path: Path | None = None) -> tuple[Calibration, str]:
     if reuse:
         cached = load(path)
         if cached is not None:
-            return cached, "cache"
+            return RunCalibration(cached, CalibrationSource.CACHE)
     cal = calibrate(repeats=RUN_REPEATS)
     if reuse:
         try:
             save(cal, path)
         except OSError:
             pass  # a read-only home: the next run measures again
-    return cal, "measured"
+    return RunCalibration(cal, CalibrationSource.MEASURED)
