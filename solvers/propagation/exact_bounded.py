@@ -24,7 +24,9 @@ Why sparse
 The completion bound (admissible; :mod:`.exact_bounded_tables`)
     ``h(S, p)`` is the largest of: the pair term (the shortest path from ``u_p`` through
     the clusters ``C_k = {u_lk}`` of two uninformed agents, in either order; it dominates
-    the one-cluster bound of ``exact-dp``), the group terms ``W_q(R_q(S), p)`` (the
+    the one-cluster bound of ``exact-dp``), the triple term (the same through three
+    uninformed clusters, ``triples``: uniform n = 30 seed 1 below the threshold 1.45 keeps
+    1.06M live states with it and 4.48M without, 16 x 2 groups), the group terms ``W_q(R_q(S), p)`` (the
     informees split into r k-means groups, one table per split q; R_q the groups none of
     whose agents is informed; the cheapest path entering them one by one, each first
     entry's informer in a group entered before or outside R: precedence kept between
@@ -42,8 +44,7 @@ The completion bound (admissible; :mod:`.exact_bounded_tables`)
     are built while a tenth of the limit allows, and the ``splits`` whose probe sweeps
     keep the fewest states are kept (:mod:`.exact_bounded_splits`; uniform n = 28 seed 1,
     threshold 1.33, 16 groups: 335k live states with starts 0 and 1, 16k with the chosen
-    two of eight).  The optional half-leg term (:mod:`.exact_bounded_halfleg`,
-    ``half_leg_neighbours``, off) is admissible but measured useless.
+    two of eight).
 
 Pull sweep and early stop
     Layer c + 1 is built from layer c: every candidate set T (a live set plus one agent)
@@ -112,7 +113,7 @@ import logging
 import math
 import resource
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -124,7 +125,6 @@ from orderbench.solver_api import BaseSolver, SolverTags
 from orderbench.solvers.kit import options
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays, sequence_cost
-from orderbench.solvers.propagation.exact_bounded_halfleg import half_leg
 from orderbench.solvers.propagation.exact_bounded_splits import choose_splits
 from orderbench.solvers.propagation.exact_bounded_tables import Tables, completion
 from orderbench.solvers.propagation.exact_dp import PRUNE_TOL_REL
@@ -141,7 +141,7 @@ MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, hl):  # pragma: no cover - numba
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, T3, tri):  # pragma: no cover - numba
     """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
     of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
@@ -156,9 +156,7 @@ def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, hl):  # pragma: 
             continue
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
-        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm) if n > 2 else 0.0
-        if v + h <= ub and n > 2:
-            h = max(h, half_leg(H, k, mask, n, hl))
+        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm, T3, tri) if n > 2 else 0.0
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
@@ -195,7 +193,7 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
-            targets, hl):  # pragma: no cover
+            targets, T3, tri):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
     V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
@@ -260,10 +258,8 @@ def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             best[b] = np.inf
             if v == np.inf:
                 continue
-            h = completion(H, P, b, T, n, ub - v, col, W, gm, F, fm) if c < n - 1 else 0.0
-            if v + h <= ub and c < n - 1:
-                # The half-leg term costs more than the table look-ups: only for survivors.
-                h = max(h, half_leg(H, b, T, n, hl))
+            h = (completion(H, P, b, T, n, ub - v, col, W, gm, F, fm, T3, tri) if c < n - 1
+                 else 0.0)
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -404,6 +400,8 @@ class SweepResult:
     held_bytes: int = 0
     #: Whether a restricted sweep dropped states (if not, it was the exact sweep).
     truncated: bool = False
+    #: Live states of each finished layer (1, 2, ...): where the sweep spends its states.
+    layer_states: list[int] = field(default_factory=list)
 
 
 def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
@@ -433,9 +431,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     tab = tables or Tables.of(arrays)
     D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
                                   tab.free_masks)
-    hl = tab.half_leg_arrays
     masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, hl)
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, tab.T3, tab.tri)
     pruned_fmin = float(pruned_fmin)
 
     def proven(layer_fmin: float) -> float:
@@ -443,7 +440,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
 
     layers = [Layer(masks, offs, pts, vals)]
     out = SweepResult("time", bound=proven(float(fmin)), states_live=layers[0].states,
-                      layers_done=1, peak_layer_states=layers[0].states)
+                      layers_done=1, peak_layer_states=layers[0].states,
+                      layer_states=[layers[0].states])
     if exact and progress is not None:
         progress.bound(out.bound)
     held = layers[0].nbytes + tab.nbytes
@@ -462,7 +460,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             prev = layers[-1]
             res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
                           prev.offsets, prev.pts, prev.vals,
-                          targets[start:start + TARGETS_PER_CHUNK], hl)
+                          targets[start:start + TARGETS_PER_CHUNK], tab.T3, tab.tri)
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
@@ -482,6 +480,7 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
         layers.append(layer)
         out.states_live += layer.states
         out.peak_layer_states = max(out.peak_layer_states, layer.states)
+        out.layer_states.append(layer.states)
         out.layers_done = c
         log.debug("layer %d: %d live states in %.2f s (threshold %.6g)", c, layer.states,
                   time.perf_counter() - began, threshold)
@@ -517,7 +516,7 @@ def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
     """The least ``V + h`` of the first layer: every path starts there."""
     t = tables
     fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
-                        t.free_masks, math.inf, t.half_leg_arrays)[4]
+                        t.free_masks, math.inf, t.T3, t.tri)[4]
     return max(0.0, float(fmin))
 
 
@@ -587,14 +586,15 @@ class PropagationExactBounded(BaseSolver):
         further ones of the same size while they fit a tenth of the limit), of which the
         ``splits`` whose probe sweeps keep the fewest live states are used
         (:mod:`.exact_bounded_splits`; at most ``splits`` tries only those).
-    half_leg_neighbours : int
-        Nearest points kept per point for the half-leg completion term
-        (:mod:`.exact_bounded_halfleg`; 0 leaves it out).
+    triples : bool
+        Add the triple term to h (the shortest path from the current point through three
+        uninformed clusters, in the best order; a ``n(n-1)/2 x C(n-1, 3)`` float32 table).
     """
 
     name = "exact-bounded"
     # 2: the group splits are chosen by probe sweeps (split_candidates).
-    version = "2"
+    # 3: the triple term in h (triples).
+    version = "3"
     # max_n = 30: proofs at n = 28..30 take minutes (uniform n = 30 seed 0: 282 s), which
     # the references' 10-minute budget affords; beyond it the live states outgrow 4 GiB
     # before the sweep gets near the optimum, and a time-out still leaves a valid bound.
@@ -606,7 +606,7 @@ class PropagationExactBounded(BaseSolver):
                  beam_time_share: float = 0.3, group_time_share: float = 0.2,
                  max_groups: int = 18, splits: int = 2, max_free_groups: int = 0,
                  thresholds: bool = True, split_candidates: int = 8,
-                 half_leg_neighbours: int = 0) -> None:
+                 triples: bool = True) -> None:
         self.max_memory_gib = max_memory_gib
         self.upper_bound_time_share = upper_bound_time_share
         self.gtsp_time_share = gtsp_time_share
@@ -618,7 +618,7 @@ class PropagationExactBounded(BaseSolver):
         self.max_free_groups = max_free_groups
         self.thresholds = thresholds
         self.split_candidates = split_candidates
-        self.half_leg_neighbours = half_leg_neighbours
+        self.triples = triples
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         max_gib = options.number(self.name, "max_memory_gib", self.max_memory_gib, minimum=0.0,
@@ -640,8 +640,7 @@ class PropagationExactBounded(BaseSolver):
         thresholds = options.flag(self.name, "thresholds", self.thresholds)
         candidates = options.integer(self.name, "split_candidates", self.split_candidates,
                                      minimum=1)
-        half_leg = options.integer(self.name, "half_leg_neighbours", self.half_leg_neighbours,
-                                   minimum=0)
+        triples = options.flag(self.name, "triples", self.triples)
         n = problem.n
         if n > 63:
             raise ValueError(f"exact-bounded: n = {n} does not fit a 63-bit set mask")
@@ -672,7 +671,7 @@ class PropagationExactBounded(BaseSolver):
                                time_s=group_share * limit_s, max_groups=max_groups,
                                max_free_groups=max_free, splits=splits,
                                max_bytes=min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30),
-                               half_leg=half_leg)
+                               triples=triples)
         tables_s = deadline.elapsed_s() - began
         max_bytes = max_gib * 2**30
         res = _beams(arrays, tables, best, beam, beam_share * limit_s, deadline, max_bytes, stats)
@@ -685,15 +684,15 @@ class PropagationExactBounded(BaseSolver):
             # time over the splits (the growth steps before the last cost a fifth more).
             tables, probes, split_tries = choose_splits(
                 arrays, problem.instance.positions, tables, seed=seed, candidates=candidates,
-                upper_bound=best.cost, time_s=min(PROBE_TIME_SHARE * limit_s,
-                                                  deadline.remaining_s()),
+                upper_bound=best.cost, time_s=max(0.0, min(PROBE_TIME_SHARE * limit_s,
+                                                           deadline.remaining_s())),
                 build_s=tables_s / (1.2 * tables.splits),
                 max_bytes=1.5 * min(MAX_GROUP_TABLE_BYTES, 0.25 * max_gib * 2**30))
         stats.update(completion_groups=tables.groups, completion_splits=tables.splits,
                      completion_split_probes=[p.states_live for p in probes],
                      completion_split_candidates=split_tries,
                      completion_free_groups=tables.free_groups,
-                     completion_half_leg=tables.half_leg, tables_s=tables_s)
+                     tables_s=tables_s)
         lower = root_bound(arrays, tables)
         if progress is not None:
             progress.bound(min(lower, best.cost))
@@ -716,6 +715,7 @@ class PropagationExactBounded(BaseSolver):
         stats.update(states_live=res.states_live, states_pruned=res.states_pruned,
                      states_dominated=res.states_dominated, layers_done=res.layers_done,
                      peak_layer_states=res.peak_layer_states, held_bytes=res.held_bytes,
+                     layer_states=res.layer_states,
                      sweep=res.status, sweeps=sweeps, runtime_s=deadline.elapsed_s(),
                      peak_rss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
         if res.status in ("time", "memory"):
