@@ -471,12 +471,18 @@ def documented_script_commands() -> list[ScriptCommand]:
             starts.append(starts[-1] + len(line) + 1)
         for m in re.finditer(r"`([^`]+)`", text):
             span = " ".join(m.group(1).split())
-            hit = _script_argv(span.split())
+            synopsis = any(ch in span for ch in "[]|") or "..." in span
+            # A command is split as the shell splits it (quoted JSON options keep their
+            # spaces); a synopsis is no shell line.
+            try:
+                words = span.split() if synopsis else (_simple_commands(span) or [[]])[0]
+            except ValueError:  # unbalanced quotes: prose, not a command
+                words = span.split()
+            hit = _script_argv(words)
             # A bare mention of a script (`benchmarks/x.py`) names it; it is no command.
             if hit is None or (not hit[1] and span.split()[0].endswith(".py")):
                 continue
             row = max(k for k, start in enumerate(starts) if start <= m.start())
-            synopsis = any(ch in span for ch in "[]|") or "..." in span
             found.append(ScriptCommand(rel, prose[row][0], span, hit[0], tuple(hit[1]), synopsis))
         for info, body in blocks:
             if info in ("python", "toml", "json", "math", "text", "console", ""):
