@@ -88,12 +88,13 @@ def main(argv: list[str] | None = None) -> int:
             HeuristicRun.parse(text, default_time_limit_s=args.heuristic_time_limit)
     except ValueError as exc:
         parser.error(f"--heuristic: {exc}")
-    known_families = {row.family for row in library.build_manifest(FOLDER)}
+    manifest = library.build_manifest(FOLDER)
+    known_families = {row.family for row in manifest}
     for family in args.family or ():
         if family not in known_families:
             parser.error(f"--family: no family {family!r} in {FOLDER}; "
                          f"known: {', '.join(sorted(known_families))}")
-    rows = library.select(library.build_manifest(FOLDER), sizes=sizes, families=args.family or ())
+    rows = library.select(manifest, sizes=sizes, families=args.family or ())
     problems = tuple(args.problem or PROBLEM_KINDS)
     spent: dict[str, float] = defaultdict(float)
     started = time.time()
