@@ -41,6 +41,59 @@ def _readonly(a: NDArray) -> NDArray:
     return a
 
 
+AgentPair = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Conditioning:
+    """How hard an instance's geometry is (:meth:`Instance.conditioning`, ``orderbench info``).
+
+    Attributes
+    ----------
+    n : int
+        Number of agents.
+    smallest_orientation_gap_rad, smallest_orientation_gap_pair
+        The smallest orientation difference modulo 2 pi over all pairs, and its pair
+        (``None`` with fewer than two agents).
+    largest_meeting_norm, largest_meeting_norm_pair
+        The largest ``|u_ij|`` over pairs that can meet, and its pair (``None`` if no pair
+        can meet or the pairs were not measured).
+    cannot_meet : tuple of (i, j), i < j
+        Pairs without a meeting point.
+    colocated : tuple of (i, j), i < j
+        Pairs that start at the same place (degenerate: they meet at ``u = 0``).
+    pairs_measured : bool
+        False when n > :data:`CONDITIONING_MAX_N` and the all-pairs arrays are not
+        computed: then the largest ``|u_ij|`` is not measured and the smallest gap is only
+        reported if it is within the meeting tolerance.
+    """
+
+    n: int
+    smallest_orientation_gap_rad: float | None = None
+    smallest_orientation_gap_pair: AgentPair | None = None
+    largest_meeting_norm: float | None = None
+    largest_meeting_norm_pair: AgentPair | None = None
+    cannot_meet: tuple[AgentPair, ...] = ()
+    colocated: tuple[AgentPair, ...] = ()
+    pairs_measured: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: pairs as two-element lists (the shape ``orderbench info --json`` prints)."""
+        def pair(p: AgentPair | None) -> list[int] | None:
+            return None if p is None else [p[0], p[1]]
+
+        return {
+            "n": self.n,
+            "smallest_orientation_gap_rad": self.smallest_orientation_gap_rad,
+            "smallest_orientation_gap_pair": pair(self.smallest_orientation_gap_pair),
+            "largest_meeting_norm": self.largest_meeting_norm,
+            "largest_meeting_norm_pair": pair(self.largest_meeting_norm_pair),
+            "cannot_meet": [pair(p) for p in self.cannot_meet],
+            "colocated": [pair(p) for p in self.colocated],
+            "pairs_measured": self.pairs_measured,
+        }
+
+
 @dataclass(frozen=True, eq=False)
 class Instance:
     """n agents in the plane; agent 0 holds the information at the start.
@@ -222,51 +275,31 @@ class Instance:
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
-    def conditioning(self) -> dict[str, Any]:
+    def conditioning(self) -> Conditioning:
         """Numbers that tell how hard the geometry is (used by ``orderbench info``).
 
-        Returns
-        -------
-        dict
-            ``n``; ``smallest_orientation_gap_rad`` (modulo 2 pi, over all pairs) and
-            ``smallest_orientation_gap_pair``; ``largest_meeting_norm`` (the largest
-            ``|u_ij|`` over pairs that can meet) and ``largest_meeting_norm_pair``;
-            ``cannot_meet``, the pairs ``(i, j)`` (``i < j``) without a meeting point;
-            ``colocated``, the pairs that start at the same place (degenerate: they meet
-            at ``u = 0``); ``pairs_measured``, False when n > :data:`CONDITIONING_MAX_N`
-            and the all-pairs arrays are not computed: then the largest ``|u_ij|`` is not
-            measured (``None``) and the smallest gap is only reported if it is within the
-            meeting tolerance.  Values are ``None`` where there is no pair to measure.
+        The pair measures are over all pairs up to :data:`CONDITIONING_MAX_N` agents (see
+        :class:`Conditioning`); values are ``None`` where there is no pair to measure.
         """
         n = self.n
-        out: dict[str, Any] = {
-            "n": n,
-            "smallest_orientation_gap_rad": None,
-            "smallest_orientation_gap_pair": None,
-            "largest_meeting_norm": None,
-            "largest_meeting_norm_pair": None,
-            "cannot_meet": [],
-            "colocated": [],
-        }
         if n < 2:
-            return out
+            return Conditioning(n)
         if n > CONDITIONING_MAX_N and "_pairs" not in self.__dict__:
             # Too many pairs to measure them all: what needs no pair scan is still exact.
+            gap: float | None = None
+            gap_pair: AgentPair | None = None
             near = self._near_parallel_pairs()
             if near:
                 iu, ju = np.array(near).T
                 gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
                 k = int(np.argmin(gaps))
-                out["smallest_orientation_gap_rad"] = float(gaps[k])
-                out["smallest_orientation_gap_pair"] = [int(iu[k]), int(ju[k])]
-            out["cannot_meet"] = self.cannot_meet_pairs()
-            out["colocated"] = self._colocated_pairs()
-            out["pairs_measured"] = False
-            return out
-        best_gap = (math.inf, None)
-        best_norm = (-1.0, None)
-        cannot: list[tuple[int, int]] = []
-        colocated: list[tuple[int, int]] = []
+                gap, gap_pair = float(gaps[k]), (int(iu[k]), int(ju[k]))
+            return Conditioning(n, gap, gap_pair, cannot_meet=tuple(self.cannot_meet_pairs()),
+                                colocated=tuple(self._colocated_pairs()), pairs_measured=False)
+        best_gap: tuple[float, AgentPair | None] = (math.inf, None)
+        best_norm: tuple[float, AgentPair | None] = (-1.0, None)
+        cannot: list[AgentPair] = []
+        colocated: list[AgentPair] = []
         # Row blocks of the upper triangle, so memory stays O(block * n) at any n.
         for r0 in range(0, n - 1, _CONDITIONING_BLOCK_ROWS):
             r1 = min(n - 1, r0 + _CONDITIONING_BLOCK_ROWS)
@@ -274,22 +307,18 @@ class Instance:
             gaps = geometry.orientation_gap(self.orientations[iu], self.orientations[ju])
             k = int(np.argmin(gaps))
             if gaps[k] < best_gap[0]:
-                best_gap = (float(gaps[k]), [int(iu[k]), int(ju[k])])
+                best_gap = (float(gaps[k]), (int(iu[k]), int(ju[k])))
             points, meet = self._pair_points(iu, ju)
             norms = np.where(meet, np.hypot(points[:, 0], points[:, 1]), -1.0)
             k = int(np.argmax(norms))
             if meet[k] and norms[k] > best_norm[0]:
-                best_norm = (float(norms[k]), [int(iu[k]), int(ju[k])])
+                best_norm = (float(norms[k]), (int(iu[k]), int(ju[k])))
             cannot += [(int(i), int(j)) for i, j in zip(iu[~meet], ju[~meet])]
             same = np.all(self.positions[iu] == self.positions[ju], axis=1)
             colocated += [(int(i), int(j)) for i, j in zip(iu[same], ju[same])]
-        out["smallest_orientation_gap_rad"], out["smallest_orientation_gap_pair"] = best_gap
-        if best_norm[1] is not None:
-            out["largest_meeting_norm"], out["largest_meeting_norm_pair"] = best_norm
-        out["cannot_meet"] = cannot
-        out["colocated"] = colocated
-        out["pairs_measured"] = True
-        return out
+        norm, norm_pair = best_norm if best_norm[1] is not None else (None, None)
+        return Conditioning(n, best_gap[0], best_gap[1], norm, norm_pair,
+                            tuple(cannot), tuple(colocated), pairs_measured=True)
 
     def _colocated_pairs(self) -> list[tuple[int, int]]:
         """Pairs ``(i, j)``, ``i < j``, with identical start positions (by sorting)."""

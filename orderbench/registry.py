@@ -22,6 +22,7 @@ from enum import StrEnum
 from importlib.metadata import entry_points
 from pathlib import Path
 from types import ModuleType
+from typing import NamedTuple
 
 from orderbench.errors import SolverNotFoundError
 from orderbench.problems import ProblemKind
@@ -163,6 +164,17 @@ def all_entries() -> list[SolverEntry]:
     return builtin_entries() + plugin_entries()
 
 
+class RegisteredSolver(NamedTuple):
+    """A solver found by name: its registry entry and its loaded class.
+
+    A named tuple, so that ``entry, cls = find_solver_class(...)`` keeps working while new
+    code reads ``found.solver_class``.
+    """
+
+    entry: SolverEntry
+    solver_class: type
+
+
 def load_entry(entry: SolverEntry) -> type | None:
     """Load a solver class; a broken plug-in gives a warning naming it and None."""
     try:
@@ -195,7 +207,7 @@ def solver_class_problem(cls: object) -> str | None:
     return None
 
 
-def available_solvers(problem: str | None = None) -> list[tuple[SolverEntry, type]]:
+def available_solvers(problem: str | None = None) -> list[RegisteredSolver]:
     """Every loadable solver (optionally only those supporting ``problem``)."""
     out = []
     for entry in all_entries():
@@ -204,11 +216,11 @@ def available_solvers(problem: str | None = None) -> list[tuple[SolverEntry, typ
             continue
         if problem is not None and str(ProblemKind(problem)) not in cls.tags.problems:
             continue
-        out.append((entry, cls))
+        out.append(RegisteredSolver(entry, cls))
     return out
 
 
-def _loaded(name: str) -> Iterator[tuple[SolverEntry, type]]:
+def _loaded(name: str) -> Iterator[RegisteredSolver]:
     """The loadable classes called ``name``, imported one at a time as the caller asks.
 
     This is the one lookup by name behind :func:`find_solver_class` and
@@ -233,7 +245,7 @@ def _loaded(name: str) -> Iterator[tuple[SolverEntry, type]]:
     for entry in candidates:
         cls = load_entry(entry)
         if cls is not None:
-            yield entry, cls
+            yield RegisteredSolver(entry, cls)
 
 
 def _failed_to_load(name: str) -> SolverNotFoundError:
@@ -241,8 +253,8 @@ def _failed_to_load(name: str) -> SolverNotFoundError:
                                "warning above)")
 
 
-def find_solver_class(name: str, problem: str | ProblemKind) -> tuple[SolverEntry, type]:
-    """The solver class called ``name`` that supports ``problem``.
+def find_solver_class(name: str, problem: str | ProblemKind) -> RegisteredSolver:
+    """The solver called ``name`` that supports ``problem``: its entry and loaded class.
 
     Only the classes up to the one found are imported.
 
@@ -254,16 +266,16 @@ def find_solver_class(name: str, problem: str | ProblemKind) -> tuple[SolverEntr
     """
     kind = str(ProblemKind(problem))
     loaded = False
-    for entry, cls in _loaded(name):
+    for found in _loaded(name):
         loaded = True
-        if kind in cls.tags.problems:
-            return entry, cls
+        if kind in found.solver_class.tags.problems:
+            return found
     if not loaded:
         raise _failed_to_load(name)
     raise SolverNotFoundError(f"solver {name!r} does not solve {kind} problems")
 
 
-def load_file_solver(spec: str) -> tuple[SolverEntry, type]:
+def load_file_solver(spec: str) -> RegisteredSolver:
     """The solver class of a ``path/to/module.py:ClassName`` spec.
 
     Raises
@@ -277,10 +289,10 @@ def load_file_solver(spec: str) -> tuple[SolverEntry, type]:
     problem = solver_class_problem(cls)
     if problem is not None:
         raise SolverNotFoundError(f"{spec}: not a solver class: {problem}")
-    return entry, cls
+    return RegisteredSolver(entry, cls)
 
 
-def find_solver_classes(name: str) -> list[tuple[SolverEntry, type]]:
+def find_solver_classes(name: str) -> list[RegisteredSolver]:
     """Every loadable class registered as ``name`` (one per problem it serves), or the
     class of a file spec.  Broken plug-ins are skipped with a warning.
 

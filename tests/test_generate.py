@@ -113,8 +113,8 @@ def test_near_parallel_band_and_conditioning():
     inst = generate("near-parallel", 12, 2, band_rad=0.01)
     i, j = np.triu_indices(12, k=1)
     assert orientation_gap(inst.orientations[i], inst.orientations[j]).max() <= 0.01
-    far = inst.conditioning()["largest_meeting_norm"]
-    near = generate("uniform", 12, 2).conditioning()["largest_meeting_norm"]
+    far = inst.conditioning().largest_meeting_norm
+    near = generate("uniform", 12, 2).conditioning().largest_meeting_norm
     assert far > 100 * near
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -69,7 +70,7 @@ def test_cannot_meet_pairs_lists_parallel_pairs_once():
     inst = Instance([[0, 0], [1, 0], [2, 0], [0, 0]], [0.5, 0.5 + 2 * math.pi, 1.0, 0.5])
     # 0-3 are co-located and parallel: together for every input, so they can meet.
     assert inst.cannot_meet_pairs() == [(0, 1), (1, 3)]
-    assert inst.conditioning()["colocated"] == [(0, 3)]
+    assert inst.conditioning().colocated == ((0, 3),)
 
 
 def test_content_hash_ignores_name_meta_and_reference():
@@ -87,24 +88,33 @@ def test_conditioning_reports_gap_norm_and_pairs():
     pairs that cannot meet."""
     inst = Instance([[0, 0], [1, 0], [0, 1], [3, 3]], [0.0, 1e-3, 2.0, 2e-3 + 2 * math.pi])
     c = inst.conditioning()
-    assert c["n"] == 4
-    assert c["smallest_orientation_gap_rad"] == pytest.approx(1e-3, rel=1e-9)
-    assert c["smallest_orientation_gap_pair"] in ([0, 1], [1, 3])
+    assert c.n == 4
+    assert c.smallest_orientation_gap_rad == pytest.approx(1e-3, rel=1e-9)
+    assert c.smallest_orientation_gap_pair in ((0, 1), (1, 3))
     norms = {(i, j): np.linalg.norm(inst.meeting_points[i, j]) for i in range(4) for j in range(i + 1, 4)}
     best = max(norms, key=norms.get)
-    assert c["largest_meeting_norm"] == pytest.approx(norms[best])
-    assert tuple(c["largest_meeting_norm_pair"]) == best
-    assert c["cannot_meet"] == []
+    assert c.largest_meeting_norm == pytest.approx(norms[best])
+    assert c.largest_meeting_norm_pair == best
+    assert c.cannot_meet == ()
 
 
 def test_conditioning_of_one_agent_and_of_all_parallel_agents():
     """No pairs: None values; all parallel: a gap of 0 and no meeting norm."""
     one = Instance([[0, 0]], [0.0]).conditioning()
-    assert one["smallest_orientation_gap_rad"] is None and one["cannot_meet"] == []
+    assert one.smallest_orientation_gap_rad is None and one.cannot_meet == ()
     par = Instance([[0, 0], [1, 0]], [0.3, 0.3]).conditioning()
-    assert par["smallest_orientation_gap_rad"] == 0.0
-    assert par["largest_meeting_norm"] is None
-    assert par["cannot_meet"] == [(0, 1)]
+    assert par.smallest_orientation_gap_rad == 0.0
+    assert par.largest_meeting_norm is None
+    assert par.cannot_meet == ((0, 1),)
+
+
+def test_conditioning_as_json_has_lists_for_pairs():
+    """to_dict is what `orderbench info --json` prints: every field, pairs as lists."""
+    inst = Instance([[0, 0], [1, 0], [2, 0], [0, 0]], [0.5, 0.5, 1.0, 0.5])
+    d = inst.conditioning().to_dict()
+    assert d["cannot_meet"] == [[0, 1], [1, 3]] and d["colocated"] == [[0, 3]]
+    assert d["smallest_orientation_gap_pair"] == [0, 1] and d["pairs_measured"] is True
+    assert json.loads(json.dumps(d)) == d
 
 
 def test_positions_at_meeting_point_brings_the_pair_together():
@@ -172,9 +182,9 @@ def test_large_instances_are_described_without_the_pair_arrays(monkeypatch):
     monkeypatch.setattr(instance_module, "CONDITIONING_MAX_N", 3)
     inst = Instance([[0, 0], [1, 0], [1, 0], [2, 2], [3, 1]], [0.0, 0.0, 1.0, 2.0, 3.0])
     c = inst.conditioning()
-    assert c["pairs_measured"] is False and c["largest_meeting_norm"] is None
-    assert c["cannot_meet"] == [(0, 1)] and c["colocated"] == [(1, 2)]
-    assert c["smallest_orientation_gap_rad"] == 0.0
+    assert c.pairs_measured is False and c.largest_meeting_norm is None
+    assert c.cannot_meet == ((0, 1),) and c.colocated == ((1, 2),)
+    assert c.smallest_orientation_gap_rad == 0.0
     assert "_pairs" not in inst.__dict__
 
 

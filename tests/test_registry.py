@@ -13,6 +13,7 @@ import pytest
 from orderbench.cli import main
 from orderbench.errors import SolverNotFoundError
 from orderbench.registry import (
+    RegisteredSolver,
     SolverEntry,
     SolverSource,
     available_solvers,
@@ -249,6 +250,18 @@ def test_one_lookup_serves_one_problem_and_all_problems():
     for problem in ("no-propagation", "propagation"):
         entry, cls = find_solver_class("milp", problem)
         assert (entry, cls) in both and cls.tags.supports(problem)
+
+
+def test_lookups_return_named_entry_and_class(solver_file):
+    """Every lookup returns a RegisteredSolver whose fields are named, not a bare pair."""
+    found = find_solver_class("greedy", "propagation")
+    assert isinstance(found, RegisteredSolver)
+    assert found.entry.name == "greedy" and found.solver_class.tags.supports("propagation")
+    assert all(isinstance(f, RegisteredSolver) and f.entry.name == "milp"
+               for f in find_solver_classes("milp"))
+    from_file = load_file_solver(f"{solver_file}:InOrder")
+    assert from_file.solver_class.__name__ == "InOrder"
+    assert from_file.entry.source is SolverSource.FILE
 
 
 def test_stored_name_is_the_registered_one_except_for_files(solver_file):

@@ -193,9 +193,7 @@ def instance_summary(path: str | Path) -> dict[str, Any]:
     for kind in PROBLEM_KINDS:
         problem = make_problem(instance, kind)
         feasible[kind] = {"feasible": problem.is_feasible(), "reason": problem.infeasibility_reason()}
-    cond = instance.conditioning()
-    cond["cannot_meet"] = [list(p) for p in cond["cannot_meet"]]
-    cond["colocated"] = [list(p) for p in cond["colocated"]]
+    cond = instance.conditioning().to_dict()
     return {
         "file": str(path),
         "name": instance.name,

@@ -299,7 +299,7 @@ class _Worker:
 
         key = (spec, problem)
         if key not in self.classes:
-            self.classes[key] = find_solver_class(spec, problem)[1]
+            self.classes[key] = find_solver_class(spec, problem).solver_class
         return self.classes[key]
 
     def warm_up(self, request: WorkRequest, cls: type) -> str:

@@ -46,7 +46,7 @@ CASES = [
 @pytest.mark.parametrize(("solver", "n", "limit_s", "reached"), CASES,
                          ids=[f"{c[0]}-n{c[1]}" for c in CASES])
 def test_no_kernel_is_compiled_inside_a_timed_solve(solver, n, limit_s, reached):
-    cls = find_solver_class(solver, "propagation")[1]
+    cls = find_solver_class(solver, "propagation").solver_class
     warm_up_once(cls)
     instance = generate("uniform", n, seed=0)
     before = compiled_signatures()
