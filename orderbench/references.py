@@ -17,6 +17,7 @@ is a :class:`~orderbench.reference_values.ReferenceConflict` (a bug, exit status
 stored.  Every file is rewritten atomically as soon as a problem's entry changes, so an
 interrupted run loses nothing; running again resumes (proven entries are skipped).
 
+:func:`contribute_solution` merges a solution found elsewhere (verified the same way), and
 :func:`check_reference_file` re-verifies every stored value from its meetings.
 """
 
@@ -313,6 +314,50 @@ def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_l
                                 meta=instance.meta, reference=reference)
             write_instance(instance, path)
     return outcomes
+
+
+def contribute_solution(path: str | Path, problem: str, meetings: Any,
+                        found_by: Provenance) -> ReferenceOutcome:
+    """Offer a solution found elsewhere (a benchmark run, another code) to a file's entry.
+
+    The verifier recomputes its cost; the entry is then merged by the library's rules, as
+    for a solver's finding: it replaces a best-known value only when strictly lower, a
+    proven entry is kept, and a cost below a proven optimum (or below a stored bound) is a
+    :class:`~orderbench.reference_values.ReferenceConflict`.  The file is rewritten
+    atomically only when the entry changes.
+
+    Raises
+    ------
+    InvalidSolutionError
+        The meetings break a rule of the problem (the verifier's violation).
+    ReferenceConflict
+        The verified cost contradicts the stored entry.
+    """
+    from orderbench.verify import InvalidSolutionError
+
+    path = Path(path)
+    kind = str(ProblemKind(problem))
+    instance = read_instance(path)
+    verdict = verify(instance, kind, meetings)
+    if verdict.violation is not None:
+        raise InvalidSolutionError(verdict.violation)
+    pairs = [[int(i), int(j)] for i, j in meetings]
+    old = stored_entry(instance, kind, f"{path}: reference.{kind}")
+    findings = _Findings(value=verdict.cost, meetings=pairs, found_by=found_by,
+                         solvers=[found_by.solver])
+    candidate = findings.candidate(old)
+    assert candidate is not None  # a verified value always makes a candidate
+    merged = merge_entry(old, candidate)
+    if not merged.changed:
+        return ReferenceOutcome(kind, ReferenceAction.UNCHANGED, merged.entry, found_by.solver,
+                                0.0, f"{merged.reason} (its verified cost {verdict.cost!r})")
+    reference = dict(instance.reference)
+    reference[kind] = merged.entry.to_dict()
+    write_instance(Instance(instance.positions, instance.orientations, name=instance.name,
+                            meta=instance.meta, reference=reference), path)
+    action = (ReferenceAction.OPTIMAL if merged.entry.status is ReferenceStatus.OPTIMAL
+              else ReferenceAction.BEST_KNOWN)
+    return ReferenceOutcome(kind, action, merged.entry, found_by.solver, 0.0, merged.reason)
 
 
 class CheckVerdict(StrEnum):

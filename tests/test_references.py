@@ -286,3 +286,98 @@ def test_every_standard_bound_is_at_most_its_value():
             assert entry.get("meetings"), (path.name, problem)
             assert bound is None or bound <= value + BOUND_TOLERANCE_REL * max(1.0, abs(value)), (
                 path.name, problem, bound, value)
+
+
+def _solution_file(tmp_path: Path, name: str, inst: Instance, solver: str, **options) -> Path:
+    """A solve-result file of ``solver`` on ``inst`` (propagation), as `orderbench solve -o` writes."""
+    from orderbench.solve import solve
+
+    record = solve(inst, "propagation", solver, time_limit_s=10, seed=0, options=options or None)
+    path = tmp_path / name
+    path.write_text(record.to_json(), encoding="utf-8")
+    return path
+
+
+def test_contributed_solution_replaces_a_worse_value_with_its_provenance(tmp_path, capsys):
+    """reference --solution: a better verified solution is stored with who found it and how;
+    a worse one, or the same one again, leaves the file's bytes unchanged."""
+    path = _best_known_file(tmp_path)
+    inst = read_instance(path)
+    greedy = _solution_file(tmp_path, "greedy.json", inst, "greedy")
+    better = _solution_file(tmp_path, "ls.json", inst, "local-search")
+    assert main(["reference", str(path), "--solution", str(greedy)]) == 0
+    stored = read_instance(path).reference["propagation"]
+    assert stored["status"] == "best-known" and stored["found_by"]["solver"] == "greedy"
+    ls_cost = json.loads(better.read_text())["cost"]
+    assert ls_cost < stored["value"]  # the instance is one where the test means something
+    assert main(["reference", str(path), "--problem", "propagation", "--solution", str(better),
+                 "--found-by", "my-method"]) == 0
+    stored = read_instance(path).reference["propagation"]
+    assert stored["value"] == verify(inst, "propagation", stored["meetings"]).cost == ls_cost
+    assert stored["found_by"]["solver"] == "my-method" and stored["found_by"]["seed"] == 0
+    assert stored["found_by"]["time_limit_s"] == 10
+    before = path.read_bytes()
+    for again in (greedy, better):
+        assert main(["reference", str(path), "--solution", str(again)]) == 0
+        assert path.read_bytes() == before
+    assert "unchanged" in capsys.readouterr().out
+
+
+def test_contributed_bare_meetings_need_a_name_and_a_valid_solution(tmp_path, capsys):
+    """A bare list of meetings: --found-by and --problem are required; an invalid solution
+    exits 1 naming the broken rule; nothing is written in either case."""
+    path = _best_known_file(tmp_path)
+    inst = read_instance(path)
+    meetings = json.loads(_solution_file(tmp_path, "g.json", inst, "greedy").read_text())["meetings"]
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps(meetings), encoding="utf-8")
+    before = path.read_bytes()
+    assert main(["reference", str(path), "--problem", "propagation", "--solution", str(bare)]) == 2
+    assert "--found-by" in capsys.readouterr().err
+    assert main(["reference", str(path), "--solution", str(bare), "--found-by", "x"]) == 2
+    assert "--problem" in capsys.readouterr().err
+    broken = tmp_path / "broken.json"
+    broken.write_text(json.dumps(meetings[1:] + meetings[:1]), encoding="utf-8")  # informer first
+    assert main(["reference", str(path), "--problem", "propagation", "--solution", str(broken),
+                 "--found-by", "x"]) == 1
+    assert "invalid solution" in capsys.readouterr().err
+    assert path.read_bytes() == before
+    assert main(["reference", str(path), "--problem", "propagation", "--solution", str(bare),
+                 "--found-by", "by hand"]) == 0
+    found_by = read_instance(path).reference["propagation"]["found_by"]
+    assert found_by["solver"] == "by hand" and "seed" not in found_by
+
+
+def test_contributed_cost_below_a_proven_optimum_or_bound_is_a_bug(tmp_path, capsys):
+    """A verified cost below a stored bound means the bound was wrong: exit 3, nothing stored;
+    a solution no better than a proven optimum leaves the entry as it is."""
+    inst = generate("uniform", 7, 4)
+    path = write_instance(inst, tmp_path / "u7.json")
+    (out,) = update_reference_file(path, ("propagation",))
+    assert out.status == "optimal"
+    worse = _solution_file(tmp_path, "g.json", inst, "greedy")
+    optimum = read_instance(path).reference["propagation"]["value"]
+    assert json.loads(worse.read_text())["cost"] > optimum
+    before = path.read_bytes()
+    assert main(["reference", str(path), "--solution", str(worse)]) == 0
+    assert path.read_bytes() == before
+    # A tampered file whose stored optimum and bound sit above the greedy cost.
+    doc = json.loads(path.read_text())
+    doc["reference"]["propagation"].update(value=2 * optimum, bound=2 * optimum, meetings=None)
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    before = path.read_bytes()
+    assert main(["reference", str(path), "--solution", str(worse)]) == 3
+    assert "BUG" in capsys.readouterr().err and path.read_bytes() == before
+
+
+def test_solution_option_refuses_combinations_it_cannot_honour(tmp_path, capsys):
+    """--solution takes one file and no solving flags; --found-by alone is an error."""
+    path = _best_known_file(tmp_path)
+    sol = _solution_file(tmp_path, "g.json", read_instance(path), "greedy")
+    for files, extra, words in (([path], ["--check"], "--check"),
+                                ([path], ["--heuristic", "greedy"], "--heuristic"),
+                                ([path, path], [], "one instance file")):
+        assert main(["reference", *map(str, files), "--solution", str(sol), *extra]) == 2
+        assert words in capsys.readouterr().err
+    assert main(["reference", str(path), "--found-by", "x"]) == 2
+    assert "--solution" in capsys.readouterr().err

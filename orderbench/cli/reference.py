@@ -37,6 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="solve again even where a proven value is stored (and check agreement)")
     p.add_argument("--check", action="store_true",
                    help="only re-verify the stored values from their meetings (no solving)")
+    p.add_argument("--solution", metavar="SOLUTION", default=None,
+                   help="instead of solving, offer this solution (a solve-result file or a bare "
+                        "list of meetings) to the one FILE: verified, and stored by the same "
+                        "rules as a solver's finding (docs/contributing-results.md)")
+    p.add_argument("--found-by", metavar="NAME", default=None,
+                   help="with --solution: who found it (default: the result file's solver)")
     p.set_defaults(func=cmd_reference)
 
 
@@ -59,6 +65,8 @@ def cmd_reference(args: argparse.Namespace) -> int:
         _check_solver(h.solver)
     for path in args.files:  # read every file first: a bad one stops before any work
         read_instance(path)
+    if args.solution is not None or args.found_by is not None:
+        return _contribute(args)
     problems = tuple(args.problem or PROBLEM_KINDS)
     if args.check:
         return _check(args.files, problems)
@@ -86,6 +94,62 @@ def cmd_reference(args: argparse.Namespace) -> int:
                 how = f"{out.status.value}: {out.message}{gap} ({out.solver}, {out.runtime_s:.2f} s)"
             print(f"{path}  {out.problem:<15} {status:<10} {shown:<14} {how}")
     return 1 if unproven else 0
+
+
+def _contribute(args: argparse.Namespace) -> int:
+    """``--solution``: verify a solution found elsewhere and merge it into the one file."""
+    import datetime
+
+    from orderbench import __version__
+    from orderbench.cli.instances import check_solution_is_for
+    from orderbench.instance_io import read_instance, read_solution_document
+    from orderbench.reference_values import Provenance, ReferenceConflict
+    from orderbench.references import contribute_solution
+
+    if args.solution is None:
+        raise OrderbenchError("--found-by names who found a --solution; give the solution too")
+    clashing = [flag for flag, given in (("--check", args.check), ("--recompute", args.recompute),
+                                         ("--heuristic", bool(args.heuristic))) if given]
+    if clashing:
+        raise OrderbenchError(f"--solution stores a given solution; it does not combine with "
+                              f"{', '.join(clashing)}")
+    if len(args.files) != 1:
+        raise OrderbenchError(f"--solution is for one instance file, got {len(args.files)}")
+    path = args.files[0]
+    doc = read_solution_document(args.solution)
+    problems = list(dict.fromkeys(args.problem or ()))
+    problem = problems[0] if len(problems) == 1 else doc.get("problem")
+    if len(problems) > 1:
+        raise OrderbenchError("--solution is for one problem; give --problem once")
+    if problem not in PROBLEM_KINDS:
+        raise OrderbenchError(f"{args.solution}: no valid 'problem' field ({problem!r}); "
+                              "say which with --problem")
+    if args.problem and doc.get("problem") not in (None, problem):
+        raise OrderbenchError(f"{args.solution}: a {doc['problem']} result, not {problem}")
+    check_solution_is_for(doc, read_instance(path), args.solution, path)
+    solver = args.found_by if args.found_by is not None else doc.get("solver")
+    if not isinstance(solver, str) or not solver.strip():
+        raise OrderbenchError(f"{args.solution}: no 'solver' field; say who found it with --found-by")
+    from_result = isinstance(doc.get("solver"), str) and "status" in doc
+    fields = {"solver": solver.strip(), "date": datetime.date.today().isoformat(),
+              "options": doc.get("options", {}) if from_result else {},
+              "time_limit_s": doc.get("time_limit_s") if from_result else None,
+              "seed": doc.get("seed") if from_result else None,
+              "orderbench": __version__ if from_result else None}
+    try:
+        found_by = Provenance.from_dict(fields, args.solution)
+        outcome = contribute_solution(path, problem, doc["meetings"], found_by)
+    except ReferenceConflict as exc:
+        print(f"orderbench: BUG: {path}: {exc} (nothing stored for it)", file=sys.stderr)
+        return BUG_EXIT_STATUS
+    except ValueError as exc:  # a malformed stored block or provenance field
+        raise OrderbenchError(str(exc)) from None
+    entry = outcome.entry
+    shown = f"{entry.value:.9g}" if entry is not None and entry.value is not None else "-"
+    status = entry.status.value if entry is not None else "none"
+    print(f"{path}  {problem:<15} {status:<10} {shown:<14} {outcome.status.value}: "
+          f"{outcome.message} ({found_by.label()})")
+    return 0
 
 
 def _check_solver(name: str) -> None:
