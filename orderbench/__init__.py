@@ -11,6 +11,12 @@ Main entry points: :class:`Instance`, :func:`generate`, :func:`read_instance`,
 :func:`make_problem`, :func:`verify`, :func:`solve`, and the ``orderbench`` command.
 """
 
+# Before any kernel module is imported: numba's cache must be keyed on these sources
+# (orderbench/jit_cache.py says why).
+from orderbench import jit_cache
+
+jit_cache.configure()
+
 from orderbench.errors import InstanceFileError, OrderbenchError
 from orderbench.generate import FAMILIES, generate
 from orderbench.instance import Instance
