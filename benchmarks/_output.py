@@ -122,3 +122,31 @@ class RunLog:
 
     def show(self, run) -> None:
         """Print one progress line (subclasses say what)."""
+
+
+def keep_if_better(paths: OutputPaths, record, instance_path: Path, best_known: float,
+                   label: str | None = None) -> Path | None:
+    """Save a verified solve result whose cost is below the library's best-known value.
+
+    A time-limited anytime run is not reproducible from its seed alone (how far the search
+    gets depends on the machine's speed and load), so a benchmark's better solution would
+    be lost if only its cost were logged.  It goes to ``<table>.solutions/`` as a
+    solve-result file, and the line printed says how to offer it to the library
+    (``orderbench reference FILE --solution PATH``, docs/contributing-results.md).
+    ``label`` (default: the solver's name) tells apart contenders of one solver with
+    different options.  Returns the file written, or None when the cost is not strictly
+    lower.
+    """
+    from orderbench.instance_io import atomic_write_text
+
+    if record.cost is None or record.meetings is None or not record.cost < best_known:
+        return None
+    folder = paths.table.parent / f"{paths.table.stem}.solutions"
+    folder.mkdir(parents=True, exist_ok=True)
+    tag = "".join(c if c.isalnum() or c in "-_" else "_" for c in (label or record.solver))
+    target = folder / f"{record.instance}-{record.problem}-{tag}-s{record.seed}.json"
+    atomic_write_text(target, record.to_json())
+    print(f"{record.instance}: {record.solver} found {record.cost!r} < best known "
+          f"{best_known!r}; to store it: .venv/bin/orderbench reference {instance_path} "
+          f"--solution {target}", file=sys.stderr)
+    return target

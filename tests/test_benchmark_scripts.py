@@ -56,3 +56,27 @@ def test_every_script_starts_and_offers_replace(script):
                           cwd=REPO_ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "--replace" in proc.stdout
+
+
+def test_a_run_better_than_the_best_known_is_kept_and_can_be_stored(tmp_path, capsys):
+    """keep_if_better saves a solve result below the best-known value (and only then), and
+    the file it writes is what `orderbench reference --solution` stores."""
+    from orderbench.cli import main
+    from orderbench.generate import generate
+    from orderbench.instance_io import read_instance, write_instance
+    from orderbench.solve import solve
+
+    inst = generate("uniform", 40, 3)
+    instance_path = write_instance(inst, tmp_path / "u40.json")
+    paths = _output.output_paths(_parse(["--out", str(tmp_path / "t.md")]))
+    record = solve(inst, "propagation", "greedy", time_limit_s=10, seed=0)
+    assert _output.keep_if_better(paths, record, instance_path, record.cost) is None
+    saved = _output.keep_if_better(paths, record, instance_path, record.cost * 1.01,
+                                   label="greedy[x=1]")
+    assert saved is not None and saved.parent == tmp_path / "t.solutions"
+    assert "greedy_x_1_" in saved.name
+    hint = capsys.readouterr().err
+    assert f"--solution {saved}" in hint
+    assert main(["reference", str(instance_path), "--solution", str(saved)]) == 0
+    stored = read_instance(instance_path).reference["propagation"]
+    assert stored["value"] == record.cost and stored["found_by"]["solver"] == "greedy"
