@@ -112,11 +112,16 @@ class PropagationBranchAndCut(BaseSolver):
 
     Parameters
     ----------
-    formulation : {"cuts", "order"}
-        The compact rows: the GTSP path alone, ordered by separated cuts (default), or with
-        linear-ordering binaries added (see :mod:`.milp_scip_model`).
+    formulation : {"cuts", "order", "layered"}
+        The compact rows: the GTSP path alone, ordered by separated cuts (default), with
+        linear-ordering binaries added (see :mod:`.milp_scip_model`), or with time-indexed
+        step and leg columns linked to it (:mod:`.milp_scip_layers`).
+    warm_start : {"local-search", "exact-bounded"}
+        Where the first incumbent (and so the bound reduction's upper bound) comes from:
+        propagation ``local-search`` (default) or ``exact-bounded``'s best sequence within the
+        warm-start time (only its sequence is used, never its bound).
     warm_start_time_s : float, optional
-        Time given to the warm-start local search (default 5 % of the time limit).
+        Time given to the warm start (default 5 % of the time limit, at most 3 s).
     cuts : str
         Comma-separated cluster-level cut families separated at fractional points, from
         ``gsec``, ``precedence``, ``tree`` (default all); ``gsec`` and ``precedence`` are
