@@ -19,6 +19,9 @@ Insertion examines only the nodes of the reduction's clusters, so a reduced cand
 makes an insertion O(n * candidates).  The kernel runs a given number of iterations and
 returns, so the caller checks the clock between calls; numba's random stream is seeded
 from the caller's generator on every call, so a seed reproduces the same iterations.
+
+:func:`random_insertion` builds a whole path with the same insertion from nothing (GLNS's
+random-insertion start): the polish of ``gtsp`` starts its later trials from such paths.
 """
 
 from __future__ import annotations
@@ -159,6 +162,65 @@ def _insert_point(xs, ys, legs, length, t, x, y):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def _insert_all(points, cand, ncand, p_order, p_inf, pos_of, xs, ys, legs, length, waiting,
+                nw):  # pragma: no cover - numba
+    """Insert the ``nw`` informees ``waiting`` (in that order, postponing those that do not
+    fit yet) into the partial path of ``length`` steps, each at its cheapest
+    precedence-keeping place; False if some never fit (the path is then incomplete)."""
+    pos_of[:] = -1
+    for s in range(length):
+        pos_of[p_order[s]] = s
+    _path_points(points, p_order, p_inf, length, xs, ys, legs)
+    while nw > 0:
+        progressed = False
+        w = 0
+        while w < nw:
+            j = waiting[w]
+            t, a = _insert_best(points, cand, ncand, p_inf, pos_of, xs, ys, legs, length, j)
+            if t < 0:
+                w += 1
+                continue
+            _insert_point(xs, ys, legs, length, t, points[a, j, 0], points[a, j, 1])
+            for s in range(length, t, -1):
+                p_order[s] = p_order[s - 1]
+                p_inf[s] = p_inf[s - 1]
+                pos_of[p_order[s]] = s
+            p_order[t] = j
+            p_inf[t] = a
+            pos_of[j] = t
+            length += 1
+            waiting[w] = waiting[nw - 1]
+            nw -= 1
+            progressed = True
+        if not progressed:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def random_insertion(points, cand, ncand, informees, seed):  # pragma: no cover - numba
+    """A path built by cheapest insertion of ``informees`` in a random order (GLNS's
+    random-insertion start): each at the cheapest place and informer that keep the
+    precedence.  Returns (order, informers), empty if some informee never fits."""
+    _seed(seed)
+    m = informees.shape[0]
+    n = points.shape[0]
+    waiting = informees.copy()
+    for s in range(m - 1, 0, -1):
+        r = np.random.randint(s + 1)
+        waiting[s], waiting[r] = waiting[r], waiting[s]
+    p_order = np.empty(m, dtype=np.int64)
+    p_inf = np.empty(m, dtype=np.int64)
+    pos_of = np.full(n, -1, dtype=np.int64)
+    xs = np.empty(m + 1)
+    ys = np.empty(m + 1)
+    legs = np.empty(m + 1)
+    if not _insert_all(points, cand, ncand, p_order, p_inf, pos_of, xs, ys, legs, 0, waiting, m):
+        return p_order[:0], p_inf[:0]
+    return p_order, p_inf
+
+
+@numba.njit(cache=True)
 def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf, iterations,
                    max_remove, threshold, seed):  # pragma: no cover - numba
     """Run ``iterations`` removal-insertion steps; the four path arrays change in place.
@@ -218,36 +280,8 @@ def lns_iterations(points, cand, ncand, cur_order, cur_inf, best_order, best_inf
         for s in range(nw - 1, 0, -1):
             r = np.random.randint(s + 1)
             waiting[s], waiting[r] = waiting[r], waiting[s]
-        pos_of[:] = -1
-        for s in range(length):
-            pos_of[p_order[s]] = s
-        _path_points(points, p_order, p_inf, length, xs, ys, legs)
-        ok = True
-        while nw > 0:
-            progressed = False
-            w = 0
-            while w < nw:
-                j = waiting[w]
-                t, a = _insert_best(points, cand, ncand, p_inf, pos_of, xs, ys, legs, length, j)
-                if t < 0:
-                    w += 1
-                    continue
-                _insert_point(xs, ys, legs, length, t, points[a, j, 0], points[a, j, 1])
-                for s in range(length, t, -1):
-                    p_order[s] = p_order[s - 1]
-                    p_inf[s] = p_inf[s - 1]
-                    pos_of[p_order[s]] = s
-                p_order[t] = j
-                p_inf[t] = a
-                pos_of[j] = t
-                length += 1
-                waiting[w] = waiting[nw - 1]
-                nw -= 1
-                progressed = True
-            if not progressed:
-                ok = False
-                break
-        if not ok:
+        if not _insert_all(points, cand, ncand, p_order, p_inf, pos_of, xs, ys, legs, length,
+                           waiting, nw):
             continue
         new_cost = _path_length(points, p_order, p_inf, m)
         if new_cost < cur_cost or new_cost < best_cost * (1.0 + threshold):
@@ -342,3 +376,4 @@ def solve_gtsp_glns(reduction: GtspReduction, *, time_limit_s: float, seed: int,
         iterations = int(max(1, min(CALL_SLICE_S, time_limit_s - (time.perf_counter() - started))
                              / per_iteration))
     return reduction.nodes_of(best_inf, best_order)
+
