@@ -29,8 +29,10 @@ Restoration and polish (:mod:`.gtsp_polish`)
     arc costs no longer matters.  The better of this and the greedy start is then polished
     by the propagation local search's iterated local search until a stopping rule fires or
     the time is up; each time ``stall_rounds`` rounds bring nothing, it starts a new trial
-    from the greedy start (the engine's basin is sometimes a poor one: ring instances at
-    n = 100), and the best of all trials is kept.
+    (the engine's basin is sometimes a poor one: ring instances at n = 100), and the best
+    of all trials is kept.  For n > 30 each new trial starts from a new path built by
+    cheapest insertion in a random order (option ``trial_start``): trials from one start,
+    the greedy one, kept ending in the same few basins.
 Anytime (docs/spec.md §10)
     The start, every improvement of the ``glns`` engine (checked after each kernel call,
     which also asks the stopping rules, counting LNS iterations), the restored sequence and
@@ -63,8 +65,8 @@ from orderbench.solvers.propagation.common import (
     is_valid_sequence,
     sequence_cost,
 )
-from orderbench.solvers.propagation.gtsp_glns import candidate_table
-from orderbench.solvers.propagation.gtsp_polish import polish, restore
+from orderbench.solvers.propagation.gtsp_glns import candidate_table, random_insertion
+from orderbench.solvers.propagation.gtsp_polish import polish, polish_trials, restore
 from orderbench.solvers.propagation.gtsp_reduction import GtspReduction, build_reduction
 from orderbench.solvers.propagation.local_search import (
     LayeredClock,
@@ -72,6 +74,13 @@ from orderbench.solvers.propagation.local_search import (
     SearchSettings,
     start_sequence,
 )
+
+
+class TrialStart(str, Enum):
+    """Where the polish's trials after the first one start (n > 30)."""
+
+    GREEDY = "greedy"  # the greedy start, every time (versions 1 to 3)
+    RANDOM_INSERTION = "random-insertion"  # a new random-insertion path each time
 
 
 class GtspEngine(str, Enum):
@@ -176,13 +185,20 @@ class PropagationGTSP(BaseSolver):
         the run ended at +1.2 % instead of +2.7 % (and +14.7 % in round 4).  Round 3 had
         measured it as no gain with the kernel then five times slower (n = 100, 10 s:
         11.6 % against 9.2 %), when the engine rarely stalled within its share.
+    trial_start : str
+        Where the polish's trials after the first one start for n > 30:
+        ``"random-insertion"`` (the default since version 4), a new path each time, built
+        by :func:`~.gtsp_glns.random_insertion` (the informees in a random order, each at
+        its cheapest precedence-keeping place); ``"greedy"`` (versions 1 to 3), the greedy
+        start each time.  For n <= 30 the one restart starts from the greedy start.
     """
 
     name = "gtsp"
     # 2: the polish runs the neighbour-list kick rounds from n = 150.
     # 3: the glns kernel five times faster (contiguous path points, sqrt); the engine hands
     # its time to the polish once it stalls (engine_stops_when_stalled on).
-    version = "3"
+    # 4: the polish's trials after the first start from random-insertion paths (n > 30).
+    version = "4"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True)
 
@@ -193,12 +209,21 @@ class PropagationGTSP(BaseSolver):
         # moved down and fewer informers per cluster than agents.
         warm_up_once(PropagationLocalSearch)
         warm_up_by_solving(cls(full_candidates_max_n=2, candidates_per_cluster=3), "propagation")
+        # The random-insertion trial starts run only for n > 30, after a stall: one informee
+        # informed by agent 0, with the solve's argument types (the problem's meeting
+        # points are read-only, a type of its own for numba).
+        points = np.zeros((2, 2, 2))
+        points.flags.writeable = False
+        random_insertion(points, np.zeros((2, 1), dtype=np.int64),
+                         np.array([0, 1], dtype=np.int64), np.array([1], dtype=np.int64), 0)
 
     def __init__(self, engine: str = "glns", engine_time_share: float = 0.5,
                  full_candidates_max_n: int | None = None,
                  candidates_per_cluster: int | None = None,
-                 stall_rounds: int = 100, engine_stops_when_stalled: bool = True) -> None:
+                 stall_rounds: int = 100, engine_stops_when_stalled: bool = True,
+                 trial_start: str = "random-insertion") -> None:
         self.engine = engine
+        self.trial_start = trial_start
         self.engine_stops_when_stalled = engine_stops_when_stalled
         self.engine_time_share = engine_time_share
         self.full_candidates_max_n = full_candidates_max_n
@@ -217,6 +242,10 @@ class PropagationGTSP(BaseSolver):
             options.optional_integer(self.name, opt, getattr(self, opt), minimum=1)
         options.integer(self.name, "stall_rounds", self.stall_rounds, minimum=1)
         options.flag(self.name, "engine_stops_when_stalled", self.engine_stops_when_stalled)
+        if self.trial_start not in {t.value for t in TrialStart}:
+            names = ", ".join(repr(t.value) for t in TrialStart)
+            raise ValueError(f"gtsp: trial_start must be one of {names}, "
+                             f"got {self.trial_start!r}")
         return engine
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
@@ -270,11 +299,26 @@ class PropagationGTSP(BaseSolver):
             table = candidate_table(reduction, arrays.n) if arrays.n > full_max_n else None
             # The engine's basin can be a poor one (ring instances at n = 100: 20 % above
             # what the search finds from the start), and one instance's searches end 20 %
-            # apart: after a stall the polish starts further trials from the greedy start
-            # until the time is up, and the best of all is kept.
-            best, rounds = polish(arrays, best, deadline, rng, int(self.stall_rounds), reporter,
-                                  polish_stats, table, clock, restart_from=start,
-                                  restarts=None if arrays.n > EXACT_SCORING_MAX_N else 1)
+            # apart: after a stall the polish starts further trials until the time is up,
+            # and the best of all is kept; starts of their own make them diverse.
+            trial_start = TrialStart(self.trial_start)
+            if trial_start is TrialStart.GREEDY or arrays.n <= EXACT_SCORING_MAX_N:
+                best, rounds = polish(arrays, best, deadline, rng, int(self.stall_rounds),
+                                      reporter, polish_stats, table, clock, restart_from=start,
+                                      restarts=None if arrays.n > EXACT_SCORING_MAX_N else 1)
+            else:
+                cand = candidate_table(reduction, arrays.n)
+
+                def next_start() -> Sequence:
+                    order, informers = random_insertion(arrays.points, cand[0], cand[1],
+                                                        start.order,
+                                                        int(rng.integers(2**31 - 1)))
+                    # The greedy start's nodes are in the clusters, so every informee fits.
+                    assert len(order) == len(start.order)
+                    return Sequence(order, informers, sequence_cost(arrays, informers, order))
+
+                best, rounds = polish_trials(arrays, best, deadline, rng, int(self.stall_rounds),
+                                             next_start, reporter, polish_stats, table, clock)
             stats["polish_rounds"] = rounds
             stats["polish_restarts"] = polish_stats["restarts"]
             stats["stopped_by"] = polish_stats["stopped_by"]

@@ -17,6 +17,8 @@ Polish
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from orderbench.solvers.kit.anytime import AnytimeReporter
@@ -59,4 +61,34 @@ def polish(arrays: MeetingArrays, start: Sequence, deadline: Deadline, rng: np.r
     settings = SearchSettings(stall_rounds=int(stall_rounds), restarts=restarts)
     best = iterated_local_search(arrays, start, deadline, rng, settings, reporter, stats,
                                  candidate_informers, clock, restart_from)
+    return best, int(stats["rounds"])
+
+
+def polish_trials(arrays: MeetingArrays, first: Sequence, deadline: Deadline,
+                  rng: np.random.Generator, stall_rounds: int,
+                  next_start: Callable[[], Sequence],
+                  reporter: AnytimeReporter | None = None, stats: dict | None = None,
+                  candidate_informers: tuple[np.ndarray, np.ndarray] | None = None,
+                  clock: LayeredClock | None = None) -> tuple[Sequence, int]:
+    """Polish trials until the deadline or a stopping rule: the first from ``first``, each
+    further one from ``next_start()``; returns the best sequence and the rounds run.
+
+    ``stats`` gets ``restarts`` (trials after the first) and ``stopped_by`` of the last.
+    """
+    stats = {} if stats is None else stats
+    reporter = reporter if reporter is not None else AnytimeReporter(None, Sequence.to_solution)
+    best, start, trials = first, first, 0
+    while True:
+        trial_stats: dict = {"rounds": stats.get("rounds", 0)}
+        trial, rounds = polish(arrays, start, deadline, rng, stall_rounds, reporter, trial_stats,
+                               candidate_informers, clock, restart_from=start, restarts=0)
+        stats["rounds"] = rounds
+        stats["stopped_by"] = trial_stats["stopped_by"]
+        if trial.cost < best.cost:
+            best = trial
+        if trial_stats["stopped_by"] != "stall" or deadline.expired():
+            break
+        trials += 1
+        start = next_start()
+    stats["restarts"] = trials
     return best, int(stats["rounds"])

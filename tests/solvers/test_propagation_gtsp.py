@@ -11,18 +11,25 @@ import pytest
 from orderbench.generate import generate
 from orderbench.problems import make_problem
 from orderbench.solve import solve
-from orderbench.solvers.propagation.common import MeetingArrays, Sequence, is_valid_sequence
+from orderbench.solvers.propagation.common import (
+    MeetingArrays,
+    Sequence,
+    is_valid_sequence,
+    sequence_cost,
+)
 from orderbench.solvers.propagation.greedy import greedy_sequence
-from orderbench.solvers.propagation.gtsp import GtspEngine, engine_function
+from orderbench.solvers.kit.deadline import Deadline
+from orderbench.solvers.propagation.gtsp import GtspEngine, TrialStart, engine_function
 from orderbench.solvers.propagation.gtsp_glns import (
     candidate_table,
     lns_iterations,
     point_table,
+    random_insertion,
     solve_gtsp_glns,
     stalled,
 )
 from orderbench.solvers.propagation.gtsp_lkh import arc_scale, noon_bean_matrix
-from orderbench.solvers.propagation.gtsp_polish import restore
+from orderbench.solvers.propagation.gtsp_polish import polish_trials, restore
 from orderbench.solvers.kit.integer_costs import scale_to_integers
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from tests.conftest import FAMILY_NAMES, small_instance
@@ -199,6 +206,71 @@ def test_glns_kernel_is_seeded_and_never_worsens_the_best():
     assert results[0][2] <= start.cost + 1e-12
 
 
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_random_insertion_is_a_valid_seeded_path(family):
+    """A random-insertion path keeps the precedence on every family (also where agent 0
+    meets only some agents), and a seed gives the same path."""
+    for inst in (small_instance(family, 15, 1), only_via_relay_instance(),
+                 partly_parallel_instance()):
+        arrays = _arrays(inst)
+        red = build_reduction(arrays, _start(arrays), None)
+        cand, ncand = candidate_table(red, arrays.n)
+        informees = np.arange(1, arrays.n, dtype=np.int64)
+        paths = [random_insertion(arrays.points, cand, ncand, informees, seed)
+                 for seed in (3, 3, 4, 5)]
+        for order, informers in paths:
+            assert sorted(order.tolist()) == informees.tolist()
+            assert is_valid_sequence(arrays, informers, order)
+        assert paths[0][0].tolist() == paths[1][0].tolist()
+        assert paths[0][1].tolist() == paths[1][1].tolist()
+
+
+def test_random_insertion_seeds_give_different_paths():
+    """The trial starts are diverse: five seeds, more than one path."""
+    arrays = _arrays(generate("uniform", 15, 1))
+    red = build_reduction(arrays, _start(arrays), None)
+    cand, ncand = candidate_table(red, arrays.n)
+    informees = np.arange(1, arrays.n, dtype=np.int64)
+    orders = {tuple(random_insertion(arrays.points, cand, ncand, informees, seed)[0].tolist())
+              for seed in range(5)}
+    assert len(orders) > 1
+
+
+def test_polish_trials_start_each_trial_where_told():
+    """After each stall a new trial starts from ``next_start()``; the best of all trials is
+    returned (never worse than the first start), until the deadline."""
+    arrays = _arrays(generate("ring", 40, 0))
+    first = _start(arrays)
+    red = build_reduction(arrays, first, None)
+    cand, ncand = candidate_table(red, arrays.n)
+    rng = np.random.default_rng(0)
+    starts = []
+
+    def next_start():
+        order, informers = random_insertion(arrays.points, cand, ncand, first.order,
+                                            int(rng.integers(2**31 - 1)))
+        starts.append(Sequence(order, informers, sequence_cost(arrays, informers, order)))
+        return starts[-1]
+
+    stats: dict = {}
+    best, rounds = polish_trials(arrays, first, Deadline(1.5), rng, 2, next_start, stats=stats)
+    assert stats["restarts"] == len(starts) >= 1
+    assert stats["stopped_by"] == "time" and rounds >= 3 * (len(starts) + 1)
+    assert best.cost <= first.cost
+    assert is_valid_sequence(arrays, best.informers, best.order)
+    assert best.cost == pytest.approx(sequence_cost(arrays, best.informers, best.order))
+
+
+@pytest.mark.parametrize("trial_start", [t.value for t in TrialStart])
+def test_every_trial_start_restarts_and_is_verified(trial_start):
+    """Above n = 30 the polish restarts after stalls from either kind of start."""
+    rec = solve_b(generate("ring", 40, 0), "gtsp", time_limit_s=2.0, trial_start=trial_start,
+                  stall_rounds=3)
+    assert rec.status == "feasible"
+    assert rec.stats["polish_restarts"] >= 1
+    assert rec.cost <= rec.stats["start_cost"]
+
+
 def test_glns_stall_rule():
     """The engine stalls only after a fifth of its limit, and only when its best improved
     by less than 0.5 % since half of the time so far."""
@@ -264,6 +336,7 @@ def test_missing_engine_package_is_a_clear_error(monkeypatch, engine, module, pa
     ({"candidates_per_cluster": 0}, "candidates_per_cluster must be >= 1"),
     ({"stall_rounds": 0}, "stall_rounds must be >= 1"),
     ({"full_candidates_max_n": 0}, "full_candidates_max_n must be >= 1"),
+    ({"trial_start": "random"}, "trial_start must be one of"),
 ])
 def test_bad_options_are_one_line_errors(options, text):
     """A bad option gives an error record that names it."""

@@ -56,3 +56,20 @@ def test_no_kernel_is_compiled_inside_a_timed_solve(solver, n, limit_s, reached)
     assert reached(rec.stats), rec.stats  # the large-n path ran
     ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
     assert ours == {}, f"{solver} compiled {sorted(ours)} inside a timed solve"
+
+
+def test_gtsp_trial_starts_are_warmed_up():
+    """``gtsp``'s random-insertion trial starts (n > 30, after a stall) compile nothing
+    inside a timed solve: the hook calls their kernel, which its n = 12 solves never reach
+    (n = 60: from n = 42 the polish's descents use candidate informers, whose kernels the
+    hook of ``local-search`` compiles)."""
+    cls = find_solver_class("gtsp", "propagation")[1]
+    warm_up_once(cls)
+    before = compiled_signatures()
+    rec = solve(generate("uniform", 60, seed=0), "propagation", cls(stall_rounds=3),
+                time_limit_s=2.0, seed=0)
+    compiled = new_compilations(before, compiled_signatures())
+    assert rec.status.value == "feasible", rec.message
+    assert rec.stats["polish_restarts"] >= 1, rec.stats
+    ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
+    assert ours == {}, f"gtsp compiled {sorted(ours)} inside a timed solve"
