@@ -21,7 +21,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--parts 123] [--engines glns,pyvrp]
                                               [--large-limit S] [--large-only n500-s0,...]
-                                              [--seeds 0,1] [--ablations]
+                                              [--seeds 0,1] [--ablations] [--no-local-search]
                                               [--replace | --out PATH]
 
 The full run takes about 50 minutes with the default engine (each further engine adds
@@ -105,25 +105,27 @@ def references() -> dict[str, float]:
                 if row["propagation_value"]}
 
 
-#: ``--ablations``: the round-5 change switched off, measured next to the defaults (the
-#: round-4 one, ``local-search`` with ``lns_chunks`` false and ``informer_pass_rounds`` 0,
-#: is in ``results/benchmarks/gtsp_round4_10s.md``).
-ABLATIONS = [("gtsp[no stall hand-over]", "gtsp",
-              {"engine": "glns", "engine_stops_when_stalled": False})]
+#: ``--ablations``: the round-6 change switched off, measured next to the defaults (the
+#: round-5 one, ``gtsp`` with ``engine_stops_when_stalled`` false, is in
+#: ``results/benchmarks/gtsp_round5_10s.md``; the round-4 one, ``local-search`` with
+#: ``lns_chunks`` false and ``informer_pass_rounds`` 0, in ``gtsp_round4_10s.md``).
+ABLATIONS = [("gtsp[greedy restarts]", "gtsp", {"engine": "glns", "trial_start": "greedy"})]
 
 #: Solver seeds of every measurement (``--seeds``; part 2 reports the mean over them).
 SEEDS: tuple[int, ...] = (0,)
 
 
-#: Whether ``--ablations`` was given (set by :func:`main`).
+#: Whether ``--ablations`` was given, and ``--no-local-search`` was not (set by :func:`main`).
 ABLATE = False
+WITH_LOCAL_SEARCH = True
 
 
 def contenders(engines: list[str]) -> list[tuple[str, str, dict]]:
     """(label, solver, options) of every heuristic measured (with ``--ablations``: also
-    :data:`ABLATIONS`)."""
+    :data:`ABLATIONS`; with ``--no-local-search``: no ``local-search``)."""
     return ([(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in engines]
-            + [("local-search", "local-search", {})] + (ABLATIONS if ABLATE else []))
+            + ([("local-search", "local-search", {})] if WITH_LOCAL_SEARCH else [])
+            + (ABLATIONS if ABLATE else []))
 
 
 def measure(log: Log, part: int, name: str, label: str, solver: str, options: dict,
@@ -242,8 +244,10 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
     ap.add_argument("--ablations", action="store_true",
-                    help="also measure gtsp with its engine running its whole share "
-                         "(engine_stops_when_stalled false, the round-4 default)")
+                    help="also measure gtsp with its polish restarting from the greedy "
+                         "start (trial_start greedy, the round-5 default)")
+    ap.add_argument("--no-local-search", action="store_true",
+                    help="leave local-search out (gtsp engines and ablations only)")
     ap.add_argument("--seeds", default="0",
                     help="comma-separated solver seeds of every part-2 measurement "
                          "(default 0; cells show the mean)")
@@ -255,8 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     add_output_arguments(ap, "gtsp.md")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
-    global ABLATE, SEEDS
+    global ABLATE, SEEDS, WITH_LOCAL_SEARCH
     ABLATE = bool(args.ablations)
+    WITH_LOCAL_SEARCH = not args.no_local_search
     SEEDS = tuple(int(x) for x in args.seeds.split(",") if x)
     if not SEEDS:
         ap.error("--seeds: give at least one seed")
@@ -281,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
         f" --large-limit {args.large_limit:g}" if args.large_limit is not None else "") + (
         f" --large-only {args.large_only}" if args.large_only else "") + (
         " --ablations" if args.ablations else "") + (
+        " --no-local-search" if args.no_local_search else "") + (
         f" --seeds {args.seeds}" if args.seeds != "0" else "")
     lines = ["# Propagation gtsp and local-search: benchmark", "",
              f"Generated {facts['date_utc']} UTC by `{command}` ({facts['cpus']} cores, Python "
