@@ -184,7 +184,7 @@ def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
              else f", and `local-search` also {plan.short_limit_s:g} s")
     seeds = ("" if SEEDS == (0,) else
              f"; each cell is the mean over the solver seeds {', '.join(map(str, SEEDS))} "
-             "(time: the longest run)")
+             "(worst: the highest gap of them; time: the longest run)")
     lines += ["## 2. n = 100 and 500: gap to the best known value", "",
               "Gaps to the manifest's best-known value (negative: better than it); every "
               f"contender gets {plan.large_limit_s:g} s{short}{seeds}.  Below the table: the "
@@ -198,10 +198,11 @@ def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
             runs = [measure(log, 2, nm, label, solver, options, limit, refs, seed)
                     for seed in SEEDS]
             cells.append((statistics.fmean(r.gap for r in runs), max(r.runtime_s for r in runs),
-                          runs[0].n))
+                          runs[0].n, max(r.gap for r in runs)))
         lines.append(f"| {nm} | {refs[nm]:.6g} | "
-                     + " | ".join(f"{pct(g)} ({t:.0f} s)" for g, t, _ in cells) + " |")
-        per.setdefault((nm.rsplit("-n", 1)[0], cells[0][2]), []).append([g for g, _, _ in cells])
+                     + " | ".join(f"{pct(g)} ({'' if len(SEEDS) == 1 else f'worst {pct(w)}, '}"
+                                  f"{t:.0f} s)" for g, t, _, w in cells) + " |")
+        per.setdefault((nm.rsplit("-n", 1)[0], cells[0][2]), []).append([c[0] for c in cells])
     lines += ["", "| family | n | instances | " + " | ".join(f"mean gap, {h}" for h in heads)
               + " |", "| --- | ---: | ---: | " + " | ".join("---:" for _ in cols) + " |"]
     for (family, n), gaps in sorted(per.items(), key=lambda kv: (kv[0][1], kv[0][0])):
