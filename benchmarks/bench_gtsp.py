@@ -21,7 +21,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_gtsp.py [--quick] [--parts 123] [--engines glns,pyvrp]
                                               [--large-limit S] [--large-only n500-s0,...]
-                                              [--seeds 0,1] [--ablations]
+                                              [--seeds 0,1] [--ablations] [--no-local-search]
                                               [--replace | --out PATH]
 
 The full run takes about 50 minutes with the default engine (each further engine adds
@@ -105,25 +105,27 @@ def references() -> dict[str, float]:
                 if row["propagation_value"]}
 
 
-#: ``--ablations``: the round-5 change switched off, measured next to the defaults (the
-#: round-4 one, ``local-search`` with ``lns_chunks`` false and ``informer_pass_rounds`` 0,
-#: is in ``results/benchmarks/gtsp_round4_10s.md``).
-ABLATIONS = [("gtsp[no stall hand-over]", "gtsp",
-              {"engine": "glns", "engine_stops_when_stalled": False})]
+#: ``--ablations``: the round-6 change switched off, measured next to the defaults (the
+#: round-5 one, ``gtsp`` with ``engine_stops_when_stalled`` false, is in
+#: ``results/benchmarks/gtsp_round5_10s.md``; the round-4 one, ``local-search`` with
+#: ``lns_chunks`` false and ``informer_pass_rounds`` 0, in ``gtsp_round4_10s.md``).
+ABLATIONS = [("gtsp[greedy restarts]", "gtsp", {"engine": "glns", "trial_start": "greedy"})]
 
 #: Solver seeds of every measurement (``--seeds``; part 2 reports the mean over them).
 SEEDS: tuple[int, ...] = (0,)
 
 
-#: Whether ``--ablations`` was given (set by :func:`main`).
+#: Whether ``--ablations`` was given, and ``--no-local-search`` was not (set by :func:`main`).
 ABLATE = False
+WITH_LOCAL_SEARCH = True
 
 
 def contenders(engines: list[str]) -> list[tuple[str, str, dict]]:
     """(label, solver, options) of every heuristic measured (with ``--ablations``: also
-    :data:`ABLATIONS`)."""
+    :data:`ABLATIONS`; with ``--no-local-search``: no ``local-search``)."""
     return ([(f"gtsp[{e}]", "gtsp", {"engine": e}) for e in engines]
-            + [("local-search", "local-search", {})] + (ABLATIONS if ABLATE else []))
+            + ([("local-search", "local-search", {})] if WITH_LOCAL_SEARCH else [])
+            + (ABLATIONS if ABLATE else []))
 
 
 def measure(log: Log, part: int, name: str, label: str, solver: str, options: dict,
@@ -182,7 +184,7 @@ def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
              else f", and `local-search` also {plan.short_limit_s:g} s")
     seeds = ("" if SEEDS == (0,) else
              f"; each cell is the mean over the solver seeds {', '.join(map(str, SEEDS))} "
-             "(time: the longest run)")
+             "(worst: the highest gap of them; time: the longest run)")
     lines += ["## 2. n = 100 and 500: gap to the best known value", "",
               "Gaps to the manifest's best-known value (negative: better than it); every "
               f"contender gets {plan.large_limit_s:g} s{short}{seeds}.  Below the table: the "
@@ -196,10 +198,11 @@ def part_large(plan: Plan, engines: list[str], log: Log, refs: dict, lines: list
             runs = [measure(log, 2, nm, label, solver, options, limit, refs, seed)
                     for seed in SEEDS]
             cells.append((statistics.fmean(r.gap for r in runs), max(r.runtime_s for r in runs),
-                          runs[0].n))
+                          runs[0].n, max(r.gap for r in runs)))
         lines.append(f"| {nm} | {refs[nm]:.6g} | "
-                     + " | ".join(f"{pct(g)} ({t:.0f} s)" for g, t, _ in cells) + " |")
-        per.setdefault((nm.rsplit("-n", 1)[0], cells[0][2]), []).append([g for g, _, _ in cells])
+                     + " | ".join(f"{pct(g)} ({'' if len(SEEDS) == 1 else f'worst {pct(w)}, '}"
+                                  f"{t:.0f} s)" for g, t, _, w in cells) + " |")
+        per.setdefault((nm.rsplit("-n", 1)[0], cells[0][2]), []).append([c[0] for c in cells])
     lines += ["", "| family | n | instances | " + " | ".join(f"mean gap, {h}" for h in heads)
               + " |", "| --- | ---: | ---: | " + " | ".join("---:" for _ in cols) + " |"]
     for (family, n), gaps in sorted(per.items(), key=lambda kv: (kv[0][1], kv[0][0])):
@@ -242,8 +245,10 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated gtsp engines to measure (default glns; all: "
                          f"{','.join(ENGINES)})")
     ap.add_argument("--ablations", action="store_true",
-                    help="also measure gtsp with its engine running its whole share "
-                         "(engine_stops_when_stalled false, the round-4 default)")
+                    help="also measure gtsp with its polish restarting from the greedy "
+                         "start (trial_start greedy, the round-5 default)")
+    ap.add_argument("--no-local-search", action="store_true",
+                    help="leave local-search out (gtsp engines and ablations only)")
     ap.add_argument("--seeds", default="0",
                     help="comma-separated solver seeds of every part-2 measurement "
                          "(default 0; cells show the mean)")
@@ -255,8 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     add_output_arguments(ap, "gtsp.md")
     args = ap.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
-    global ABLATE, SEEDS
+    global ABLATE, SEEDS, WITH_LOCAL_SEARCH
     ABLATE = bool(args.ablations)
+    WITH_LOCAL_SEARCH = not args.no_local_search
     SEEDS = tuple(int(x) for x in args.seeds.split(",") if x)
     if not SEEDS:
         ap.error("--seeds: give at least one seed")
@@ -281,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         f" --large-limit {args.large_limit:g}" if args.large_limit is not None else "") + (
         f" --large-only {args.large_only}" if args.large_only else "") + (
         " --ablations" if args.ablations else "") + (
+        " --no-local-search" if args.no_local_search else "") + (
         f" --seeds {args.seeds}" if args.seeds != "0" else "")
     lines = ["# Propagation gtsp and local-search: benchmark", "",
              f"Generated {facts['date_utc']} UTC by `{command}` ({facts['cpus']} cores, Python "
