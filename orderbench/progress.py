@@ -146,6 +146,13 @@ class Progress:
     def elapsed_s(self) -> float:
         return self._clock() - self._start
 
+    def start_clock(self) -> None:
+        """Count trace times from now: the solve gate calls it when the timed solve starts,
+        after the untimed warm-up (whose compilation is no part of the solve's time)."""
+        if self._points:
+            raise RuntimeError("the clock of a progress that already has trace points cannot restart")
+        self._start = self._clock()
+
     def incumbent(self, solution: Solution, cost: float) -> bool:
         """Report a solution; kept (True) only if strictly cheaper than the best so far."""
         cost = float(cost)

@@ -323,6 +323,8 @@ def solve(
         log.debug("warm-up of %s raised:\n%s", name, traceback.format_exc())
         return failed(Status.ERROR, f"warm-up failed: {type(exc).__name__}: {exc}", 0.0)
     start = time.perf_counter()
+    if not len(progress.trace()):
+        progress.start_clock()  # trace times count from here, not from before the warm-up
     try:
         # A BaseSolver takes progress in solve() even when its _solve does not report.
         if accepts_progress(getattr(solver, "solve", None)):

@@ -87,3 +87,45 @@ def test_ortools_reports_its_solutions_and_stops_at_a_known_bound():
     assert values == sorted(values, reverse=True) and times == sorted(times)
     assert abs(values[-1] - rec.cost) <= 1e-9 * rec.cost and abs(rec.cost - opt) <= 1e-9 * opt
     assert rec.stats["stop_reason"] == "lower-bound" and rec.runtime_s < 10
+
+
+class SlowWarmUp(BaseSolver):
+    """Takes 0.3 s to warm up (as a compile would), then reports at once."""
+
+    name = "slow-warm-up"
+    tags = SolverTags(problems=NOPROP, exact=False)
+
+    @classmethod
+    def warm_up(cls) -> None:
+        import time
+
+        time.sleep(0.3)
+
+    def _solve(self, problem, *, time_limit_s, seed, progress):
+        sol = Solution.from_order(range(1, problem.n))
+        progress.incumbent(sol, verify(problem.instance, problem.kind, sol).cost)
+        return SolverResult(Status.FEASIBLE, sol)
+
+
+def test_trace_times_count_from_the_timed_solve_not_the_warm_up():
+    """The untimed warm-up is no part of the trace, even when the caller made the progress
+    before calling solve (as `orderbench solve` does)."""
+    from orderbench.progress import Progress
+
+    progress = Progress()
+    rec = solve(generate("uniform", 5, 1), "no-propagation", SlowWarmUp(), time_limit_s=5,
+                progress=progress)
+    assert rec.status == "feasible" and rec.trace
+    assert rec.trace[0][0] < 0.3 and rec.runtime_s < 0.3
+
+
+def test_a_progress_with_points_keeps_its_clock():
+    """start_clock refuses to rewrite times already in the trace."""
+    import pytest
+
+    from orderbench.progress import Progress
+
+    progress = Progress()
+    progress.incumbent(Solution.from_order([1, 2]), 1.0)
+    with pytest.raises(RuntimeError, match="cannot restart"):
+        progress.start_clock()
