@@ -26,7 +26,9 @@ Usage::
 
 The full run takes about 50 minutes with the default engine (each further engine adds
 about 3 minutes to part 1 and 2 minutes per large instance).  Every record is appended to
-a JSON-lines file next to the table as soon as it is measured (a crash loses nothing).
+a JSON-lines file next to the table as soon as it is measured (a crash loses nothing).  A run
+that ends below the manifest's best-known value is saved as a solve-result file in
+``<table>.solutions/``, with the ``orderbench reference --solution`` command that stores it.
 """
 
 from __future__ import annotations
@@ -41,7 +43,15 @@ from pathlib import Path
 
 from orderbench.instance_io import read_instance
 from orderbench.solve import solve
-from _output import RunLog, add_output_arguments, machine_facts, output_paths, write_table
+from _output import (
+    OutputPaths,
+    RunLog,
+    add_output_arguments,
+    keep_if_better,
+    machine_facts,
+    output_paths,
+    write_table,
+)
 
 ENGINES = ("glns", "pyvrp", "lkh", "ortools")
 STANDARD = Path(__file__).resolve().parents[1] / "instances" / "standard"
@@ -92,6 +102,12 @@ class Run:
 
 
 class Log(RunLog):
+    """The run log; solutions better than the library's are kept next to the table."""
+
+    def __init__(self, paths: OutputPaths, meta: dict[str, object]) -> None:
+        super().__init__(paths.sibling(".jsonl"), meta)
+        self.paths = paths
+
     def show(self, run: Run) -> None:
         gap = "-" if run.gap is None else f"{100 * run.gap:+.3f} %"
         print(f"part {run.part}: {run.instance:24s} {run.label:14s} {gap:>10s} "
@@ -138,6 +154,7 @@ def measure(log: Log, part: int, name: str, label: str, solver: str, options: di
         raise RuntimeError(f"{label} on {name}: the trace's last point is not the verified cost")
     ref = refs[name]
     gap = None if rec.cost is None else rec.cost / ref - 1
+    keep_if_better(log.paths, rec, STANDARD / f"{name}.json", ref, label=label)
     stats = {k: v for k, v in (rec.stats or {}).items() if isinstance(v, (int, float, str))}
     stats["seed"] = seed
     return log.add(Run(part, label, name, inst.n, limit_s, rec.status, rec.cost, ref, gap,
@@ -278,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         plan = replace(plan, large=tuple(nm for nm in plan.large if any(k in nm for k in keys)))
     paths = output_paths(args)
     facts = machine_facts("numba", "scipy")
-    log = Log(paths.sibling(".jsonl"), facts)
+    log = Log(paths, facts)
     refs = references()
     warm_up(engines)
     command = "benchmarks/bench_gtsp.py" + (" --quick" if args.quick else "") + (
