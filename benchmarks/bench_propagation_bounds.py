@@ -64,7 +64,10 @@ from orderbench.solvers.propagation.bounds.solver import Relaxation
 from orderbench.solvers.propagation.bounds.threshold import NARROW_MAX_N as THRESHOLD_NARROW_MAX_N
 from orderbench.solvers.propagation.bounds.wide_sweep import FAR_CLUSTERS
 from orderbench.solvers.propagation.bounds.threshold import threshold_bound
+from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.common import MeetingArrays
+from orderbench.solvers.propagation.exact_bounded import sparse_dp
+from orderbench.solvers.propagation.exact_bounded_tables import Tables
 
 FAMILIES = ("uniform", "clustered", "near-parallel")
 SIZES = (20, 50, 100, 200, 500)
@@ -94,8 +97,10 @@ class Row:
         return (self.best_known - (self.bound if value is None else value)) / self.best_known
 
 
-def run(instance, solver: str, time_limit_s: float, seed: int = 0) -> SolveRecord:
-    record = solve(instance, "propagation", solver, time_limit_s=time_limit_s, seed=seed)
+def run(instance, solver: str, time_limit_s: float, seed: int = 0,
+        options: dict | None = None) -> SolveRecord:
+    record = solve(instance, "propagation", solver, time_limit_s=time_limit_s, seed=seed,
+                   options=options)
     if record.status in ("invalid", "error"):
         raise RuntimeError(f"{solver} on {instance.name}: {record.status}: {record.message}")
     return record
@@ -136,12 +141,12 @@ def best_known(instance, n: int, ls_seeds: int, ls_time_s: float) -> tuple[float
 
 
 def measure(family: str, n: int, seed: int, quick: bool,
-            time_limit_s: float | None = None) -> Row:
+            time_limit_s: float | None = None, options: dict | None = None) -> Row:
     inst = generate(family, n, seed)
     ls_time_s = 3.0 if quick else min(60.0, 5.0 + n / 10.0)
     known, how = best_known(inst, n, 1 if quick else 3, ls_time_s)
     limit = time_limit_s if time_limit_s is not None else bound_time_limit_s(n, quick)
-    rec = run(inst, "lower-bound", limit, seed=seed)
+    rec = run(inst, "lower-bound", limit, seed=seed, options=options)
     if rec.cost is not None and rec.cost < known:
         known, how = float(rec.cost), "lower-bound's local search"
     if rec.bound is None or rec.bound > known * (1 + 1e-9):
@@ -284,6 +289,54 @@ def candidates_report(families: list[str], sizes: list[int], seeds: int,
     return "\n".join(lines + [""])
 
 
+def triples_probe_report(families: list[str], sizes: list[int], seeds: int, header: list[str],
+                         clusters: list[int], shares: list[float], groups: int,
+                         sweep_s: float) -> str:
+    """One exact sweep of the narrow threshold sweep per (instance, threshold, K) with the
+    same group tables (``groups`` x 2 k-means splits, seeds 0 and 1) and the far-triple
+    term over the K farthest clusters (0: off; n - 1: the full triple term): the table's
+    build time, and the sweep's outcome, live states and time, side by side.  Live states
+    are the load-independent measure of what the term prunes."""
+    lines = header + ["## The far-triple term: one sweep per threshold, same group tables", "",
+                      f"Groups: {groups} x 2 splits. K: clusters per point of the far-triple "
+                      "term (0: off; n - 1: every triple, the full triple term). Threshold: "
+                      "share of the best known value. Sweep limit "
+                      f"{sweep_s:g} s; a sweep that runs out reports the bound of its last "
+                      "finished layer.", "",
+                      "| instance | best known | K | build (s) | threshold | status | bound / "
+                      "best known | live states | peak layer states | layers done | sweep (s) "
+                      "| load |",
+                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for n in sizes:
+        for family in families:
+            for seed in range(seeds):
+                inst = generate(family, n, seed)
+                known, _ = best_known(inst, n, 2, min(60.0, 5.0 + n / 10.0))
+                arrays = MeetingArrays.from_problem(make_problem(inst, "propagation"))
+                base = Tables.of(arrays, inst.positions, seed=seed, groups=groups, splits=2)
+                for K in clusters:
+                    began = time.perf_counter()
+                    tab = Tables.of(arrays, inst.positions, seed=seed, groups=groups, splits=2,
+                                    far_triples=min(K, n - 1), base=base)
+                    built = time.perf_counter() - began
+                    for share in shares:
+                        began = time.perf_counter()
+                        res = sparse_dp(arrays, share * known, deadline=Deadline(sweep_s),
+                                        max_bytes=1.5 * 2**30, tables=tab)
+                        took = time.perf_counter() - began
+                        if res.bound > known * (1 + 1e-9):
+                            raise RuntimeError(f"BUG: sweep bound {res.bound!r} above the "
+                                               f"verified cost {known!r} on {inst.name}")
+                        load = os.getloadavg()[0]
+                        lines.append(f"| {inst.name} | {known:.5f} | {min(K, n - 1)} | "
+                                     f"{built:.1f} | {share:.3f} | {res.status} | "
+                                     f"{res.bound / known:.4f} | {res.states_live} | "
+                                     f"{res.peak_layer_states} | {res.layers_done} | "
+                                     f"{took:.1f} | {load:.1f} |")
+                        print(lines[-1], file=sys.stderr, flush=True)
+    return "\n".join(lines + [""])
+
+
 def free_path(path: Path, replace: bool) -> Path:
     """``path`` itself with ``--replace`` or when unused, else the first unused ``stem-K``."""
     if replace or not (path.exists() or path.with_suffix(".jsonl").exists()):
@@ -359,8 +412,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--round3", action="store_true",
                     help="with --candidates: round 3's (narrow sweep, wide sweep with and "
                          "without the far-pair term) instead")
+    ap.add_argument("--triples-probe", action="store_true",
+                    help="instead: one sweep per threshold with and without the far-triple "
+                         "term (n = 50)")
+    ap.add_argument("--far-triples", default="0,12,20",
+                    help="with --triples-probe: comma-separated K (0: off; n - 1: full)")
+    ap.add_argument("--shares", default="0.6",
+                    help="with --triples-probe: thresholds as shares of the best known value")
+    ap.add_argument("--groups", type=int, default=9,
+                    help="with --triples-probe: groups per split (two splits)")
+    ap.add_argument("--sweep-limit", type=float, default=40.0,
+                    help="with --triples-probe: seconds per sweep")
+    ap.add_argument("--options", default="{}",
+                    help="lower-bound's options as a JSON object (the solver rows)")
     args = ap.parse_args(argv)
-    default_sizes = ("20,50,100" if args.quick or args.candidates
+    args.options = json.loads(args.options)
+    default_sizes = ("50" if args.triples_probe else "20,50,100" if args.quick or args.candidates
                      else ",".join(map(str, SIZES)))
     try:
         args.sizes = [int(x) for x in (args.sizes or default_sizes).split(",")]
@@ -371,7 +438,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         if f not in FAMILIES:
             ap.error(f"--families: unknown family {f!r}; choose from {', '.join(FAMILIES)}")
     if args.seeds is None:
-        args.seeds = 1 if args.quick or args.candidates else 3
+        args.seeds = 1 if args.quick or args.candidates or args.triples_probe else 3
     if args.seeds < 1 or any(n < 2 for n in args.sizes):
         ap.error("--seeds must be >= 1 and every size >= 2")
     if args.out is None:
@@ -399,6 +466,14 @@ def main(argv: list[str] | None = None) -> int:
         out.write_text(text, encoding="utf-8")
         print(text)
         return 0
+    if args.triples_probe:
+        text = triples_probe_report(args.families, args.sizes, args.seeds, header,
+                                    [int(x) for x in args.far_triples.split(",")],
+                                    [float(x) for x in args.shares.split(",")], args.groups,
+                                    args.sweep_limit)
+        out.write_text(text, encoding="utf-8")
+        print(text)
+        return 0
     if args.no_precedence:
         text = no_precedence_report(args.families, args.seeds, header)
         out.write_text(text, encoding="utf-8")
@@ -410,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
     for n in args.sizes:
         for family in args.families:
             for seed in range(args.seeds):
-                row = measure(family, n, seed, args.quick, args.time_limit)
+                row = measure(family, n, seed, args.quick, args.time_limit, args.options)
                 rows.append(row)
                 # Flushed per row, like the report: a crash loses nothing measured.
                 with raw.open("a", encoding="utf-8") as fh:

@@ -142,7 +142,8 @@ MAX_GROUP_TABLE_BYTES = 2**30
 
 
 @numba.njit(cache=True)
-def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, T3, tri):  # pragma: no cover - numba
+def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, T3, tri, FV,
+                 FK):  # pragma: no cover - numba
     """Live states ``({0, k}, {0, k})``: masks, offsets, point codes, values, the minimum
     of V + h over them and over the pruned ones."""
     n = can_meet.shape[0]
@@ -157,7 +158,7 @@ def _first_layer(points, can_meet, H, P, col, W, gm, F, fm, ub, T3, tri):  # pra
             continue
         v = math.hypot(points[0, k, 0], points[0, k, 1])
         mask = np.int64(1) << (k - 1)
-        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm, T3, tri) if n > 2 else 0.0
+        h = completion(H, P, k, mask, n, ub - v, col, W, gm, F, fm, T3, tri, FV, FK) if n > 2 else 0.0
         if v + h <= ub:
             masks[c] = mask
             pts[c] = k  # code 0 * n + k
@@ -194,7 +195,7 @@ def _candidate_targets(masks, n):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
-            targets, T3, tri):  # pragma: no cover
+            targets, T3, tri, FV, FK):  # pragma: no cover
     """Live states of the sets ``targets`` (one layer up): pull from the live states of
     ``T - k`` for each last informee k.  Returns (masks, offsets, point codes, values,
     V + h of each state, minimum of V + h, states pruned, states dominated, minimum of
@@ -259,8 +260,8 @@ def _extend(can_meet, D, H, P, col, W, gm, F, fm, ub, masks, offsets, pts, vals,
             best[b] = np.inf
             if v == np.inf:
                 continue
-            h = (completion(H, P, b, T, n, ub - v, col, W, gm, F, fm, T3, tri) if c < n - 1
-                 else 0.0)
+            h = (completion(H, P, b, T, n, ub - v, col, W, gm, F, fm, T3, tri, FV, FK)
+                 if c < n - 1 else 0.0)
             if v + h > ub:
                 pruned += 1
                 pruned_fmin = min(pruned_fmin, v + h)
@@ -433,7 +434,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     D, H, P, col, W, gm, F, fm = (tab.D, tab.H, tab.P, tab.col, tab.W, tab.group_masks, tab.F,
                                   tab.free_masks)
     masks, offs, pts, vals, fmin, pruned_fmin = _first_layer(
-        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, tab.T3, tab.tri)
+        arrays.points, arrays.can_meet, H, P, col, W, gm, F, fm, ub, tab.T3, tab.tri, tab.FV,
+        tab.FK)
     pruned_fmin = float(pruned_fmin)
 
     def proven(layer_fmin: float) -> float:
@@ -461,7 +463,8 @@ def sparse_dp(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
             prev = layers[-1]
             res = _extend(arrays.can_meet, D, H, P, col, W, gm, F, fm, ub, prev.masks,
                           prev.offsets, prev.pts, prev.vals,
-                          targets[start:start + TARGETS_PER_CHUNK], tab.T3, tab.tri)
+                          targets[start:start + TARGETS_PER_CHUNK], tab.T3, tab.tri, tab.FV,
+                          tab.FK)
             parts.append(res[:4])
             fs.append(res[4])
             layer_fmin = min(layer_fmin, float(res[5]))
@@ -517,7 +520,7 @@ def root_bound(arrays: MeetingArrays, tables: Tables) -> float:
     """The least ``V + h`` of the first layer: every path starts there."""
     t = tables
     fmin = _first_layer(arrays.points, arrays.can_meet, t.H, t.P, t.col, t.W, t.group_masks, t.F,
-                        t.free_masks, math.inf, t.T3, t.tri)[4]
+                        t.free_masks, math.inf, t.T3, t.tri, t.FV, t.FK)[4]
     return max(0.0, float(fmin))
 
 

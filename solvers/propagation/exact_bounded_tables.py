@@ -29,6 +29,15 @@ Triple term ``T3`` (optional, ``triples``)
     table of ``n(n-1)/2 x C(n-1, 3)`` float32 values (6.4 MB at n = 30), looked up only when
     the cheaper terms did not prune.
 
+Far-triple term ``FV``/``FK`` (optional, ``far_triples`` = K)
+    The triple term over the triples of the K clusters farthest from ``u_p`` only (a
+    maximum over fewer triples is still a lower bound): ``C(K, 3)`` triples per point,
+    built in ``O(n^3 K^3)`` instead of ``O(n^6)`` (at n = 50 the full table is 90 MB and
+    takes tens of seconds).  Each point's triples are sorted by decreasing value, so the
+    term at a state is the first triple whose three agents are uninformed (O(1) in the
+    early layers, where most agents are uninformed).  With K = n - 1 it is the triple
+    term itself (a test pins this).
+
 Group term ``W`` (keeps precedence between groups)
     The informees are split into r groups (k-means of their start positions); R(S) are the
     groups none of whose agents is in S.  The first meeting of a completion into a group
@@ -152,6 +161,52 @@ def _triple_reach(D, P, can_meet):  # pragma: no cover - numba
                                     best = v
                     T3[ca, tri[k1, k2, k3]] = np.float32(best * ROUND_DOWN)
     return T3
+
+
+@numba.njit(cache=True)
+def far_triple_table(D, H, P, can_meet, K):  # pragma: no cover - numba
+    """The triple term restricted to the ``K`` clusters farthest from each point (by
+    ``H``): ``(FV, FK)``, per unordered column the values (float32 rounded down) and the
+    agent triples, sorted by decreasing value, so that the term at a state is the first
+    row whose three agents are all uninformed."""
+    n = can_meet.shape[0]
+    col, codes = unordered_columns(n)
+    m = codes.shape[0]
+    K = min(K, n - 1)
+    cnt = K * (K - 1) * (K - 2) // 6
+    FV = np.zeros((m, cnt), dtype=np.float32)
+    FK = np.zeros((m, cnt, 3), dtype=np.int16)
+    tv = np.empty(cnt)
+    tk = np.empty((cnt, 3), dtype=np.int64)
+    trio = np.empty(3, dtype=np.int64)
+    for ca in range(m):
+        a = codes[ca]
+        far = np.argsort(-H[a, 1:])[:K] + 1
+        c = 0
+        for x in range(K):
+            for y in range(x + 1, K):
+                for z in range(y + 1, K):
+                    trio[0], trio[1], trio[2] = far[x], far[y], far[z]
+                    best = np.inf
+                    for f in range(3):
+                        kf = trio[f]
+                        o1 = trio[1] if f == 0 else trio[0]
+                        o2 = trio[1] if f == 2 else trio[2]
+                        for l in range(n):
+                            if can_meet[l, kf]:
+                                b = l * n + kf
+                                v = D[a, b] + P[b, o1, o2]
+                                if v < best:
+                                    best = v
+                    tv[c] = best
+                    tk[c, 0], tk[c, 1], tk[c, 2] = trio[0], trio[1], trio[2]
+                    c += 1
+        order = np.argsort(-tv[:c])
+        for w in range(c):
+            FV[ca, w] = np.float32(tv[order[w]] * ROUND_DOWN)
+            for e in range(3):
+                FK[ca, w, e] = tk[order[w], e]
+    return FV, FK
 
 
 @numba.njit(cache=True)
@@ -281,11 +336,12 @@ def _free_group_completion(D, can_meet, labels, r):  # pragma: no cover - numba
 
 @numba.njit(cache=True)
 def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks, T3,
-               tri):  # pragma: no cover
+               tri, FV, FK):  # pragma: no cover
     """Admissible ``h`` at point a (unordered code) with informed ``mask`` (bit k-1 = agent
-    k): the max of the terms (the triple term when ``T3`` has more than one row); stops as
-    soon as it exceeds ``need`` (the caller only needs to know that the state is pruned),
-    and what it returns is still a lower bound."""
+    k): the max of the terms (the triple term when ``T3`` has more than one row, the
+    far-triple term when ``FV`` has columns); stops as soon as it exceeds ``need`` (the
+    caller only needs to know that the state is pruned), and what it returns is still a
+    lower bound."""
     ca = col[a]
     best = 0.0
     for q in range(W.shape[0]):
@@ -318,6 +374,17 @@ def completion(H, P, a, mask, n, need, col, W, group_masks, F, free_masks, T3,
             c += 1
     if c == 1:
         return max(best, H[a, out[0]])
+    for x in range(FV.shape[1]):
+        # The far triples by decreasing value: the first uninformed one is their maximum
+        # (checked before the pairs: it is O(1) where most agents are uninformed).
+        if (not (mask >> (FK[ca, x, 0] - 1)) & 1 and not (mask >> (FK[ca, x, 1] - 1)) & 1
+                and not (mask >> (FK[ca, x, 2] - 1)) & 1):
+            v = np.float64(FV[ca, x])
+            if v > best:
+                best = v
+                if best > need:
+                    return best
+            break
     for x in range(c):
         k1 = out[x]
         for y in range(x + 1, c):
@@ -384,16 +451,22 @@ class Tables:
     #: The triple term (``_triple_reach``) and its triple index; one row (off) by default.
     T3: NDArray[np.float32] = field(default_factory=lambda: np.zeros((1, 1), np.float32))
     tri: NDArray[np.int64] = field(default_factory=lambda: np.zeros((1, 1, 1), np.int64))
+    #: The far-triple term (``far_triples``): values and agent triples per column; no
+    #: columns (off) by default.
+    FV: NDArray[np.float32] = field(default_factory=lambda: np.zeros((1, 0), np.float32))
+    FK: NDArray[np.int16] = field(default_factory=lambda: np.zeros((1, 0, 3), np.int16))
 
     @classmethod
     def of(cls, arrays: MeetingArrays, positions: NDArray[np.float64] | None = None, *,
            seed: int = 0, groups: int = 0, splits: int = 1, free_groups: int = 0,
-           triples: bool = False, base: Tables | None = None) -> Tables:
+           triples: bool = False, far_triples: int = 0,
+           base: Tables | None = None) -> Tables:
         """The tables; with ``positions`` and ``groups`` = r >= 2 the informees are split
         ``splits`` times into r k-means groups (at most n - 1) for the group term, and
         into ``free_groups`` for the free group term.  ``base`` reuses the
         group-independent tables (and tables of equal group counts) of an earlier call.
-        ``triples`` adds the triple term (``m x C(n-1, 3)`` float32: 6.4 MB at n = 30)."""
+        ``triples`` adds the triple term (``m x C(n-1, 3)`` float32: 6.4 MB at n = 30),
+        ``far_triples`` = K >= 3 the far-triple term (``m x C(K, 3)`` rows of 10 bytes)."""
         n = arrays.n
         if base is None:
             D = _pair_distances(arrays.points)
@@ -407,6 +480,13 @@ class Tables:
                 extra = {"T3": base.T3, "tri": base.tri}
             else:
                 extra = {"T3": _triple_reach(D, P, arrays.can_meet), "tri": triple_index(n)[0]}
+        K = min(int(far_triples), n - 1)
+        if K >= 3:
+            if base is not None and base.far_triples == K:
+                extra.update(FV=base.FV, FK=base.FK)
+            else:
+                FV, FK = far_triple_table(D, H, P, arrays.can_meet, K)
+                extra.update(FV=FV, FK=FK)
         col = unordered_columns(n)[0]
         W, gm = _no_groups(n)
         F, fm = _no_groups(n)
@@ -429,7 +509,7 @@ class Tables:
     @classmethod
     def within(cls, arrays: MeetingArrays, positions: NDArray[np.float64], *, seed: int,
                time_s: float, max_groups: int, max_free_groups: int, splits: int,
-               max_bytes: float, triples: bool = False) -> Tables:
+               max_bytes: float, triples: bool = False, far_triples: int = 0) -> Tables:
         """The tables with the most groups predicted to be built in ``time_s`` in all: each
         kind is built with :data:`PROBE_GROUPS` groups, then with more while the last
         build's time times :data:`GROWTH_PER_GROUP` per added group fits in what is left.
@@ -440,7 +520,7 @@ class Tables:
         # The triple table costs about n^6 / 4 steps (2 s at n = 30, load 4): only when it
         # is predicted to take at most half of the time given.
         triples = bool(triples) and TRIPLE_S_AT_30 * (n / 30.0) ** 6 <= 0.5 * float(time_s)
-        tab = cls.of(arrays, triples=triples)
+        tab = cls.of(arrays, triples=triples, far_triples=0 if triples else far_triples)
         m = n * (n - 1) // 2
         began = time.perf_counter()
         both = min(int(max_groups), int(max_free_groups)) >= 2
@@ -480,6 +560,17 @@ class Tables:
         return bool(self.T3.shape[0] > 1)
 
     @property
+    def far_triples(self) -> int:
+        """K of the far-triple term (0: off)."""
+        cnt = int(self.FV.shape[1])
+        if cnt == 0:
+            return 0
+        K = 3
+        while K * (K - 1) * (K - 2) // 6 < cnt:
+            K += 1
+        return K
+
+    @property
     def groups(self) -> int:
         return int(self.group_masks.shape[1])
 
@@ -494,13 +585,13 @@ class Tables:
     @property
     def nbytes(self) -> int:
         return int(self.D.nbytes + self.H.nbytes + self.P.nbytes + self.W.nbytes
-                   + self.F.nbytes + self.T3.nbytes)
+                   + self.F.nbytes + self.T3.nbytes + self.FV.nbytes + self.FK.nbytes)
 
 
 def _counts(tab: Tables, which: str, r: int, splits: int) -> dict[str, int | bool]:
     """Group counts for :meth:`Tables.of` that keep the other kind of table of ``tab``."""
     if which == "groups":
         return {"groups": r, "splits": splits, "free_groups": tab.free_groups,
-                "triples": tab.triples}
+                "triples": tab.triples, "far_triples": tab.far_triples}
     return {"groups": tab.groups, "splits": tab.splits, "free_groups": r,
-            "triples": tab.triples}
+            "triples": tab.triples, "far_triples": tab.far_triples}

@@ -106,7 +106,7 @@ def test_completion_bound_is_admissible_along_the_optimal_path(family, groups, f
             break
         code = min(i, j) * n + max(i, j)
         h = completion(tab.H, tab.P, code, mask, n, math.inf, tab.col, tab.W, tab.group_masks,
-                       tab.F, tab.free_masks, tab.T3, tab.tri)
+                       tab.F, tab.free_masks, tab.T3, tab.tri, tab.FV, tab.FK)
         assert length + h <= rec.cost * (1 + 1e-12), (step, length, h, rec.cost)
         if groups == n - 1:
             # Singleton groups: W is the exact cost to go, so the bound is tight here (up
@@ -136,9 +136,9 @@ def test_triple_term_is_at_most_the_exact_cost_to_go(family, n):
         code = int(i) * n + int(j)
         args = (code, mask, n, math.inf)
         h_pair = completion(plain.H, plain.P, *args, plain.col, plain.W, plain.group_masks,
-                            plain.F, plain.free_masks, plain.T3, plain.tri)
+                            plain.F, plain.free_masks, plain.T3, plain.tri, plain.FV, plain.FK)
         h_tri = completion(tri.H, tri.P, *args, tri.col, tri.W, tri.group_masks, tri.F,
-                           tri.free_masks, tri.T3, tri.tri)
+                           tri.free_masks, tri.T3, tri.tri, tri.FV, tri.FK)
         R = sum(1 << g for g in range(n - 1) if not mask & int(exact.group_masks[0, g]))
         to_go = float(exact.W[0, R, exact.col[code]])
         assert h_pair <= h_tri * (1 + 1e-6)
@@ -146,6 +146,58 @@ def test_triple_term_is_at_most_the_exact_cost_to_go(family, n):
         higher += h_tri > h_pair * (1 + 1e-9)
     if n >= 8:
         assert higher > 0  # the term adds something
+
+
+def _h(tab: Tables, code: int, mask: int, n: int) -> float:
+    return completion(tab.H, tab.P, code, mask, n, math.inf, tab.col, tab.W, tab.group_masks,
+                      tab.F, tab.free_masks, tab.T3, tab.tri, tab.FV, tab.FK)
+
+
+def _random_states(n: int, rng: np.random.Generator, count: int):
+    """(code, mask) of random states with at least one uninformed agent."""
+    for _ in range(count):
+        mask = int(rng.integers(1, (1 << (n - 1)) - 1))
+        informed = [0] + [k for k in range(1, n) if (mask >> (k - 1)) & 1]
+        i, j = sorted(int(x) for x in rng.choice(informed, size=2, replace=False))
+        yield i * n + j, mask
+
+
+@pytest.mark.parametrize("family", GENERATED)
+@pytest.mark.parametrize("n", [6, 9, 12])
+def test_far_triples_over_every_cluster_are_the_triple_term(family, n):
+    """With K = n - 1 the far-triple term is the triple term at every state (the same
+    maximum, found as the first uninformed triple of the sorted list)."""
+    inst = generate(family, n, 3)
+    arrays = _arrays(inst)
+    full = Tables.of(arrays, triples=True)
+    far = Tables.of(arrays, far_triples=n - 1)
+    assert far.far_triples == n - 1 and not far.triples
+    for code, mask in _random_states(n, np.random.default_rng(n + 1), 300):
+        assert _h(far, code, mask, n) == pytest.approx(_h(full, code, mask, n), rel=1e-6)
+
+
+@pytest.mark.parametrize("family", GENERATED)
+@pytest.mark.parametrize("n,K", [(9, 4), (12, 6), (14, 8)])
+def test_far_triple_term_lies_between_the_pair_and_the_triple_terms(family, n, K):
+    """With fewer clusters the far-triple term is at most the triple term (a maximum over
+    fewer triples) and at most the exact cost to go, at least the pair term, and above it
+    at some states."""
+    inst = generate(family, n, 4)
+    arrays = _arrays(inst)
+    plain = Tables.of(arrays)
+    full = Tables.of(arrays, triples=True)
+    far = Tables.of(arrays, far_triples=K)
+    exact = Tables.of(arrays, inst.positions, groups=n - 1) if n <= 12 else None
+    higher = 0
+    for code, mask in _random_states(n, np.random.default_rng(K), 300):
+        h_pair, h_far, h_full = (_h(t, code, mask, n) for t in (plain, far, full))
+        assert h_pair <= h_far * (1 + 1e-6)
+        assert h_far <= h_full * (1 + 1e-6) + 1e-12
+        if exact is not None:
+            R = sum(1 << g for g in range(n - 1) if not mask & int(exact.group_masks[0, g]))
+            assert h_far <= float(exact.W[0, R, exact.col[code]]) * (1 + 1e-6) + 1e-12
+        higher += h_far > h_pair * (1 + 1e-9)
+    assert higher > 0
 
 
 @pytest.mark.parametrize("family", GENERATED)
@@ -173,7 +225,8 @@ def test_threshold_sweeps_bound_or_find_the_optimum(family):
     opt = solve_b(inst, "exact-dp").cost
     arrays = _arrays(inst)
     for tab in (Tables.of(arrays), Tables.of(arrays, inst.positions, groups=4, free_groups=3),
-                Tables.of(arrays, inst.positions, groups=3, triples=True)):
+                Tables.of(arrays, inst.positions, groups=3, triples=True),
+                Tables.of(arrays, inst.positions, groups=3, far_triples=5)):
         assert root_bound(arrays, tab) <= opt * (1 + 1e-12)
         for share in (0.3, 0.8, 0.95, 0.999):
             res = sparse_dp(arrays, share * opt, deadline=Deadline(60.0), max_bytes=math.inf,

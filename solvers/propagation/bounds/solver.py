@@ -88,6 +88,7 @@ class BoundSettings:
     lagrangian_iterations: int = 200
     neighbours_k: int = 8
     threshold_sweep: bool = True
+    triples: bool = True
 
     def __post_init__(self) -> None:
         if not self.group_dp_work >= 0:
@@ -190,7 +191,8 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
             return 0.0, 0
         known = max(v.bound for v in out)
         res = threshold_bound(arrays, positions, lower_bound=known, upper_bound=upper_bound,
-                              deadline_s=deadline_s, seed=seed)
+                              deadline_s=deadline_s, seed=seed,
+                              far_triples=None if settings.triples else 0)
         return res.bound, res.sweeps
     out.append(_timed(Relaxation.THRESHOLD_SWEEP, threshold, on_bound))
     return out
@@ -216,11 +218,16 @@ class PropagationLowerBound(BaseSolver):
     threshold_sweep : bool
         Run the threshold sweep (``exact-bounded``'s DP with targets below the optimum,
         n <= 60), which then gets most of the time.
+    triples : bool
+        Add the far-triple term to the narrow sweep's completion bound where
+        :func:`~orderbench.solvers.propagation.bounds.threshold.far_triple_clusters`
+        switches it on.
     """
 
     name = "lower-bound"
     # 2: the threshold sweep past n = 60 (wide sweep with the far-pair term).
-    version = "2"
+    # 3: the far-triple term in the narrow sweep (triples).
+    version = "3"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True, returns_bound=True)
 
@@ -237,13 +244,15 @@ class PropagationLowerBound(BaseSolver):
 
     def __init__(self, upper_bound_time_share: float = 0.3, group_dp_work: float = 2e9,
                  tree_iterations: int = 500, lagrangian_iterations: int = 200,
-                 neighbours_k: int = 8, threshold_sweep: bool = True) -> None:
+                 neighbours_k: int = 8, threshold_sweep: bool = True,
+                 triples: bool = True) -> None:
         self.upper_bound_time_share = upper_bound_time_share
         self.group_dp_work = group_dp_work
         self.tree_iterations = tree_iterations
         self.lagrangian_iterations = lagrangian_iterations
         self.neighbours_k = neighbours_k
         self.threshold_sweep = threshold_sweep
+        self.triples = triples
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         share = float(self.upper_bound_time_share)
@@ -252,7 +261,7 @@ class PropagationLowerBound(BaseSolver):
         try:
             settings = BoundSettings(float(self.group_dp_work), int(self.tree_iterations),
                                      int(self.lagrangian_iterations), int(self.neighbours_k),
-                                     bool(self.threshold_sweep))
+                                     bool(self.threshold_sweep), bool(self.triples))
         except ValueError as exc:
             raise ValueError(f"lower-bound: {exc}") from None
         deadline = Deadline(time_limit_s, reserve_share=0.05)

@@ -122,6 +122,14 @@ def predicted_tables_s(n: int, wide: bool = False) -> float:
     return BASE_TABLES_S_AT_50 * x ** 5 + PROBE_TABLE_S_AT_50 * x ** 4 + 0.05
 
 
+def far_triple_clusters(n: int, budget_s: float) -> int:
+    """K of the narrow sweep's far-triple term (0: off): PLACEHOLDER."""
+    return FAR_TRIPLE_CLUSTERS if n > 3 else 0
+
+
+FAR_TRIPLE_CLUSTERS = 16
+
+
 @dataclass(frozen=True)
 class ThresholdOutcome:
     """Best bound, the sweeps run, and whether the last one found the optimum."""
@@ -136,7 +144,8 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
                     group_time_share: float = 0.2, max_groups: int = 16,
                     splits: int = 2, max_free_groups: int = 0,
                     wide: bool | None = None,
-                    far_clusters: int = FAR_CLUSTERS) -> ThresholdOutcome:
+                    far_clusters: int = FAR_CLUSTERS,
+                    far_triples: int | None = None) -> ThresholdOutcome:
     """Raise a certified bound by sweeps with thresholds between ``lower_bound`` and
     ``upper_bound`` (a verified cost) until ``deadline_s`` (``perf_counter`` time).
     Returns ``lower_bound`` unchanged when 3 <= n <= :data:`MAX_N` fails or the budget is
@@ -174,9 +183,10 @@ def threshold_bound(arrays: MeetingArrays, positions: NDArray, *, lower_bound: f
         # (n = 50, 120 s, 9 groups, load 3: uniform seed 0 left at a 44.2 % gap with a
         # choice among 8 starts against 39.2 % without; the builds and probes cost more
         # of the short budget than the better splits save), so it is not used.
+        K = far_triple_clusters(n, budget_s) if far_triples is None else int(far_triples)
         tables = Tables.within(arrays, positions, seed=seed, time_s=group_time_share * budget_s,
                                max_groups=max_groups, max_free_groups=max_free_groups,
-                               splits=splits, max_bytes=0.25 * MAX_BYTES)
+                               splits=splits, max_bytes=0.25 * MAX_BYTES, far_triples=K)
 
         def sweep(target: float, deadline: Deadline):
             return sparse_dp(arrays, target, deadline=deadline, max_bytes=MAX_BYTES,
