@@ -42,6 +42,8 @@ from _output import (RunLog, add_output_arguments, machine_facts,  # noqa: E402
 
 from orderbench.generate import generate  # noqa: E402
 from orderbench.solve import solve  # noqa: E402
+from orderbench.solver_api import warm_up_once  # noqa: E402
+from orderbench.solvers.propagation.exact_bounded import PropagationExactBounded  # noqa: E402
 
 FAMILIES = ("uniform", "clustered", "near-parallel")
 SIZES = (20, 22, 24, 26)
@@ -171,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     meta = machine_facts("numba")
     log = FrontierLog(paths.sibling(".jsonl"), meta)
     sizes = [int(s) for s in args.sizes.split(",")]
+    # Compile (or load) the kernels first: on an empty numba cache the first run paid for
+    # the compilation (clustered n = 26 seed 0: 64.8 s against a 60 s limit).
+    warm_up_once(PropagationExactBounded)
     for family in args.families.split(","):
         for n in sizes:
             seeds = range(args.first_seed, args.first_seed + args.seeds)
