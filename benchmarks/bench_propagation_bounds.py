@@ -291,12 +291,13 @@ def candidates_report(families: list[str], sizes: list[int], seeds: int,
 
 def triples_probe_report(families: list[str], sizes: list[int], seeds: int, header: list[str],
                          clusters: list[int], shares: list[float], groups: int,
-                         sweep_s: float) -> str:
+                         sweep_s: float, out: Path | None = None) -> str:
     """One exact sweep of the narrow threshold sweep per (instance, threshold, K) with the
     same group tables (``groups`` x 2 k-means splits, seeds 0 and 1) and the far-triple
     term over the K farthest clusters (0: off; n - 1: the full triple term): the table's
     build time, and the sweep's outcome, live states and time, side by side.  Live states
-    are the load-independent measure of what the term prunes."""
+    are the load-independent measure of what the term prunes.  The table is rewritten to
+    ``out`` after every row."""
     lines = header + ["## The far-triple term: one sweep per threshold, same group tables", "",
                       f"Groups: {groups} x 2 splits. K: clusters per point of the far-triple "
                       "term (0: off; n - 1: every triple, the full triple term). Threshold: "
@@ -334,6 +335,8 @@ def triples_probe_report(families: list[str], sizes: list[int], seeds: int, head
                                      f"{res.peak_layer_states} | {res.layers_done} | "
                                      f"{took:.1f} | {load:.1f} |")
                         print(lines[-1], file=sys.stderr, flush=True)
+                        if out is not None:
+                            out.write_text("\n".join(lines + [""]), encoding="utf-8")
     return "\n".join(lines + [""])
 
 
@@ -470,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         text = triples_probe_report(args.families, args.sizes, args.seeds, header,
                                     [int(x) for x in args.far_triples.split(",")],
                                     [float(x) for x in args.shares.split(",")], args.groups,
-                                    args.sweep_limit)
+                                    args.sweep_limit, out)
         out.write_text(text, encoding="utf-8")
         print(text)
         return 0

@@ -21,7 +21,9 @@ from orderbench.solvers.propagation.bounds.groups import group_bound, kmeans_gro
 from orderbench.solvers.propagation.bounds.priced_groups import (GroupedMeetings, PointTree,
                                                                  priced_groups_bound,
                                                                  priced_walk)
-from orderbench.solvers.propagation.bounds.threshold import threshold_bound
+from orderbench.solvers.propagation.bounds.threshold import (FAR_TRIPLE_MAX_K, FAR_TRIPLE_MIN_K,
+                                                             far_triple_clusters,
+                                                             threshold_bound)
 from orderbench.solvers.propagation.common import MeetingArrays
 from tests.conftest import FAMILY_NAMES, small_instance
 from tests.solvers._propagation_helpers import solve_b
@@ -34,22 +36,37 @@ def _arrays(instance) -> MeetingArrays:
     return MeetingArrays.from_problem(make_problem(instance, "propagation"))
 
 
-def _sweep(instance, upper_bound: float, seconds: float = 30.0) -> float:
+def _sweep(instance, upper_bound: float, seconds: float = 30.0,
+           far_triples: int | None = None) -> float:
     return threshold_bound(_arrays(instance), instance.positions, lower_bound=0.0,
-                           upper_bound=upper_bound,
-                           deadline_s=time.perf_counter() + seconds).bound
+                           upper_bound=upper_bound, deadline_s=time.perf_counter() + seconds,
+                           far_triples=far_triples).bound
 
 
 @pytest.mark.parametrize("family", GENERATED)
-@pytest.mark.parametrize("n, seed", [(5, 0), (7, 1), (8, 2), (10, 0), (12, 3)])
-def test_threshold_sweep_proves_at_most_the_exact_dp_optimum(family, n, seed):
+@pytest.mark.parametrize("n, seed", [(5, 0), (7, 1), (8, 2), (10, 0), (12, 3), (14, 1)])
+@pytest.mark.parametrize("far_triples", [None, 0, 4])
+def test_threshold_sweep_proves_at_most_the_exact_dp_optimum(family, n, seed, far_triples):
     """Started far below (0) with an upper bound 50 % above the optimum, the sweeps climb to
-    the optimum and never past it."""
+    the optimum and never past it: with the far-triple term as the rule sets it (every
+    triple at these n), without it, and over 4 clusters per point."""
     inst = generate(family, n, seed)
     opt = solve_b(inst, "exact-dp").cost
-    bound = _sweep(inst, 1.5 * opt)
+    bound = _sweep(inst, 1.5 * opt, far_triples=far_triples)
     assert bound <= opt * (1 + REL_TOL)
     assert bound >= opt * (1 - 1e-6)
+
+
+def test_far_triple_rule_follows_n_and_the_budget():
+    """Every triple where n - 1 <= 30 and the build fits, at most 30 clusters beyond, fewer
+    on a short budget, none when not even the smallest table fits."""
+    assert far_triple_clusters(3, 60.0) == 0
+    assert far_triple_clusters(4, 60.0) == 3
+    assert far_triple_clusters(20, 20.0) == 19
+    assert far_triple_clusters(50, 84.0) == FAR_TRIPLE_MAX_K
+    assert FAR_TRIPLE_MIN_K < far_triple_clusters(50, 40.0) < FAR_TRIPLE_MAX_K
+    assert far_triple_clusters(60, 84.0) < far_triple_clusters(50, 84.0)
+    assert far_triple_clusters(50, 1e-3) == 0
 
 
 @pytest.mark.parametrize("family", GENERATED)

@@ -23,6 +23,15 @@ Size
     up to :data:`NARROW_MAX_N` and only where its tables are predicted to fit a quarter of
     the budget; elsewhere, up to :data:`MAX_N`, the wide sweep of :mod:`.wide_sweep` runs
     (two-word sets, no pair table: the same validity, a weaker but much cheaper ``h``).
+
+The far-triple term
+    The narrow sweep's ``h`` also takes the triple term over the K clusters farthest from
+    each point (:mod:`~orderbench.solvers.propagation.exact_bounded_tables`; a maximum
+    over fewer triples of uninformed clusters is still admissible).  The full triple term
+    of ``exact-bounded`` (every triple) costs ``O(n^6)`` to build, 26.8 s at n = 50; K is
+    the largest up to :data:`FAR_TRIPLE_MAX_K` whose table is predicted to take at most
+    :data:`FAR_TRIPLE_TIME_SHARE` of the budget (:func:`far_triple_clusters`).  The wide
+    sweep has no pair table to build it from, so it has no triple term.
 """
 
 from __future__ import annotations
@@ -73,6 +82,17 @@ PROBE_TABLE_S_AT_50 = 3.5
 WIDE_TABLES_S_AT_100 = 3.0
 
 
+#: The far-triple term (:mod:`~orderbench.solvers.propagation.exact_bounded_tables`): one
+#: sweep at 0.55 of the best known value of uniform n = 50 seed 0 (9 x 2 groups) keeps
+#: 253k live states without it, 65k with K = 16 (table built in 1.4 s), 53k with K = 30
+#: (6.6 s) and 51k with every triple (K = 49, 26.8 s; load 3.5 to 3.9): K = 30 has
+#: nearly all of the full term for a quarter of its build.
+FAR_TRIPLE_MAX_K = 30
+FAR_TRIPLE_MIN_K = 8
+#: Seconds of the K = 30 table at n = 50 (measured 6.6 s at load 3.8).
+FAR_TRIPLE_S_AT_50 = 6.6
+#: Share of the sweep's budget the far-triple table may take.
+FAR_TRIPLE_TIME_SHARE = 0.1
 #: Sweeps shorter than this are too noisy to fit the growth of the sweep time.
 MIN_FIT_S = 0.05
 #: Share of the time left the next sweep is aimed at (it may take up to half).
@@ -123,11 +143,17 @@ def predicted_tables_s(n: int, wide: bool = False) -> float:
 
 
 def far_triple_clusters(n: int, budget_s: float) -> int:
-    """K of the narrow sweep's far-triple term (0: off): PLACEHOLDER."""
-    return FAR_TRIPLE_CLUSTERS if n > 3 else 0
+    """K of the narrow sweep's far-triple term: the largest K <= :data:`FAR_TRIPLE_MAX_K`
+    (and n - 1, where it is the full triple term) whose table is predicted to be built in
+    :data:`FAR_TRIPLE_TIME_SHARE` of the sweep's budget; 0 (off) when not even
+    :data:`FAR_TRIPLE_MIN_K` (or n - 1 if smaller) fits.  The build takes ``O(n^3 C(K, 3))`` steps."""
+    def predicted_s(k: int) -> float:
+        return FAR_TRIPLE_S_AT_50 * (n / 50.0) ** 3 * math.comb(k, 3) / math.comb(30, 3)
 
-
-FAR_TRIPLE_CLUSTERS = 16
+    for k in range(min(FAR_TRIPLE_MAX_K, n - 1), max(3, min(FAR_TRIPLE_MIN_K, n - 1)) - 1, -1):
+        if predicted_s(k) <= FAR_TRIPLE_TIME_SHARE * budget_s:
+            return k
+    return 0
 
 
 @dataclass(frozen=True)
