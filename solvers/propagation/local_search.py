@@ -35,9 +35,11 @@ Neighbour-list engine (n >= ``neighbour_lists_min_n``, default 150; :mod:`.neigh
     followed by a don't-look-bit re-insertion descent that tries a candidate meeting point
     only next to the path points nearest to it, all in one numba kernel per round (about
     1 ms per kick at n = 500); a kick is kept when it shortens the path.  Rounds of
-    removal-insertion steps (``gtsp``'s glns kernel, one record-to-record walk) start each
-    trial and then compete with the kick rounds by their last gain (option
-    ``lns_chunks``; without it a trial starts with one full-scan descent), and every few
+    m removal-insertion steps (``gtsp``'s glns kernel, one record-to-record walk within 1 %
+    of the trial's best; options ``walk_steps_per_informee``, ``walk_threshold``) start
+    each trial and then compete with the kick rounds, which take about as long, by their
+    last gain (option ``lns_chunks``; without it a trial starts with one full-scan
+    descent), and every few
     improving rounds the informers are re-chosen exactly (option ``informer_pass_rounds``).
 
 Both descents run in numba kernels with budgets sized from measured speed, so control
@@ -124,10 +126,19 @@ MAX_SEGMENT = 30
 KICKS_PER_INFORMEE = 1.0
 #: Rounds of the neighbour-list engine between two renewals of the candidate informers.
 RENEW_EVERY_ROUNDS = 5
-#: Removal-insertion steps of one round of the neighbour-list engine, per informee (a step
-#: costs about as much as ten kicks at n = 500), and at least LNS_CHUNK_MIN.
-LNS_PER_INFORMEE = 0.1
+#: Removal-insertion steps of one walk round of the neighbour-list engine, per informee
+#: (option ``walk_steps_per_informee``), and at least LNS_CHUNK_MIN.  Since the glns kernel
+#: became five times faster a step costs about as much as a kick (0.9 against 0.75 ms at
+#: n = 500), so m steps make a walk round as long as a kick round (m kicks), and the
+#: operator choice, which compares the rounds' gains, compares like with like.
+WALK_STEPS_PER_INFORMEE = 1.0
 LNS_CHUNK_MIN = 8
+#: Record-to-record threshold of the neighbour-list engine's walk, relative to the trial's
+#: best (option ``walk_threshold``): the glns engine's starting threshold in ``gtsp``.  With
+#: round 5's 0.5 % the walk stalled near +10 % on uniform-n500-s0 within 1.5 s, where the
+#: glns engine from the same start went on to +3 %; with 1 % the mean gap at n = 500
+#: (10 s, eight instances, one seed) fell from 5.8 % to 1.5 % (2 %: 2.1 %).
+WALK_THRESHOLD = 0.01
 #: Steps of the neighbour-list descent before the first kicks after removal-insertion
 #: chunks, per informee (a handful of passes; the kicks descend further).
 DESCENT_STEPS_PER_INFORMEE = 20
@@ -476,6 +487,8 @@ class SearchSettings:
     lns_rounds: bool = False
     informer_pass_rounds: int = 0
     lns_chunks: bool = False
+    walk_steps_per_informee: float = WALK_STEPS_PER_INFORMEE
+    walk_threshold: float = WALK_THRESHOLD
 
 
 class Candidates:
@@ -682,9 +695,9 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
     A round is one of two operators, each adopted when it shortens the trial's path:
     ``KICKS_PER_INFORMEE * m`` local double bridges, each followed by a don't-look-bit
     descent over neighbour lists (the kicks), or, with ``settings.lns_chunks``,
-    ``LNS_PER_INFORMEE * m`` removal-insertion steps of the glns kernel
+    ``settings.walk_steps_per_informee * m`` removal-insertion steps of the glns kernel
     (:func:`~.gtsp_glns.lns_iterations`) that continue one record-to-record walk
-    (within :data:`BURST_THRESHOLD` of the trial's best; the walk restarts from the trial
+    (within ``settings.walk_threshold`` of the trial's best; the walk restarts from the trial
     when the kicks moved it), the walk's best adopted if shorter.  :class:`_OperatorChoice`
     runs the walk first, while a round of it gains :data:`WALK_MIN_GAIN` or more, then the
     operator whose last round gained more, trying the other one again after
@@ -705,10 +718,10 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
     best = start
     m = len(start.order)
     kicks_per_round = max(1, int(round(KICKS_PER_INFORMEE * m)))
-    lns_per_round = max(LNS_CHUNK_MIN, int(round(LNS_PER_INFORMEE * m)))
+    lns_per_round = max(LNS_CHUNK_MIN, int(round(settings.walk_steps_per_informee * m)))
     timing.setdefault("sec_per_kick", 2e-7 * m * MAX_SEGMENT)
     timing.setdefault("sec_per_list_step", 3e-8 * m)  # about 15 us at n = 500
-    for key in ("kick_rounds", "lns_chunk_rounds", "informer_pass_gains"):
+    for key in ("kick_rounds", "lns_chunk_rounds", "walk_steps", "informer_pass_gains"):
         stats.setdefault(key, 0)
     seq = start
     renewed_at = stats["rounds"]
@@ -723,7 +736,10 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
             reporter.improved(best, best.cost)
             stats["improvements"] += 1
         cand, ncand = candidates.table
-        near = neighbour_table(arrays, cur, cand, ncand)
+        # The neighbour lists serve the kick rounds only: built when one starts and the
+        # trial has changed since (a table took 26 ms at n = 500, and rebuilding it after
+        # every improvement, walk rounds included, cost 0.7 s of a 10 s search).
+        near = None
         cur_o, cur_i = cur.order.copy(), cur.informers.copy()
         trial_o, trial_i = cur_o.copy(), cur_i.copy()
         trial_cost = cur.cost
@@ -750,8 +766,9 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
                     walk_stale = False
                 best_o, best_i = trial_o.copy(), trial_i.copy()
                 iterations = _call_budget(lns_per_round, timing["sec_per_lns"], deadline)
+                stats["walk_steps"] += iterations
                 lns_iterations(arrays.points, cand, ncand, walk_o, walk_i, best_o, best_i,
-                               iterations, max_remove, BURST_THRESHOLD,
+                               iterations, max_remove, float(settings.walk_threshold),
                                int(rng.integers(2**31 - 1)))
                 timing["sec_per_lns"] = _learn(timing["sec_per_lns"],
                                                (time.perf_counter() - r0) / iterations)
@@ -765,6 +782,9 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
                     descended = False
             else:
                 stats["kick_rounds"] += 1
+                if near is None:
+                    near = neighbour_table(arrays, Sequence(trial_o, trial_i, trial_cost), cand,
+                                           ncand)
                 if not descended:
                     budget = _call_budget(DESCENT_STEPS_PER_INFORMEE * m,
                                           timing["sec_per_list_step"], deadline)
@@ -827,7 +847,7 @@ def _neighbour_search(arrays, start: Sequence, deadline: Deadline, rng, settings
                             best = Sequence(trial_o.copy(), trial_i.copy(),
                                             sequence_cost(arrays, trial_i, trial_o))
                             reporter.improved(best, best.cost)
-                near = neighbour_table(arrays, trial, cand, ncand)
+                near = None  # stale: rebuilt from the trial before the next kick round
             else:
                 stall += 1
             if choice is not None:
@@ -1022,13 +1042,25 @@ class PropagationLocalSearch(BaseSolver):
         From ``neighbour_lists_min_n`` on, the trial's informers are re-chosen exactly (a
         layered pass, 0.27 s at n = 500) at most every this many rounds after an
         improvement; 0 never (alone it measured no gain, 10.1 % against 10.5 %).
+    walk_steps_per_informee : float
+        From ``neighbour_lists_min_n`` on, removal-insertion steps of one walk round, per
+        informee (1.0: a walk round then takes about as long as a kick round; round 5's
+        0.1 made it a tenth as long, so it gained less per round and lost the operator
+        choice to the kicks after about 1 s of walking; see docs/propagation-solvers.md,
+        round 6).
+    walk_threshold : float
+        From ``neighbour_lists_min_n`` on, the walk accepts a state within this share of
+        the trial's best (record-to-record travel; 0.01; round 5 had 0.005, the threshold
+        of the re-insertion engine's bursts).
     """
 
     name = "local-search"
     # 2: the neighbour-list engine (local double bridges + don't-look-bit descents) from n = 150.
     # 3: removal-insertion rounds compete with the kicks there; exact informer passes.
     # 4: those rounds run the glns kernel, now five times faster (sqrt, contiguous points).
-    version = "4"
+    # 5: walk rounds of m removal-insertion steps (were 0.1 m) within 1 % of the trial's best
+    # (was 0.5 %); neighbour lists built only for kick rounds.
+    version = "5"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True)
 
@@ -1048,8 +1080,12 @@ class PropagationLocalSearch(BaseSolver):
                  restarts: int | None = None,
                  neighbour_lists_min_n: int = NEIGHBOUR_LISTS_MIN_N,
                  max_segment: int = MAX_SEGMENT, lns_rounds: bool = False,
-                 informer_pass_rounds: int = 5, lns_chunks: bool = True) -> None:
+                 informer_pass_rounds: int = 5, lns_chunks: bool = True,
+                 walk_steps_per_informee: float = WALK_STEPS_PER_INFORMEE,
+                 walk_threshold: float = WALK_THRESHOLD) -> None:
+        self.walk_threshold = walk_threshold
         self.lns_chunks = lns_chunks
+        self.walk_steps_per_informee = walk_steps_per_informee
         self.lns_rounds = lns_rounds
         self.informer_pass_rounds = informer_pass_rounds
         self.stall_rounds = stall_rounds
@@ -1083,7 +1119,12 @@ class PropagationLocalSearch(BaseSolver):
             lns_rounds=options.flag(self.name, "lns_rounds", self.lns_rounds),
             informer_pass_rounds=options.integer(self.name, "informer_pass_rounds",
                                                  self.informer_pass_rounds, minimum=0),
-            lns_chunks=options.flag(self.name, "lns_chunks", self.lns_chunks))
+            lns_chunks=options.flag(self.name, "lns_chunks", self.lns_chunks),
+            walk_steps_per_informee=options.number(
+                self.name, "walk_steps_per_informee", self.walk_steps_per_informee,
+                minimum=0.0, minimum_exclusive=True),
+            walk_threshold=options.number(self.name, "walk_threshold", self.walk_threshold,
+                                          minimum=0.0))
 
     def _solve(self, problem, *, time_limit_s, seed, progress):
         settings = self.settings()

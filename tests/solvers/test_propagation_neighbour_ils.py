@@ -11,6 +11,7 @@ import pytest
 
 from orderbench.generate import FAMILIES, generate
 from orderbench.problems import make_problem
+from orderbench.solve import solve
 from orderbench.solvers.propagation.common import (
     MeetingArrays,
     Sequence,
@@ -20,6 +21,7 @@ from orderbench.solvers.propagation.common import (
 from orderbench.solvers.propagation.gtsp_glns import candidate_table
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, repair_order
+from orderbench.solvers.propagation.local_search import LNS_CHUNK_MIN
 from orderbench.solvers.propagation.neighbour_ils import (
     best_move,
     descend_all,
@@ -127,7 +129,9 @@ def test_the_engine_is_reproducible_and_verified_through_the_solver():
 
 @pytest.mark.parametrize("opts", [dict(lns_chunks=True, informer_pass_rounds=0),
                                   dict(lns_chunks=False, informer_pass_rounds=1),
-                                  dict(lns_chunks=True, informer_pass_rounds=2)])
+                                  dict(lns_chunks=True, informer_pass_rounds=2),
+                                  dict(lns_chunks=True, walk_steps_per_informee=0.1,
+                                       walk_threshold=0.005)])
 def test_removal_insertion_rounds_and_informer_passes_are_reproducible(opts):
     """The neighbour-list engine with removal-insertion rounds and/or exact informer passes
     (forced at n = 40, a finite number of trials ending by stalling): verified, the same
@@ -141,3 +145,34 @@ def test_removal_insertion_rounds_and_informer_passes_are_reproducible(opts):
     assert first.cost <= first.stats["start_cost"] * (1 + 1e-12)
     assert (first.stats["lns_chunk_rounds"] > 0) == opts["lns_chunks"]
     assert first.stats["kick_rounds"] > 0
+
+
+@pytest.mark.parametrize("share", [0.1, 1.0, 2.0])
+def test_walk_rounds_run_the_asked_number_of_removal_insertion_steps(share):
+    """Every walk round of the neighbour-list engine runs max(8, round(share * m))
+    removal-insertion steps (forced at n = 40; the search ends by stalling far from the
+    limit, so no round is cut short by the clock), and the answer is verified."""
+    inst = generate("uniform", 40, 2)
+    rec = solve_b(inst, "local-search", time_limit_s=60.0, seed=1, neighbour_lists_min_n=0,
+                  reinsertion_candidates=10, stall_rounds=3, restarts=1,
+                  walk_steps_per_informee=share)
+    assert rec.stats["stopped_by"] == "stall"
+    assert rec.stats["lns_chunk_rounds"] > 0
+    per_round = max(LNS_CHUNK_MIN, round(share * (inst.n - 1)))
+    assert rec.stats["walk_steps"] == rec.stats["lns_chunk_rounds"] * per_round
+
+
+@pytest.mark.parametrize("option,value,message", [
+    ("walk_steps_per_informee", 0, "walk_steps_per_informee must be > 0, got 0"),
+    ("walk_steps_per_informee", -1.0, "walk_steps_per_informee must be > 0, got -1.0"),
+    ("walk_steps_per_informee", True, "walk_steps_per_informee must be a finite number"),
+    ("walk_threshold", -0.01, "walk_threshold must be >= 0, got -0.01"),
+    ("walk_threshold", "1", "walk_threshold must be a finite number"),
+])
+def test_walk_options_refuse_bad_values(option, value, message):
+    """A walk round needs steps and a threshold of at least 0: other values are one-line
+    errors naming the option."""
+    rec = solve(generate("uniform", 6, 0), "propagation", "local-search", time_limit_s=5,
+                seed=0, options={option: value})
+    assert rec.status == "error"
+    assert f"local-search: {message}" in rec.message
