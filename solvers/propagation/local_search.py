@@ -135,9 +135,10 @@ WALK_STEPS_PER_INFORMEE = 1.0
 LNS_CHUNK_MIN = 8
 #: Record-to-record threshold of the neighbour-list engine's walk, relative to the trial's
 #: best (option ``walk_threshold``): the glns engine's starting threshold in ``gtsp``.  With
-#: round 5's 0.5 % the walk stalled near +10 % on uniform-n500-s0 within 1.5 s, where the
-#: glns engine from the same start went on to +3 %; with 1 % the mean gap at n = 500
-#: (10 s, eight instances, one seed) fell from 5.8 % to 1.5 % (2 %: 2.1 %).
+#: round 5's 0.5 % the walk stalled at +12 % on uniform-n500-s0 1.1 s after the start,
+#: where ``gtsp``'s glns engine from the same start was at +8 % after 1.05 s and ended at
+#: +3 %; with 1 % (and m-step rounds in both) the mean gap at n = 500 (10 s, eight
+#: instances, one seed) fell from 5.8 % to 1.5 % (2 %: 2.1 %).
 WALK_THRESHOLD = 0.01
 #: Steps of the neighbour-list descent before the first kicks after removal-insertion
 #: chunks, per informee (a handful of passes; the kicks descend further).
