@@ -46,7 +46,9 @@ class SolverTags:
     exact : bool
         Proves optimality (given time); exact solvers are checked against brute force.
     deterministic : bool
-        The same seed gives the same solution.
+        The seed does not change the result (same inputs, same result when the solver ends
+        by its own rules), so the harness runs seed 0 only; a solver whose search draws from
+        its seed is ``False`` ("seeded").
     anytime : bool
         Returns its best solution so far when the time limit is hit.
     returns_bound : bool

@@ -1043,6 +1043,14 @@ class PropagationLocalSearch(BaseSolver):
         From ``neighbour_lists_min_n`` on, the trial's informers are re-chosen exactly (a
         layered pass, 0.27 s at n = 500) at most every this many rounds after an
         improvement; 0 never (alone it measured no gain, 10.1 % against 10.5 %).
+    neighbour_lists_min_n : int
+        From this n on (150) the re-insertion engine runs its kicks and descents with
+        neighbour lists (:mod:`.neighbour_ils`) and walk rounds compete with them.
+    max_segment : int
+        Longest segment of the neighbour-list engine's local double bridge (30).
+    lns_rounds : bool
+        Every other round of the re-insertion engine ends with a burst of removal-insertion
+        steps from the trial (default false).
     walk_steps_per_informee : float
         From ``neighbour_lists_min_n`` on, removal-insertion steps of one walk round, per
         informee (1.0: a walk round then takes about as long as a kick round; round 5's
@@ -1062,7 +1070,10 @@ class PropagationLocalSearch(BaseSolver):
     # 5: walk rounds of m removal-insertion steps (were 0.1 m) within 1 % of the trial's best
     # (was 0.5 %); neighbour lists built only for kick rounds.
     version = "5"
-    tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
+    # Seeded, not deterministic: its kicks and removal-insertion steps draw from the seed,
+    # so other seeds give other results (the harness runs every seed asked for), and above
+    # n = 30 it restarts until the time limit.
+    tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=False,
                       anytime=True)
 
     @classmethod
@@ -1070,10 +1081,13 @@ class PropagationLocalSearch(BaseSolver):
         # The re-insertion engine (n > 30, with its glns kicks) and the neighbour-list engine
         # (n >= 150, which replaces those kicks) on n = 12 with the switches moved down, and
         # fewer candidate informers than agents (with 40 of 11 every informer is one): the
-        # harness's warm-up solves (n <= 40) reach neither with candidates.
+        # harness's warm-up solves (n <= 40) reach neither with candidates.  Then the
+        # re-insertion engine with every informer a candidate (reinsertion_candidates 0, as
+        # at 31 <= n <= 41 by default), whose descent the other solves never call.
         for neighbour_lists_min_n in (3, NEIGHBOUR_LISTS_MIN_N):
             warm_up_by_solving(cls(exact_scoring_max_n=2, reinsertion_candidates=3,
                                    neighbour_lists_min_n=neighbour_lists_min_n), "propagation")
+        warm_up_by_solving(cls(exact_scoring_max_n=2, reinsertion_candidates=0), "propagation")
 
     def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000,
                  exact_scoring_max_n: int = 30, max_kicks: int | None = None,

@@ -116,3 +116,20 @@ def test_milp_warm_start_time_never_outlives_the_time_limit(problem):
                 options={"warm_start_time_s": 100.0})
     assert rec.status in ("optimal", "feasible")
     assert rec.runtime_s < 30.0
+
+
+def _builtin_classes():
+    from orderbench.registry import available_solvers
+
+    return [pytest.param(f.solver_class, id=f"{f.entry.name}[{'/'.join(sorted(f.solver_class.tags.problems))}]")
+            for f in available_solvers() if f.entry.source == "built-in"]
+
+
+@pytest.mark.parametrize("cls", _builtin_classes())
+def test_every_builtin_option_says_what_it_does(cls):
+    """`orderbench solvers NAME` shows each option's meaning from the class docstring: a
+    built-in option without one (shown as "-") is undocumented."""
+    from orderbench.solver_options import describe_options
+
+    undocumented = [o.name for o in describe_options(cls) if not o.description]
+    assert not undocumented, f"{cls.__name__}: no Parameters entry for {undocumented}"

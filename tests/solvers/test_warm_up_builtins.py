@@ -36,6 +36,8 @@ CASES = [
     # solver, n, limit s, what the stats must show
     ("local-search", 160, 2.0, _reached_neighbour_lists),
     ("local-search", 60, 1.0, lambda stats: stats.get("engine") == "reinsertion"),
+    # 31 <= n <= 41: the re-insertion engine with every informer a candidate (40 of them)
+    ("local-search", 36, 1.0, lambda stats: stats.get("engine") == "reinsertion"),
     ("gtsp", 160, 3.0, _polished),
     ("lower-bound", 20, 3.0, _swept),
     # the upper bounds (local search, gtsp), the group and triple tables, the sweeps
