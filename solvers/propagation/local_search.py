@@ -51,9 +51,11 @@ every other round by a burst of ``lns_per_kick`` removal-insertion steps of ``gt
 engine (:func:`lns_burst`; the former single step left the n = 100 ring instance 5 %
 longer in the same time).
 A trial ends after ``stall_rounds`` rounds without improving its best.  On the re-insertion
-engine another trial then starts from the start sequence, until the time limit by default
-(``restarts``): one instance's trials end up to 20 % apart at n = 100, so the best of
-several beats one that stops early.  The exact-scoring engine stops at its first stall.
+engine another trial then starts, until the time limit by default (``restarts``): one
+instance's trials end up to 20 % apart at n = 100, so the best of several beats one that
+stops early.  Below ``neighbour_lists_min_n`` each new trial starts from a new
+random-insertion path (option ``restart_start``; from the start sequence every time, the
+trials kept ending in the same few basins), from it on from the start sequence.  The exact-scoring engine stops at its first stall.
 The search also stops when a stopping rule of docs/spec.md §10.3 fires (asked once per
 round) or at the time limit (anytime: every new best is reported, and the best sequence so
 far is returned).
@@ -63,7 +65,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from enum import Enum
 
 import numba
 import numpy as np
@@ -83,6 +87,7 @@ from orderbench.solvers.propagation.gtsp_glns import (
     MAX_REMOVE_SHARE,
     candidate_table,
     lns_iterations,
+    random_insertion,
 )
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, layered_suffix, new_table, repair_order
@@ -471,6 +476,13 @@ def double_bridge(order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.concatenate([order[:a], order[b:c], order[a:b], order[c:]])
 
 
+class RestartStart(str, Enum):
+    """Where the re-insertion engine's trials after the first one start (31 <= n < 150)."""
+
+    START = "start"  # the start sequence, every time (versions 1 to 5)
+    RANDOM_INSERTION = "random-insertion"  # a new random-insertion path each time
+
+
 @dataclass(frozen=True)
 class SearchSettings:
     """Options of :func:`iterated_local_search` (see :class:`PropagationLocalSearch`)."""
@@ -569,7 +581,8 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
                           reporter: AnytimeReporter, stats: dict,
                           candidate_informers: tuple[np.ndarray, np.ndarray] | None = None,
                           clock: LayeredClock | None = None,
-                          restart_from: Sequence | None = None) -> Sequence:
+                          restart_from: Sequence | None = None,
+                          next_start: Callable[[], Sequence] | None = None) -> Sequence:
     """Descents and kicks from ``start``; the best sequence found.
 
     Kicks are double bridges (exact-scoring engine, or all informers as candidates) or
@@ -580,7 +593,8 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
 
     A trial kicks its own best (the anchor) and ends after ``settings.stall_rounds`` rounds
     without improving it; then another trial starts from ``restart_from`` (default:
-    ``start``) until ``settings.restarts`` restarts are done.  None means: until the time
+    ``start``), or on the re-insertion engine from ``next_start()`` when given, until
+    ``settings.restarts`` restarts are done.  None means: until the time
     limit or a stopping rule on the re-insertion engine, and no restart on the
     exact-scoring engine.
 
@@ -654,7 +668,7 @@ def iterated_local_search(arrays: MeetingArrays, start: Sequence, deadline: Dead
             # with time left, another trial from the restart point is worth more than
             # stopping; the best of all trials is kept.
             stats["restarts"] += 1
-            anchor = current = restart_from
+            anchor = current = restart_from if next_start is None else next_start()
             stall = 0
             continue
         if settings.max_kicks is not None and stats["rounds"] > settings.max_kicks:
@@ -1025,8 +1039,8 @@ class PropagationLocalSearch(BaseSolver):
         over five seeds than with 100, in half the time; the former single step, given
         the same time (400 rounds), ended 5 % longer).
     restarts : int, optional
-        After ``stall_rounds`` rounds without improvement a new trial starts from the start
-        sequence, at most this many times; 0 stops at the first stall.  None (the
+        After ``stall_rounds`` rounds without improvement a new trial starts (see
+        ``restart_start``), at most this many times; 0 stops at the first stall.  None (the
         default): until the time limit or a stopping rule on the re-insertion engine
         (n > ``exact_scoring_max_n``), none on the exact-scoring engine.  Same seed, same
         answer when the search ends by stalling (a finite number of restarts, or n <=
@@ -1061,6 +1075,13 @@ class PropagationLocalSearch(BaseSolver):
         From ``neighbour_lists_min_n`` on, the walk accepts a state within this share of
         the trial's best (record-to-record travel; 0.01; round 5 had 0.005, the threshold
         of the re-insertion engine's bursts).
+    restart_start : str
+        Where the re-insertion engine's trials after the first start (``exact_scoring_max_n``
+        < n < ``neighbour_lists_min_n``): ``"random-insertion"`` (the default) builds a new
+        path each time with :func:`~.gtsp_glns.random_insertion` (the informees in a random
+        order drawn from the seed, each at its cheapest precedence-keeping place and
+        informer); ``"start"`` restarts from the start sequence every time (versions 1 to
+        5), whose trials kept ending in the same few basins.
     """
 
     name = "local-search"
@@ -1069,7 +1090,8 @@ class PropagationLocalSearch(BaseSolver):
     # 4: those rounds run the glns kernel, now five times faster (sqrt, contiguous points).
     # 5: walk rounds of m removal-insertion steps (were 0.1 m) within 1 % of the trial's best
     # (was 0.5 %); neighbour lists built only for kick rounds.
-    version = "5"
+    # 6: the re-insertion engine's trials after the first start from random-insertion paths.
+    version = "6"
     # Seeded, not deterministic: its kicks and removal-insertion steps draw from the seed,
     # so other seeds give other results (the harness runs every seed asked for), and above
     # n = 30 it restarts until the time limit.
@@ -1088,6 +1110,13 @@ class PropagationLocalSearch(BaseSolver):
             warm_up_by_solving(cls(exact_scoring_max_n=2, reinsertion_candidates=3,
                                    neighbour_lists_min_n=neighbour_lists_min_n), "propagation")
         warm_up_by_solving(cls(exact_scoring_max_n=2, reinsertion_candidates=0), "propagation")
+        # The random-insertion trial starts run only after a stall: one informee informed by
+        # agent 0, with the solve's argument types (the problem's meeting points are
+        # read-only, a type of its own for numba).
+        points = np.zeros((2, 2, 2))
+        points.flags.writeable = False
+        random_insertion(points, np.zeros((2, 1), dtype=np.int64),
+                         np.array([0, 1], dtype=np.int64), np.array([1], dtype=np.int64), 0)
 
     def __init__(self, stall_rounds: int = 100, window: int = 40, evals_per_call: int = 2000,
                  exact_scoring_max_n: int = 30, max_kicks: int | None = None,
@@ -1097,8 +1126,10 @@ class PropagationLocalSearch(BaseSolver):
                  max_segment: int = MAX_SEGMENT, lns_rounds: bool = False,
                  informer_pass_rounds: int = 5, lns_chunks: bool = True,
                  walk_steps_per_informee: float = WALK_STEPS_PER_INFORMEE,
-                 walk_threshold: float = WALK_THRESHOLD) -> None:
+                 walk_threshold: float = WALK_THRESHOLD,
+                 restart_start: str = RestartStart.RANDOM_INSERTION.value) -> None:
         self.walk_threshold = walk_threshold
+        self.restart_start = restart_start
         self.lns_chunks = lns_chunks
         self.walk_steps_per_informee = walk_steps_per_informee
         self.lns_rounds = lns_rounds
@@ -1118,6 +1149,10 @@ class PropagationLocalSearch(BaseSolver):
         """The validated options."""
         for opt in ("stall_rounds", "window", "evals_per_call", "lns_per_kick", "max_segment"):
             options.integer(self.name, opt, getattr(self, opt), minimum=1)
+        if self.restart_start not in {r.value for r in RestartStart}:
+            names = ", ".join(repr(r.value) for r in RestartStart)
+            raise ValueError(f"local-search: restart_start must be one of {names}, "
+                             f"got {self.restart_start!r}")
         return SearchSettings(
             stall_rounds=int(self.stall_rounds), window=int(self.window),
             evals_per_call=int(self.evals_per_call),
@@ -1151,6 +1186,25 @@ class PropagationLocalSearch(BaseSolver):
         start = start_sequence(arrays, deadline, clock)
         stats: dict = {"start_cost": start.cost}
         best = iterated_local_search(arrays, start, deadline, rng, settings, reporter, stats,
-                                     clock=clock)
+                                     clock=clock,
+                                     next_start=self._next_start(arrays, start, rng, settings))
         stats["runtime_s"] = deadline.elapsed_s()
         return SolverResult(Status.FEASIBLE, best.to_solution(), objective=best.cost, stats=stats)
+
+    def _next_start(self, arrays: MeetingArrays, start: Sequence, rng: np.random.Generator,
+                    settings: SearchSettings) -> Callable[[], Sequence] | None:
+        """The re-insertion engine's trial starts after the first; None: ``start`` again."""
+        if RestartStart(self.restart_start) is RestartStart.START or not (
+                settings.exact_scoring_max_n < arrays.n < settings.neighbour_lists_min_n):
+            return None
+        # Every informer is a candidate (n^2 meetings, cheap below 150): every informee fits.
+        cand, ncand = candidate_table(build_reduction(arrays, start, None), arrays.n)
+
+        def next_start() -> Sequence:
+            # Trials from one start kept ending in the same few basins (ring-n100-s0: +31.7 %
+            # on two seeds); a random order of insertions starts each one somewhere new.
+            order, informers = random_insertion(arrays.points, cand, ncand, start.order,
+                                                int(rng.integers(2**31 - 1)))
+            assert len(order) == len(start.order)
+            return Sequence(order, informers, sequence_cost(arrays, informers, order))
+        return next_start

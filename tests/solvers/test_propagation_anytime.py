@@ -23,7 +23,11 @@ from orderbench.solvers.propagation.greedy_grid import greedy_grid
 from orderbench.solvers.propagation.gtsp_glns import candidate_table
 from orderbench.solvers.propagation.gtsp_reduction import build_reduction
 from orderbench.solvers.propagation.layered import best_informers, repair_order
+from orderbench.solvers.kit.anytime import AnytimeReporter
+from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.propagation.local_search import (
+    PropagationLocalSearch,
+    iterated_local_search,
     reinsert_descent_candidates,
     lns_burst,
 )
@@ -255,6 +259,48 @@ def test_reinsertion_engine_restarts_until_the_time_limit_by_default():
     assert rec.stats["stopped_by"] == "time"
     assert rec.cost <= rec.stats["start_cost"]
     _check_trace(rec)
+
+
+def test_reinsertion_trials_after_the_first_start_from_new_random_insertion_paths():
+    """31 <= n < 150: every trial after the first starts from ``next_start()``, a valid
+    random-insertion path with a verified cost, a different one each time and none the
+    start; ``"start"``, n <= 30 and n >= 150 keep the start sequence (no ``next_start``)."""
+    inst = generate("ring", 40, 2)
+    problem = make_problem(inst, "propagation")
+    arrays = MeetingArrays.from_problem(problem)
+    start = greedy_sequence(arrays)
+    solver = PropagationLocalSearch(stall_rounds=3)
+    rng = np.random.default_rng(0)
+    next_start = solver._next_start(arrays, start, rng, solver.settings())
+    starts = []
+
+    def recorded() -> Sequence:
+        starts.append(next_start())
+        return starts[-1]
+
+    stats: dict = {}
+    best = iterated_local_search(arrays, start, Deadline(1.5), rng, solver.settings(),
+                                 AnytimeReporter(None, Sequence.to_solution), stats,
+                                 next_start=recorded)
+    assert stats["restarts"] == len(starts) >= 2
+    for seq in starts:
+        assert is_valid_sequence(arrays, seq.informers, seq.order)
+        assert seq.cost == pytest.approx(sequence_cost(arrays, seq.informers, seq.order))
+    orders = {tuple(seq.order.tolist()) for seq in starts}
+    assert len(orders) == len(starts) and tuple(start.order.tolist()) not in orders
+    assert best.cost <= min([start.cost] + [seq.cost for seq in starts])
+    settings = solver.settings()
+    assert PropagationLocalSearch(restart_start="start")._next_start(
+        arrays, start, rng, settings) is None
+    small = MeetingArrays.from_problem(make_problem(generate("ring", 20, 0), "propagation"))
+    assert solver._next_start(small, greedy_sequence(small), rng, settings) is None
+    lists = PropagationLocalSearch(neighbour_lists_min_n=40)
+    assert lists._next_start(arrays, start, rng, lists.settings()) is None
+
+
+def test_restart_start_rejects_unknown_values():
+    with pytest.raises(ValueError, match="restart_start"):
+        PropagationLocalSearch(restart_start="best").settings()
 
 
 def test_exact_scoring_engine_does_not_restart_by_default():

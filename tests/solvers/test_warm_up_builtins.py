@@ -75,3 +75,19 @@ def test_gtsp_trial_starts_are_warmed_up():
     assert rec.stats["polish_restarts"] >= 1, rec.stats
     ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
     assert ours == {}, f"gtsp compiled {sorted(ours)} inside a timed solve"
+
+
+def test_local_search_trial_starts_are_warmed_up():
+    """``local-search``'s random-insertion trial starts (31 <= n < 150, after a stall) compile
+    nothing inside a timed solve: its hook calls their kernel, which its n = 12 solves never
+    reach."""
+    cls = find_solver_class("local-search", "propagation").solver_class
+    warm_up_once(cls)
+    before = compiled_signatures()
+    rec = solve(generate("uniform", 60, seed=0), "propagation", cls(stall_rounds=3),
+                time_limit_s=2.0, seed=0)
+    compiled = new_compilations(before, compiled_signatures())
+    assert rec.status.value == "feasible", rec.message
+    assert rec.stats["engine"] == "reinsertion" and rec.stats["restarts"] >= 1, rec.stats
+    ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
+    assert ours == {}, f"local-search compiled {sorted(ours)} inside a timed solve"
