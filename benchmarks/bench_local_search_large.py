@@ -17,13 +17,16 @@ Measures, on the instances of ``instances/standard/`` and against the references
    the proven optimum (``exact-dp``'s value in the manifest).
 4. uniform n = 1000, 10 s: both ``local-search`` columns' time (the harness requires a run
    to stop within 5 % of its limit) and gap.
+5. n = 100, ring-n100-s0..s2 and the other families' seed-0 instances, 10 s:
+   ``local-search`` against ``restart_start`` ``"start"`` (trials after the first from the
+   start sequence, version 5), one row per instance and solver seed, then mean and worst.
 
 Every contender first solves two instances unrecorded, so that loading numba's compiled
 kernels is not charged to the first measured run.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_local_search_large.py [--parts 1234] [--seeds 0,1]
+    .venv/bin/python benchmarks/bench_local_search_large.py [--parts 12345] [--seeds 0,1]
                                                             [--replace | --out PATH]
 
 The full run takes about 20 minutes.  Every record is appended to a JSON-lines file next to
@@ -47,6 +50,8 @@ LOCAL_SEARCH = ("local-search", "local-search", {})
 ROUND5_WALK = ("local-search[round-5 walk]", "local-search",
                {"walk_steps_per_informee": 0.1, "walk_threshold": 0.005})
 ROUND5_THRESHOLD = ("local-search[0.5 % walk]", "local-search", {"walk_threshold": 0.005})
+START_RESTARTS = ("local-search[restarts from the start]", "local-search",
+                  {"restart_start": "start"})
 GTSP = ("gtsp", "gtsp", {})
 CONTENDERS = [LOCAL_SEARCH, ROUND5_WALK, ROUND5_THRESHOLD, GTSP]
 
@@ -54,6 +59,8 @@ N500 = tuple(f"{family}-n500-s{seed}" for family in FAMILIES for seed in (0, 1))
 N100 = tuple(f"{family}-n100-s0" for family in FAMILIES)
 SMALL = tuple(f"uniform-n{n}-s{seed}" for n in (10, 15, 20) for seed in (0, 1, 2))
 HUGE = ("uniform-n1000-s0",)
+RESTART_N100 = ("ring-n100-s0", "ring-n100-s1", "ring-n100-s2", "uniform-n100-s0",
+                "clustered-n100-s0", "near-parallel-n100-s0")
 
 
 def warm_up() -> None:
@@ -88,9 +95,33 @@ def part_gaps(log: Log, part: int, title: str, names: tuple[str, ...], contender
     lines.append("")
 
 
+def part_seeds(log: Log, part: int, title: str, names: tuple[str, ...], contenders: list,
+               limit_s: float, seeds: tuple[int, ...], refs: dict, lines: list[str]) -> None:
+    """One table: every run's gap (one row per instance and solver seed), then mean and worst."""
+    lines += [f"## {part}. {title}", "",
+              f"Each cell: one run's gap to the manifest's value (negative: better than it); "
+              f"{limit_s:g} s per run; in brackets its time.", "",
+              "| instance | seed | reference | " + " | ".join(f"`{c[0]}`" for c in contenders)
+              + " |",
+              "| --- | ---: | ---: | " + " | ".join("---:" for _ in contenders) + " |"]
+    gaps: list[list[float]] = [[] for _ in contenders]
+    for nm in names:
+        for seed in seeds:
+            cells = []
+            for c, (label, solver, options) in enumerate(contenders):
+                run = measure(log, part, nm, label, solver, options, limit_s, refs, seed)
+                gaps[c].append(run.gap)
+                cells.append(f"{pct(run.gap)} ({run.runtime_s:.1f} s)")
+            lines.append(f"| {nm} | {seed} | {refs[nm]:.6g} | " + " | ".join(cells) + " |")
+    for what, fn in (("mean", statistics.fmean), ("worst", max)):
+        lines.append(f"| {what} of {len(gaps[0])} | | | " + " | ".join(pct(fn(g)) for g in gaps)
+                     + " |")
+    lines.append("")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", default="1234", help="which parts to run (default 1234)")
+    ap.add_argument("--parts", default="12345", help="which parts to run (default 12345)")
     ap.add_argument("--seeds", default="0,1", help="comma-separated solver seeds (default 0,1)")
     add_output_arguments(ap, "local_search_large.md")
     args = ap.parse_args(argv)
@@ -99,11 +130,11 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--seeds: give at least one seed")
     paths = output_paths(args)
     facts = machine_facts("numba", "scipy")
-    log = Log(paths.sibling(".jsonl"), facts)
+    log = Log(paths, facts)
     refs = references()
     warm_up()
     command = "benchmarks/bench_local_search_large.py" + (
-        f" --parts {args.parts}" if args.parts != "1234" else "") + (
+        f" --parts {args.parts}" if args.parts != "12345" else "") + (
         f" --seeds {args.seeds}" if args.seeds != "0,1" else "")
     lines = ["# Propagation local-search at n = 100-1000: benchmark", "",
              f"Generated {facts['date_utc']} UTC by `{command}` ({facts['cpus']} cores, Python "
@@ -112,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
              "with other CPU-heavy work, so a time-limited search does less than it would "
              "alone.", ""]
     ls_only = [LOCAL_SEARCH, ROUND5_WALK]
+    restart_pair = [LOCAL_SEARCH, START_RESTARTS]
     if "1" in args.parts:
         part_gaps(log, 1, "n = 500, 10 s: gap to the best known value", N500, CONTENDERS, 10.0,
                   seeds, refs, lines)
@@ -124,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     if "4" in args.parts:
         part_gaps(log, 4, "uniform n = 1000, 10 s: the time limit (at most 10.5 s)", HUGE,
                   ls_only, 10.0, seeds, refs, lines)
+    if "5" in args.parts:
+        part_seeds(log, 5, "n = 100, 10 s: where the re-insertion engine's trials start",
+                   RESTART_N100, restart_pair, 10.0, seeds, refs, lines)
     lines.append(f"Load average at the end: {os.getloadavg()[0]:.1f}. "
                  f"Records: `{paths.sibling('.jsonl').name}`.")
     text = "\n".join(lines) + "\n"
