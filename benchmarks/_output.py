@@ -78,6 +78,19 @@ def write_table(paths: OutputPaths, text: str) -> None:
     print(f"table written to {paths.table}", file=sys.stderr)
 
 
+def finish_table(paths: OutputPaths, lines: list[str]) -> int:
+    """End a table with the load and the run log's name, write it, print it; returns 0 (the
+    script's exit status)."""
+    import os
+
+    lines.append(f"Load average at the end: {os.getloadavg()[0]:.1f}. "
+                 f"Records: `{paths.sibling('.jsonl').name}`.")
+    text = "\n".join(lines) + "\n"
+    write_table(paths, text)
+    print(text)
+    return 0
+
+
 def machine_facts(*packages: str) -> dict[str, object]:
     """Date, platform, Python, cores, load average and the versions of ``packages``: the
     header every benchmark record starts with (a shared machine's load explains its times)."""

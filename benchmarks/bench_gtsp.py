@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
 import statistics
 import sys
 from dataclasses import dataclass, field, replace
@@ -47,10 +46,10 @@ from _output import (
     OutputPaths,
     RunLog,
     add_output_arguments,
+    finish_table,
     keep_if_better,
     machine_facts,
     output_paths,
-    write_table,
 )
 
 ENGINES = ("glns", "pyvrp", "lkh", "ortools")
@@ -318,12 +317,7 @@ def main(argv: list[str] | None = None) -> int:
         part_large(plan, engines, log, refs, lines)
     if "3" in args.parts:
         part_huge(plan, engines, log, refs, lines)
-    lines.append(f"Load average at the end: {os.getloadavg()[0]:.1f}. "
-                 f"Records: `{paths.sibling('.jsonl').name}`.")
-    text = "\n".join(lines) + "\n"
-    write_table(paths, text)
-    print(text)
-    return 0
+    return finish_table(paths, lines)
 
 
 if __name__ == "__main__":

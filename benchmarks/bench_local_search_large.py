@@ -36,10 +36,9 @@ the table as soon as it is measured.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 
-from _output import add_output_arguments, machine_facts, output_paths, write_table
+from _output import add_output_arguments, finish_table, machine_facts, output_paths
 from bench_gtsp import FAMILIES, STANDARD, Log, measure, pct, references
 
 from orderbench.instance_io import read_instance
@@ -159,12 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     if "5" in args.parts:
         part_seeds(log, 5, "n = 100, 10 s: where the re-insertion engine's trials start",
                    RESTART_N100, restart_pair, 10.0, seeds, refs, lines)
-    lines.append(f"Load average at the end: {os.getloadavg()[0]:.1f}. "
-                 f"Records: `{paths.sibling('.jsonl').name}`.")
-    text = "\n".join(lines) + "\n"
-    write_table(paths, text)
-    print(text)
-    return 0
+    return finish_table(paths, lines)
 
 
 if __name__ == "__main__":

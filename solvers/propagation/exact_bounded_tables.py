@@ -134,6 +134,25 @@ def triple_index(n):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def _through_three(D, P, can_meet, a, k1, k2, k3):  # pragma: no cover - numba
+    """Shortest path from u_a through the clusters of agents k1, k2, k3 in the best order:
+    the first cluster's point b (each of the three first), then the pair term from b."""
+    n = can_meet.shape[0]
+    best = np.inf
+    for f in range(3):
+        kf = k1 if f == 0 else (k2 if f == 1 else k3)
+        o1 = k2 if f == 0 else k1
+        o2 = k2 if f == 2 else k3
+        for l in range(n):
+            if can_meet[l, kf]:
+                b = l * n + kf
+                v = D[a, b] + P[b, o1, o2]
+                if v < best:
+                    best = v
+    return best
+
+
+@numba.njit(cache=True)
 def _triple_reach(D, P, can_meet):  # pragma: no cover - numba
     """``T3[col(a), tri(k1, k2, k3)]``: shortest path from u_a (unordered code) through the
     clusters of three agents in the best order: the first cluster's point b, then the pair
@@ -148,17 +167,7 @@ def _triple_reach(D, P, can_meet):  # pragma: no cover - numba
         for k1 in range(1, n):
             for k2 in range(k1 + 1, n):
                 for k3 in range(k2 + 1, n):
-                    best = np.inf
-                    for f in range(3):
-                        kf = k1 if f == 0 else (k2 if f == 1 else k3)
-                        o1 = k2 if f == 0 else k1
-                        o2 = k2 if f == 2 else k3
-                        for l in range(n):
-                            if can_meet[l, kf]:
-                                b = l * n + kf
-                                v = D[a, b] + P[b, o1, o2]
-                                if v < best:
-                                    best = v
+                    best = _through_three(D, P, can_meet, a, k1, k2, k3)
                     T3[ca, tri[k1, k2, k3]] = np.float32(best * ROUND_DOWN)
     return T3
 
@@ -187,17 +196,7 @@ def far_triple_table(D, H, P, can_meet, K):  # pragma: no cover - numba
             for y in range(x + 1, K):
                 for z in range(y + 1, K):
                     trio[0], trio[1], trio[2] = far[x], far[y], far[z]
-                    best = np.inf
-                    for f in range(3):
-                        kf = trio[f]
-                        o1 = trio[1] if f == 0 else trio[0]
-                        o2 = trio[1] if f == 2 else trio[2]
-                        for l in range(n):
-                            if can_meet[l, kf]:
-                                b = l * n + kf
-                                v = D[a, b] + P[b, o1, o2]
-                                if v < best:
-                                    best = v
+                    best = _through_three(D, P, can_meet, a, trio[0], trio[1], trio[2])
                     tv[c] = best
                     tk[c, 0], tk[c, 1], tk[c, 2] = trio[0], trio[1], trio[2]
                     c += 1
