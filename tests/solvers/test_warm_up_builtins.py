@@ -60,34 +60,26 @@ def test_no_kernel_is_compiled_inside_a_timed_solve(solver, n, limit_s, reached)
     assert ours == {}, f"{solver} compiled {sorted(ours)} inside a timed solve"
 
 
-def test_gtsp_trial_starts_are_warmed_up():
-    """``gtsp``'s random-insertion trial starts (n > 30, after a stall) compile nothing
-    inside a timed solve: the hook calls their kernel, which its n = 12 solves never reach
-    (n = 60: from n = 42 the polish's descents use candidate informers, whose kernels the
-    hook of ``local-search`` compiles)."""
-    cls = find_solver_class("gtsp", "propagation")[1]
+RESTART_CASES = [
+    # ``gtsp``'s polish trials after a stall (n > 30); n = 60 because from n = 42 the
+    # polish's descents use candidate informers, whose kernels ``local-search``'s hook compiles.
+    ("gtsp", lambda stats: stats["polish_restarts"] >= 1),
+    # ``local-search``'s re-insertion engine trials after a stall (31 <= n < 150).
+    ("local-search", lambda stats: stats["engine"] == "reinsertion" and stats["restarts"] >= 1),
+]
+
+
+@pytest.mark.parametrize(("solver", "restarted"), RESTART_CASES, ids=[c[0] for c in RESTART_CASES])
+def test_random_insertion_trial_starts_are_warmed_up(solver, restarted):
+    """Trials that start from random-insertion paths compile nothing inside a timed solve:
+    the hook calls their kernel, which its n = 12 solves never reach."""
+    cls = find_solver_class(solver, "propagation").solver_class
     warm_up_once(cls)
     before = compiled_signatures()
     rec = solve(generate("uniform", 60, seed=0), "propagation", cls(stall_rounds=3),
                 time_limit_s=2.0, seed=0)
     compiled = new_compilations(before, compiled_signatures())
     assert rec.status.value == "feasible", rec.message
-    assert rec.stats["polish_restarts"] >= 1, rec.stats
+    assert restarted(rec.stats), rec.stats
     ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
-    assert ours == {}, f"gtsp compiled {sorted(ours)} inside a timed solve"
-
-
-def test_local_search_trial_starts_are_warmed_up():
-    """``local-search``'s random-insertion trial starts (31 <= n < 150, after a stall) compile
-    nothing inside a timed solve: its hook calls their kernel, which its n = 12 solves never
-    reach."""
-    cls = find_solver_class("local-search", "propagation").solver_class
-    warm_up_once(cls)
-    before = compiled_signatures()
-    rec = solve(generate("uniform", 60, seed=0), "propagation", cls(stall_rounds=3),
-                time_limit_s=2.0, seed=0)
-    compiled = new_compilations(before, compiled_signatures())
-    assert rec.status.value == "feasible", rec.message
-    assert rec.stats["engine"] == "reinsertion" and rec.stats["restarts"] >= 1, rec.stats
-    ours = {name: k for name, k in compiled.items() if name.startswith("orderbench.")}
-    assert ours == {}, f"local-search compiled {sorted(ours)} inside a timed solve"
+    assert ours == {}, f"{solver} compiled {sorted(ours)} inside a timed solve"
