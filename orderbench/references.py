@@ -285,6 +285,16 @@ def stored_entry(instance: Instance, problem: str, where: str) -> ReferenceEntry
     return None if block is None else ReferenceEntry.from_dict(block, where)
 
 
+def _store_entry(instance: Instance, kind: str, entry: ReferenceEntry, path: Path) -> Instance:
+    """The instance with ``entry`` as its ``kind`` reference, written to ``path`` atomically."""
+    reference = dict(instance.reference)
+    reference[kind] = entry.to_dict()
+    updated = Instance(instance.positions, instance.orientations, name=instance.name,
+                       meta=instance.meta, reference=reference)
+    write_instance(updated, path)
+    return updated
+
+
 def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_limit_s: float = 60.0,
                           recompute: bool = False,
                           heuristics: tuple[HeuristicRun, ...] = (),
@@ -308,11 +318,7 @@ def update_reference_file(path: str | Path, problems: tuple[str, ...], *, time_l
                                     heuristics=heuristics, stored=old, exact=exact)
         outcomes.append(outcome)
         if outcome.entry is not None and outcome.entry != old:
-            reference = dict(instance.reference)
-            reference[kind] = outcome.entry.to_dict()
-            instance = Instance(instance.positions, instance.orientations, name=instance.name,
-                                meta=instance.meta, reference=reference)
-            write_instance(instance, path)
+            instance = _store_entry(instance, kind, outcome.entry, path)
     return outcomes
 
 
@@ -351,10 +357,7 @@ def contribute_solution(path: str | Path, problem: str, meetings: Any,
     if not merged.changed:
         return ReferenceOutcome(kind, ReferenceAction.UNCHANGED, merged.entry, found_by.solver,
                                 0.0, f"{merged.reason} (its verified cost {verdict.cost!r})")
-    reference = dict(instance.reference)
-    reference[kind] = merged.entry.to_dict()
-    write_instance(Instance(instance.positions, instance.orientations, name=instance.name,
-                            meta=instance.meta, reference=reference), path)
+    _store_entry(instance, kind, merged.entry, path)
     action = (ReferenceAction.OPTIMAL if merged.entry.status is ReferenceStatus.OPTIMAL
               else ReferenceAction.BEST_KNOWN)
     return ReferenceOutcome(kind, action, merged.entry, found_by.solver, 0.0, merged.reason)

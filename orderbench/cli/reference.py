@@ -82,8 +82,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
             raise OrderbenchError(str(exc)) from None
         for out in outcomes:
             entry = out.entry
-            shown = f"{entry.value:.9g}" if entry is not None and entry.value is not None else "-"
-            status = entry.status.value if entry is not None else "none"
+            status, shown = _entry_text(entry)
             if out.status is ReferenceAction.KEPT:
                 how = f"(already {status}; not solved again)"
             elif out.status is ReferenceAction.UNPROVEN:
@@ -94,6 +93,13 @@ def cmd_reference(args: argparse.Namespace) -> int:
                 how = f"{out.status.value}: {out.message}{gap} ({out.solver}, {out.runtime_s:.2f} s)"
             print(f"{path}  {out.problem:<15} {status:<10} {shown:<14} {how}")
     return 1 if unproven else 0
+
+
+def _entry_text(entry) -> tuple[str, str]:
+    """(status, value) of a stored entry as the output lines show them."""
+    if entry is None:
+        return "none", "-"
+    return entry.status.value, "-" if entry.value is None else f"{entry.value:.9g}"
 
 
 def _contribute(args: argparse.Namespace) -> int:
@@ -144,9 +150,7 @@ def _contribute(args: argparse.Namespace) -> int:
         return BUG_EXIT_STATUS
     except ValueError as exc:  # a malformed stored block or provenance field
         raise OrderbenchError(str(exc)) from None
-    entry = outcome.entry
-    shown = f"{entry.value:.9g}" if entry is not None and entry.value is not None else "-"
-    status = entry.status.value if entry is not None else "none"
+    status, shown = _entry_text(outcome.entry)
     print(f"{path}  {problem:<15} {status:<10} {shown:<14} {outcome.status.value}: "
           f"{outcome.message} ({found_by.label()})")
     return 0
