@@ -20,6 +20,7 @@ from orderbench.generate import generate
 from orderbench.problems import make_problem
 from orderbench.solve import solve
 from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
+from orderbench.solvers.propagation.bounds.chains import chain_bound
 from orderbench.solvers.propagation.bounds.groups import (dp_work, group_bound, group_count,
                                                           kmeans_groups)
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound, walk_bound
@@ -53,6 +54,9 @@ def _all_relaxations(instance, upper_bound: float) -> dict[str, float]:
     }
     for r in (2, 3, instance.n - 1):
         out[f"groups-{r}"] = group_bound(arrays, instance.positions, seed=1, groups=r).bound
+    out["chains"] = chain_bound(arrays).bound
+    out["chains-every-agent"] = chain_bound(arrays, candidates=instance.n).bound
+    out["chains-capped"] = chain_bound(arrays, upper_bound=upper_bound).bound
     return out
 
 

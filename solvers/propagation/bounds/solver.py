@@ -21,11 +21,12 @@ from numpy.typing import NDArray
 from orderbench.solution import SolverResult, Status
 from orderbench.solver_api import BaseSolver, SolverTags, warm_up_once
 from orderbench.solvers.propagation.bounds.candidates import CandidateNodes, in_neighbours
+from orderbench.solvers.propagation.bounds.chains import chain_bound, predicted_dijkstra_s
 from orderbench.solvers.propagation.bounds.groups import group_bound
 from orderbench.solvers.propagation.bounds.lagrangian import lagrangian_bound
 from orderbench.solvers.propagation.bounds.neighbour_tree import neighbour_tree_bound
 from orderbench.solvers.propagation.bounds.simple import farthest_cluster_bound
-from orderbench.solvers.propagation.bounds.threshold import sweep_fits, threshold_bound
+from orderbench.solvers.propagation.bounds.threshold import NARROW_MAX_N, sweep_fits, threshold_bound
 from orderbench.solvers.propagation.bounds.wide_sweep import WideTables, wide_sweep
 from orderbench.solvers.kit.deadline import Deadline
 from orderbench.solvers.kit.warm_up import warm_up_by_solving
@@ -51,14 +52,25 @@ LAGRANGIAN_WORK_PER_ITERATION = 5e7
 #: the tree's and the groups' shares of the budget there.
 TREE_TIME_SHARE_WITH_SWEEP = 0.05
 GROUP_TIME_SHARE_WITH_SWEEP = 0.1
-#: About what the sweep gets of the budget (the rest after the tree and the groups).
-SWEEP_SHARE = 1.0 - TREE_TIME_SHARE_WITH_SWEEP - GROUP_TIME_SHARE_WITH_SWEEP
+#: Share of the budget the informer-chain DP may use, run first: where the narrow sweep
+#: runs (n <= 60) the two are level on uniform instances and the chains far ahead on
+#: clustered ones (uniform / clustered n = 50 seed 0: 0.61 / 0.87 of the best known in
+#: 14 s, the sweep 0.61 / 0.59 in 120 s), and its bound is where the sweep starts; past
+#: n = 60 it is the best bound in every measurement (0.52 to 0.80 at n = 100, the wide
+#: sweep 0.27 to 0.30; 0.24 to 0.30 at n = 500 and 1000, the tree 0.06 to 0.13).
+CHAIN_TIME_SHARE_NARROW = 0.2
+CHAIN_TIME_SHARE_WIDE = 0.6
+CHAIN_TIME_SHARE = 0.7
+#: About what the sweep gets of the budget (the rest after the chains, the tree and the groups).
+SWEEP_SHARE = (1.0 - CHAIN_TIME_SHARE_NARROW) * (1.0 - TREE_TIME_SHARE_WITH_SWEEP
+                                                 - GROUP_TIME_SHARE_WITH_SWEEP)
 
 
 class Relaxation(str, Enum):
     """The relaxations the solver computes (names used in ``stats`` and the benchmark)."""
 
     FARTHEST_CLUSTER = "farthest-cluster"
+    INFORMER_CHAINS = "informer-chains"
     NEIGHBOUR_TREE = "neighbour-tree"
     GROUPS = "groups"
     STEP_LAGRANGIAN = "step-lagrangian"
@@ -89,6 +101,7 @@ class BoundSettings:
     neighbours_k: int = 8
     threshold_sweep: bool = True
     triples: bool = True
+    chains: bool = True
 
     def __post_init__(self) -> None:
         if not self.group_dp_work >= 0:
@@ -126,10 +139,14 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
     positions : ndarray, shape (n, 2)
         The agents' start positions (the group relaxation clusters them).
     upper_bound : float
-        Cost of a known solution; it steers the subgradient steps only, never a bound.
+        Cost of a known solution; it steers the subgradient steps and caps the chain
+        labels (a value at or above it is reported as it), never a bound of its own.
     time_limit_s : float
         Wall-clock budget for all relaxations together, spent in this order: the
-        neighbour-tree ascent (up to :data:`TREE_TIME_SHARE` of it), the group DP (up to
+        informer-chain DP (up to :data:`CHAIN_TIME_SHARE_NARROW` where the narrow sweep
+        runs, :data:`CHAIN_TIME_SHARE_WIDE` where the wide one does, else
+        :data:`CHAIN_TIME_SHARE`; left out when one Dijkstra run is predicted to take
+        over half of that), then, of what is left, the neighbour-tree ascent (up to :data:`TREE_TIME_SHARE` of it), the group DP (up to
         :data:`GROUP_TIME_SHARE` of what is left; its first r is sized from
         :data:`EVALS_PER_S`, larger r from the measured time), the step Lagrangian (the
         rest; left out, bound 0, if one iteration would not fit).  Where the threshold
@@ -145,18 +162,33 @@ def compute_bounds(arrays: MeetingArrays, positions: NDArray[np.float64], *, upp
         it to ``progress.bound``, docs/spec.md §10).
     """
     settings = settings or BoundSettings()
-    start = time.perf_counter()
-    deadline_s = start + float(time_limit_s)
+    deadline_s = time.perf_counter() + float(time_limit_s)
+    n = arrays.n
     # The plan with the sweep only where it will run (its tables fit what it would get).
-    sweep = bool(settings.threshold_sweep) and sweep_fits(arrays.n, SWEEP_SHARE * time_limit_s)
-    tree_share = TREE_TIME_SHARE_WITH_SWEEP if sweep else TREE_TIME_SHARE
+    sweep = bool(settings.threshold_sweep) and sweep_fits(n, SWEEP_SHARE * time_limit_s)
+    chain_share = (CHAIN_TIME_SHARE if not sweep else
+                   CHAIN_TIME_SHARE_NARROW if n <= NARROW_MAX_N else CHAIN_TIME_SHARE_WIDE)
     out = [_timed(Relaxation.FARTHEST_CLUSTER, lambda: (farthest_cluster_bound(arrays), 0),
                   on_bound)]
+
+    def chains():
+        planned_s = chain_share * (deadline_s - time.perf_counter())
+        # Its first Dijkstra is not interruptible: left out if it would not fit.
+        if not settings.chains or predicted_dijkstra_s(n) > 0.5 * planned_s:
+            return 0.0, 0
+        res = chain_bound(arrays, upper_bound=upper_bound,
+                          deadline_s=time.perf_counter() + planned_s)
+        return res.bound, len(res.agents)
+    out.append(_timed(Relaxation.INFORMER_CHAINS, chains, on_bound))
+    # The older relaxations share what is left, in the proportions they had alone.
+    start = time.perf_counter()
+    rest_s = max(0.0, deadline_s - start)
+    tree_share = TREE_TIME_SHARE_WITH_SWEEP if sweep else TREE_TIME_SHARE
 
     def tree():
         res = neighbour_tree_bound(arrays, upper_bound=upper_bound,
                                    max_iterations=settings.tree_iterations,
-                                   deadline_s=start + tree_share * float(time_limit_s))
+                                   deadline_s=start + tree_share * rest_s)
         return res.bound, res.iterations
     out.append(_timed(Relaxation.NEIGHBOUR_TREE, tree, on_bound))
 
@@ -222,12 +254,16 @@ class PropagationLowerBound(BaseSolver):
         Add the far-triple term to the narrow sweep's completion bound where
         :func:`~orderbench.solvers.propagation.bounds.threshold.far_triple_clusters`
         switches it on.
+    chains : bool
+        Run the informer-chain DP (:mod:`~orderbench.solvers.propagation.bounds.chains`)
+        first; false leaves it out.
     """
 
     name = "lower-bound"
     # 2: the threshold sweep past n = 60 (wide sweep with the far-pair term).
     # 3: the far-triple term in the narrow sweep (triples).
-    version = "3"
+    # 4: the informer-chain DP (chains), first, with its bound the sweep's start.
+    version = "4"
     tags = SolverTags(problems=frozenset({"propagation"}), exact=False, deterministic=True,
                       anytime=True, returns_bound=True)
 
@@ -245,7 +281,7 @@ class PropagationLowerBound(BaseSolver):
     def __init__(self, upper_bound_time_share: float = 0.3, group_dp_work: float = 2e9,
                  tree_iterations: int = 500, lagrangian_iterations: int = 200,
                  neighbours_k: int = 8, threshold_sweep: bool = True,
-                 triples: bool = True) -> None:
+                 triples: bool = True, chains: bool = True) -> None:
         self.upper_bound_time_share = upper_bound_time_share
         self.group_dp_work = group_dp_work
         self.tree_iterations = tree_iterations
@@ -253,6 +289,7 @@ class PropagationLowerBound(BaseSolver):
         self.neighbours_k = neighbours_k
         self.threshold_sweep = threshold_sweep
         self.triples = triples
+        self.chains = chains
 
     def _solve(self, problem, *, time_limit_s, seed, progress=None):
         share = float(self.upper_bound_time_share)
@@ -261,7 +298,8 @@ class PropagationLowerBound(BaseSolver):
         try:
             settings = BoundSettings(float(self.group_dp_work), int(self.tree_iterations),
                                      int(self.lagrangian_iterations), int(self.neighbours_k),
-                                     bool(self.threshold_sweep), bool(self.triples))
+                                     bool(self.threshold_sweep), bool(self.triples),
+                                     bool(self.chains))
         except ValueError as exc:
             raise ValueError(f"lower-bound: {exc}") from None
         deadline = Deadline(time_limit_s, reserve_share=0.05)
@@ -284,8 +322,11 @@ class PropagationLowerBound(BaseSolver):
         bound = min(best.bound, cost)
         stats: dict[str, object] = {f"bound_{v.relaxation.value}": v.bound for v in values}
         stats.update({f"time_s_{v.relaxation.value}": v.runtime_s for v in values})
+        detail = {v.relaxation: v.detail for v in values}
         stats.update(best_relaxation=best.relaxation.value, upper_bound=cost,
-                     groups=values[2].detail, threshold_sweeps=values[4].detail,
+                     chain_agents=detail[Relaxation.INFORMER_CHAINS],
+                     groups=detail[Relaxation.GROUPS],
+                     threshold_sweeps=detail[Relaxation.THRESHOLD_SWEEP],
                      runtime_s=deadline.elapsed_s())
         log.debug("lower-bound: %s", stats)
         return SolverResult(Status.FEASIBLE, heuristic.solution, bound=bound, objective=cost,
@@ -296,8 +337,8 @@ def _warm_up_sweeps() -> None:
     """Compile (or load from numba's cache) the kernels of the relaxations a solve of a tiny
     instance does not reach, on a tiny instance (:meth:`PropagationLowerBound.warm_up`):
     the threshold sweep (up to n = 14 the group DP with singletons is already exact), the
-    step Lagrangian (n > 127, or budgets too short for the sweep) and the wide sweep
-    (n > 60).  A first compilation inside a 10 s solve at n = 100 (the step Lagrangian)
+    step Lagrangian (n > 127, or budgets too short for the sweep), the wide sweep
+    (n > 60) and the informer chains (left out of short budgets).  A first compilation inside a 10 s solve at n = 100 (the step Lagrangian)
     overran it by 3 s."""
     from orderbench.generate import generate
     from orderbench.problems import make_problem
@@ -309,5 +350,6 @@ def _warm_up_sweeps() -> None:
                      deadline_s=time.perf_counter() + 60.0)
     threshold_bound(arrays, inst.positions, lower_bound=0.0, upper_bound=1e3,
                     deadline_s=time.perf_counter() + 60.0, max_groups=4)
+    chain_bound(arrays, upper_bound=1e3, max_agents=3)
     wide_sweep(arrays, 1e3, deadline=Deadline(60.0), max_bytes=math.inf,
                tables=WideTables(arrays, inst.positions, groups=2, lo_bits=3))
