@@ -68,6 +68,14 @@ log = logging.getLogger(__name__)
 MAX_N = 127
 #: Candidate target sets handled per numba call (keeps deadline checks frequent).
 TARGETS_PER_CHUNK = 2048
+#: Aimed-at seconds per chunk, and the fewest targets in one (uniform n = 100 at 0.78 of
+#: the best known: layer 5 from 865k states took 29 s in chunks of 2048, past a deadline
+#: of 18 s).
+CHUNK_S = 0.5
+MIN_TARGETS_PER_CHUNK = 8
+#: Seconds of a layer's extension per source state and agent (that layer: 29 s for
+#: 865k states at n = 100, rounded up), to size a layer's first chunk.
+EXTEND_S_PER_STATE_AGENT = 4e-7
 #: Seconds one 6-group table takes at n = 100 (measured 6 to 20 s at load 7 on the
 #: 2-core development machine; the build grows about as n^4 and 2.5-fold per group).
 GROUP_TABLE_S_AT_100 = 10.0
@@ -576,6 +584,27 @@ class WideTables:
         return tab
 
 
+def _first_chunk(targets: int, sources: int, n: int) -> int:
+    """Targets in a layer's first chunk, from the predicted time of the layer
+    (:data:`EXTEND_S_PER_STATE_AGENT` per source state and agent)."""
+    layer_s = EXTEND_S_PER_STATE_AGENT * float(sources) * n
+    if layer_s <= CHUNK_S:
+        return TARGETS_PER_CHUNK
+    share = int(targets * CHUNK_S / layer_s)
+    return max(MIN_TARGETS_PER_CHUNK, min(TARGETS_PER_CHUNK, share))
+
+
+def _next_chunk(chunk: int, took_s: float) -> int:
+    """Targets in the next chunk: halved after a chunk over :data:`CHUNK_S`, doubled (up to
+    :data:`TARGETS_PER_CHUNK`) after one under a fifth of it, so the deadline, checked
+    between chunks, holds to about a second even where a layer has 10^6 source states."""
+    if took_s > CHUNK_S:
+        return max(MIN_TARGETS_PER_CHUNK, chunk // 2)
+    if took_s < 0.2 * CHUNK_S:
+        return min(TARGETS_PER_CHUNK, chunk * 2)
+    return chunk
+
+
 def wide_sweep(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
                max_bytes: float, tables: WideTables) -> SweepResult:
     """One exact sweep with threshold T (module docstring): status "optimal" (``best`` is
@@ -598,14 +627,17 @@ def wide_sweep(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
         parts = []
         layer_fmin = math.inf
         held = t.nbytes + int(pts.nbytes + vals.nbytes + m_lo.nbytes * 3 + t_lo.nbytes * 2)
-        for start in range(0, t_lo.shape[0], TARGETS_PER_CHUNK):
+        start, chunk = 0, _first_chunk(t_lo.shape[0], pts.shape[0], n)
+        while start < t_lo.shape[0]:
             if deadline.expired():
                 out.status, out.held_bytes = "time", held
                 return out
+            began = time.perf_counter()
             res = _extend(t.xy, arrays.can_meet, t.H, t.Hord, t.PV, t.PK, t.col, t.W, t.gm_lo,
-                          t.gm_hi, ub, m_lo, m_hi, offs, pts, vals,
-                          t_lo[start:start + TARGETS_PER_CHUNK],
-                          t_hi[start:start + TARGETS_PER_CHUNK], t.lo_bits)
+                          t.gm_hi, ub, m_lo, m_hi, offs, pts, vals, t_lo[start:start + chunk],
+                          t_hi[start:start + chunk], t.lo_bits)
+            start += chunk
+            chunk = _next_chunk(chunk, time.perf_counter() - began)
             parts.append(res[:5])
             layer_fmin = min(layer_fmin, float(res[5]))
             out.states_pruned += int(res[6])
