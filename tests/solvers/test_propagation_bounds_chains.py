@@ -49,8 +49,9 @@ def _enumerated_chains(arrays: MeetingArrays) -> np.ndarray:
     return best
 
 
-def _bellman_ford_chains(arrays: MeetingArrays) -> np.ndarray:
-    """The same labels by plain Bellman-Ford over the arcs ``(x, y) -> (y, z)``, z not x."""
+def _bellman_ford_chains(arrays: MeetingArrays, blocked=()) -> np.ndarray:
+    """The same labels by plain Bellman-Ford over the arcs ``(x, y) -> (y, z)``, z not x,
+    y not blocked; no node has a blocked informer."""
     n = arrays.n
     pts, can = arrays.points, arrays.can_meet
     label = np.full((n, n), np.inf)
@@ -60,7 +61,7 @@ def _bellman_ford_chains(arrays: MeetingArrays) -> np.ndarray:
     for _ in range(n * n):
         changed = False
         for x, y, z in itertools.product(range(n), range(1, n), range(1, n)):
-            if z in (x, y) or not can[y, z] or not math.isfinite(label[x, y]):
+            if z in (x, y) or y in blocked or not can[y, z] or not math.isfinite(label[x, y]):
                 continue
             value = label[x, y] + math.hypot(*(pts[y, z] - pts[x, y]))
             if value < label[y, z]:
@@ -84,6 +85,23 @@ def test_chain_distances_match_bellman_ford_and_stay_below_every_chain(family, n
     simple = _enumerated_chains(arrays)
     reached = np.isfinite(simple)
     assert (got[reached] <= simple[reached] * (1 + 1e-12)).all()
+
+
+@pytest.mark.parametrize("family", GENERATED)
+def test_blocked_chains_match_bellman_ford_and_only_rise(family):
+    """Chains that may not pass through agents 2 and 4 (they may only end there): equal to
+    Bellman-Ford with the same rule, and never below the free labels."""
+    arrays = _arrays(generate(family, 7, 2))
+    blocked = np.zeros(7, dtype=np.bool_)
+    blocked[[2, 4]] = True
+    got = chain_distances(arrays, blocked=blocked)
+    want = _bellman_ford_chains(arrays, blocked=(2, 4))
+    assert (np.isfinite(got) == np.isfinite(want)).all()
+    finite = np.isfinite(want)
+    assert got[finite] == pytest.approx(want[finite], rel=1e-12)
+    assert not np.isfinite(got[[2, 4], :]).any()
+    free = chain_distances(arrays)
+    assert (got[finite] >= free[finite] * (1 - 1e-12)).all()
 
 
 @pytest.mark.parametrize("family", GENERATED)

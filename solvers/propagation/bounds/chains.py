@@ -94,16 +94,19 @@ class ChainBound:
 
 
 @numba.njit(cache=True)
-def _chains_from(points, can_meet, start, floor, cap):  # pragma: no cover - compiled
+def _chains_from(points, can_meet, start, floor, cap, blocked):  # pragma: no cover - compiled
     """Shortest chain labels from ``start``: ``dist[y, z] = min(start[y, z], max(dist[x, y] +
     ||u_yz - u_xy||, floor[y, z]))`` over the arcs ``(x, y) -> (y, z)``, ``z`` not 0 nor x;
-    labels ``>= cap`` are dropped (infinite)."""
+    labels ``>= cap`` are dropped (infinite).  No node has a ``blocked`` informer, and a
+    node that informs a ``blocked`` agent ends its chain (it is labelled, not extended)."""
     n = points.shape[0]
     dist = np.full((n, n), np.inf)
     done = np.zeros((n, n), dtype=np.bool_)
     heap = [(0.0, 0, 0)]
     heap.pop()
     for x in range(n):
+        if blocked[x]:
+            continue
         for y in range(1, n):
             value = max(start[x, y], floor[x, y])
             if x != y and can_meet[x, y] and value < cap:
@@ -115,6 +118,8 @@ def _chains_from(points, can_meet, start, floor, cap):  # pragma: no cover - com
         if done[x, y]:
             continue
         done[x, y] = True
+        if blocked[y]:
+            continue
         px = points[x, y, 0]
         py = points[x, y, 1]
         for z in range(1, n):
@@ -146,14 +151,17 @@ def _jump(points, can_meet, source_xy, source_value, rest):  # pragma: no cover 
     return out
 
 
-def chain_distances(arrays: MeetingArrays, cap: float = math.inf) -> NDArray[np.float64]:
+def chain_distances(arrays: MeetingArrays, cap: float = math.inf,
+                    blocked: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
     """``F[i, j]``: the shortest chain of informers from the origin to the node ``(i, j)``
-    (infinite where ``(i, j)`` cannot meet, for ``j = 0``, or at or above ``cap``)."""
+    (infinite where ``(i, j)`` cannot meet, for ``j = 0``, or at or above ``cap``); with
+    ``blocked``, only chains that inform no blocked agent before their last node."""
     n = arrays.n
     start = np.full((n, n), np.inf)
     norms = np.hypot(arrays.points[0, :, 0], arrays.points[0, :, 1])
     start[0, 1:] = np.where(arrays.can_meet[0, 1:], norms[1:], np.inf)
-    return _chains_from(arrays.points, arrays.can_meet, start, np.zeros((n, n)), float(cap))
+    free = np.zeros(n, dtype=np.bool_) if blocked is None else blocked
+    return _chains_from(arrays.points, arrays.can_meet, start, np.zeros((n, n)), float(cap), free)
 
 
 def predicted_dijkstra_s(n: int) -> float:
@@ -174,26 +182,33 @@ class _SetLabels:
     """The DP of the module docstring over subsets of the candidate agents, memoised.
 
     Subsets are bit masks over ``agents``; ``_phase(S)`` is the Dijkstra started by the jump
-    from every end node of the sets ``S`` (its labels kept at the candidates' nodes only).
+    from every end node of the subset S (its labels kept at the candidates' nodes only).
+    With ``within = M`` the labels are those of the set M: the agents of M not yet informed
+    (in M but not in S, or all of M before the first) inform nobody, and informing one ends
+    a chain.  Without it (``None``) nothing is blocked, which is weaker but lets every set
+    share the subsets' labels.
     """
 
     def __init__(self, arrays: MeetingArrays, chains: NDArray[np.float64],
-                 agents: NDArray[np.int64], cap: float) -> None:
+                 agents: NDArray[np.int64], cap: float, within: int | None,
+                 clock: _PhaseClock) -> None:
         self.arrays = arrays
         self.chains = chains
         self.agents = agents
         self.cap = float(cap)
+        self.clock = clock
+        self._in_set = np.zeros(arrays.n, dtype=np.bool_)
+        self.first = chains
+        if within is not None:
+            # The first agent of M to be informed: its chain informs no other agent of M.
+            self._in_set[agents[_bits(within)]] = True
+            self.first = clock.run(lambda: chain_distances(arrays, cap, self._in_set))
         self._phases: dict[int, NDArray[np.float64]] = {}
-        self.last_phase_s = 0.0
-
-    @property
-    def dijkstras(self) -> int:
-        return len(self._phases)
 
     def end_labels(self, mask: int, t: int) -> NDArray[np.float64]:
         """``L(mask, t)``: labels over the informers x of the node ``(x, agents[t])``."""
         if mask == 1 << t:
-            return self.chains[:, self.agents[t]]
+            return self.first[:, self.agents[t]]
         return self._phase(mask & ~(1 << t))[:, t]
 
     def value(self, mask: int) -> float:
@@ -232,14 +247,35 @@ class _SetLabels:
             rest = float(source_value[order[MAX_SOURCES]])
             order = order[:MAX_SOURCES]
             source_xy, source_value = source_xy[order], source_value[order]
-        started = time.perf_counter()
-        jump = _jump(points, self.arrays.can_meet, np.ascontiguousarray(source_xy),
-                     np.ascontiguousarray(source_value), rest)
-        labels = _chains_from(points, self.arrays.can_meet, jump, self.chains, self.cap)
-        self.last_phase_s = time.perf_counter() - started
+        # Between the last agent of S and the next of M, the agents of M outside S are
+        # uninformed: they inform nobody, and informing one ends the chain.
+        blocked = self._in_set.copy()
+        blocked[self.agents[_bits(mask)]] = False
+
+        def run() -> NDArray[np.float64]:
+            jump = _jump(points, self.arrays.can_meet, np.ascontiguousarray(source_xy),
+                         np.ascontiguousarray(source_value), rest)
+            return _chains_from(points, self.arrays.can_meet, jump, self.chains, self.cap,
+                                blocked)
+        labels = self.clock.run(run)
         kept = np.ascontiguousarray(labels[:, self.agents])
         self._phases[mask] = kept
         return kept
+
+
+class _PhaseClock:
+    """Counts the Dijkstra runs and keeps the last one's time (to predict the next)."""
+
+    def __init__(self) -> None:
+        self.runs = 0
+        self.last_s = 0.0
+
+    def run(self, work):
+        started = time.perf_counter()
+        out = work()
+        self.last_s = time.perf_counter() - started
+        self.runs += 1
+        return out
 
 
 def _bits(mask: int) -> list[int]:
@@ -270,15 +306,16 @@ def chain_bound(arrays: MeetingArrays, *, upper_bound: float = math.inf,
     k = max(1, min(int(candidates), n - 1))
     agents = np.ascontiguousarray(np.argsort(-reach, kind="stable")[:k] + 1, dtype=np.int64)
     limit = k if max_agents is None else max(1, min(int(max_agents), k))
-    dp = _SetLabels(arrays, chains, agents, upper_bound)
+    clock = _PhaseClock()
+    shared = _SetLabels(arrays, chains, agents, upper_bound, None, clock)
     best_value, best_mask, sets = single, 1, 0
 
-    def fits(mask: int) -> bool:
+    def fits(dp: _SetLabels, mask: int, extra: int = 0) -> bool:
         # Predicted from the last Dijkstra; a set that would overrun is not started.
         left = deadline_s - time.perf_counter()
-        return left > 0 and dp.cost_of(mask) * dp.last_phase_s * 1.5 < left
+        return left > 0 and (dp.cost_of(mask) + extra) * clock.last_s * 1.5 < left
 
-    def consider(mask: int) -> float:
+    def consider(dp: _SetLabels, mask: int) -> float:
         nonlocal best_value, best_mask, sets
         value = dp.value(mask) * (1.0 - ROUND_DOWN)
         sets += 1
@@ -286,32 +323,41 @@ def chain_bound(arrays: MeetingArrays, *, upper_bound: float = math.inf,
             best_value, best_mask = value, mask
         return value
 
+    def in_order(mask: int) -> float:
+        """The value of the set with its agents blocked until informed, or -inf if it
+        would not fit the time left."""
+        if not fits(shared, mask, extra=2 ** bin(mask).count("1")):
+            return -math.inf
+        return consider(_SetLabels(arrays, chains, agents, upper_bound, mask, clock), mask)
+
     if limit >= 2:
-        # Every pair: one Dijkstra per single gives the labels of all its pairs.
+        # Every pair, unblocked: one Dijkstra per single gives the labels of all its pairs;
+        # the best pair is then evaluated blocked and grown greedily, each set anew.
         pair_best, pair_mask = -math.inf, 0
         for a in range(k):
             for b in range(a + 1, k):
                 mask = 1 << a | 1 << b
-                if not fits(mask):
+                if not fits(shared, mask):
                     break
-                value = consider(mask)
+                value = consider(shared, mask)
                 if value > pair_best:
                     pair_best, pair_mask = value, mask
         grown = pair_mask
+        if grown:
+            in_order(grown)
         while grown and bin(grown).count("1") < limit:
             step_best, step_mask = -math.inf, 0
             for t in range(k):
                 if grown >> t & 1:
                     continue
-                mask = grown | 1 << t
-                if not fits(mask):
+                value = in_order(grown | 1 << t)
+                if value == -math.inf:
                     break
-                value = consider(mask)
                 if value > step_best:
-                    step_best, step_mask = value, mask
-            if not step_mask or time.perf_counter() >= deadline_s:
+                    step_best, step_mask = value, grown | 1 << t
+            if not step_mask:
                 break
             grown = step_mask
     chosen = tuple(int(agents[t]) for t in _bits(best_mask))
     return ChainBound(max(0.0, min(best_value, upper_bound)), single, chosen, sets,
-                      dp.dijkstras)
+                      clock.runs)

@@ -53,12 +53,13 @@ LAGRANGIAN_WORK_PER_ITERATION = 5e7
 TREE_TIME_SHARE_WITH_SWEEP = 0.05
 GROUP_TIME_SHARE_WITH_SWEEP = 0.1
 #: Share of the budget the informer-chain DP may use, run first: where the narrow sweep
-#: runs (n <= 60) the two are level on uniform instances and the chains far ahead on
-#: clustered ones (uniform / clustered n = 50 seed 0: 0.61 / 0.87 of the best known in
-#: 14 s, the sweep 0.61 / 0.59 in 120 s), and its bound is where the sweep starts; past
-#: n = 60 it is the best bound in every measurement (0.52 to 0.80 at n = 100, the wide
-#: sweep 0.27 to 0.30; 0.24 to 0.30 at n = 500 and 1000, the tree 0.06 to 0.13).
-CHAIN_TIME_SHARE_NARROW = 0.2
+#: runs (n <= 60) the chains are ahead on uniform instances and far ahead on clustered
+#: ones (uniform / clustered n = 50 seed 0: 0.64 / 0.90 of the best known with 12
+#: candidates in 53 / 34 s, the sweep 0.61 / 0.59 in 120 s), and its bound is where the
+#: sweep starts; past n = 60 it is the best bound in every measurement (0.53 to 0.80 at
+#: n = 100 in 18 s, the wide sweep 0.27 to 0.30 in 60 s; 0.24 to 0.30 at n = 500 and
+#: 1000, the tree 0.06 to 0.13).
+CHAIN_TIME_SHARE_NARROW = 0.3
 CHAIN_TIME_SHARE_WIDE = 0.6
 CHAIN_TIME_SHARE = 0.7
 #: About what the sweep gets of the budget (the rest after the chains, the tree and the groups).
