@@ -623,6 +623,11 @@ def wide_sweep(arrays: MeetingArrays, threshold: float, *, deadline: Deadline,
     for c in range(2, n):
         if pts.shape[0] == 0:
             break
+        if EXTEND_S_PER_STATE_AGENT * float(pts.shape[0]) * n > deadline.remaining_s():
+            # A layer predicted to outlast the time left is not started: its targets alone
+            # take tens of seconds from 10^6 states, between two deadline checks.
+            out.status = "time"
+            return out
         t_lo, t_hi = _targets(m_lo, m_hi, n, t.lo_bits)
         parts = []
         layer_fmin = math.inf
