@@ -256,8 +256,8 @@ class PropagationLowerBound(BaseSolver):
         :func:`~orderbench.solvers.propagation.bounds.threshold.far_triple_clusters`
         switches it on.
     chains : bool
-        Run the informer-chain DP (:mod:`~orderbench.solvers.propagation.bounds.chains`)
-        first; false leaves it out.
+        Run the informer-chain DP (``bounds/chains.py``) first, with its bound as the
+        sweep's start; false leaves it out.
     """
 
     name = "lower-bound"
