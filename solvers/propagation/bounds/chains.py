@@ -36,14 +36,27 @@ Derivation
     one order, and each step of the DP is a relaxation of what it walks).  The bound is
     the largest value over the sets evaluated.
 
+    Blocking.  Between ``p_{s-1}`` and ``p_s`` the agents ``t_s, .., t_r`` are still
+    uninformed (they are informed at ``p_s`` and later).  So no node of that part of
+    ``t_s``'s chain has one of them as informer (``b``'s informer is on the chain before
+    ``b``, hence informed by ``p_{s-1}``; every later node's informer is the previous
+    node's informee), and the only one informed on it is ``t_s``, at its last node; before
+    ``t_1`` none of M is informed.  The Dijkstra of subset S therefore never labels a node
+    whose informer is in ``M \ S`` and never extends a node that informs one.  Only the
+    evaluated set's own agents may be blocked: any other agent may be informed before
+    ``t_1`` and lie on its chain.  The labels then belong to one set M, so a set of r
+    agents costs ``2^r`` Dijkstra runs of its own; unblocked labels (weaker, still valid)
+    are shared between all sets, which is how the pairs are screened.
+
 Choosing the agents
     The candidates are the K agents with the largest single-chain distance (far agents
-    need long paths).  Each single's Dijkstra gives every pair, so all pairs of the
-    candidates cost K Dijkstras; from the best pair the set grows greedily by the agent
-    whose set has the highest value, while the time allows (a set's value is not monotone
-    in the set: a new first agent can replace a chain from the origin by a jump, so the
-    largest value seen is kept).  A set of r agents costs at most ``2^r`` Dijkstras, each
-    ``O(n^3 log n)``; labels of subsets are shared between the sets.
+    need long paths).  Unblocked, each single's Dijkstra gives every pair, so all pairs of
+    the candidates cost K Dijkstras; the best pair is then evaluated blocked and grows
+    greedily by the agent whose blocked set has the highest value, while the time allows
+    (a set's value need not grow with the set: a new first agent can replace a chain from
+    the origin by a jump, so the largest value seen is kept).  Each Dijkstra is
+    ``O(n^3 log n)``; a set is not started when its runs, predicted from the last one,
+    would not fit the time left.
 
 Sparse jumps and the cap
     The jump uses the ``MAX_SOURCES`` end nodes with the smallest labels; any other one
