@@ -42,7 +42,7 @@ Derivation
     ``b``, hence informed by ``p_{s-1}``; every later node's informer is the previous
     node's informee), and the only one informed on it is ``t_s``, at its last node; before
     ``t_1`` none of M is informed.  The Dijkstra of subset S therefore never labels a node
-    whose informer is in ``M \ S`` and never extends a node that informs one.  Only the
+    whose informer is in ``M \\ S`` and never extends a node that informs one.  Only the
     evaluated set's own agents may be blocked: any other agent may be informed before
     ``t_1`` and lie on its chain.  The labels then belong to one set M, so a set of r
     agents costs ``2^r`` Dijkstra runs of its own; unblocked labels (weaker, still valid)
